@@ -1,0 +1,170 @@
+"""``make_env``: a gymnasium id as a seeded ``TransformedEnv`` with TorchRL's standard transforms."""
+
+from __future__ import annotations
+
+import difflib
+
+import gymnasium as gym
+import torch
+from tensordict import TensorDictBase
+from torchrl.data import Categorical
+from torchrl.envs import (
+    DoubleToFloat,
+    EnvBase,
+    GymEnv,
+    GymWrapper,
+    RewardSum,
+    StepCounter,
+    TransformedEnv,
+)
+from torchrl.envs.transforms import FiniteTensorDictCheck
+
+from pipeline.envs.cartpole import TIME_LIMITS, CartPoleEnv
+from pipeline.errors import ConfigError
+
+BACKENDS = ("auto", "torch", "gym")
+
+
+class FiniteObservationCheck(FiniteTensorDictCheck):
+    """Refuse NaN or inf in an observation, naming the env, the key and the step.
+
+    Runs after :class:`~torchrl.envs.StepCounter`, so the step count is known.
+    """
+
+    def __init__(self, env_id: str, keys=("observation",)):
+        super().__init__()
+        self.env_id = env_id
+        self.keys = tuple(keys)
+
+    def _check(self, td: TensorDictBase, when: str) -> TensorDictBase:
+        for key in self.keys:
+            value = td.get(key, None)
+            if value is None or not value.is_floating_point():
+                continue
+            finite = torch.isfinite(value)
+            if not bool(finite.all()):
+                steps = td.get("step_count", None)
+                bad = (~finite).reshape(*td.batch_size, -1).any(-1)
+                where = ""
+                if steps is not None:
+                    where = f" at step {steps.reshape(*td.batch_size, -1)[..., 0][bad].tolist()}"
+                if td.batch_dims:
+                    where += f" in sub-env {bad.nonzero().flatten().tolist()}"
+                raise ValueError(
+                    f"{self.env_id}: non-finite {key!r} {when}{where}: {value[bad].tolist()} "
+                    "(NaN/inf observations are never passed to a policy)"
+                )
+        return td
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return self._check(next_tensordict, "after step")
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._check(tensordict_reset, "after reset")
+
+    forward = _call
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise :class:`ConfigError` listing close matches when ``env_id`` is not registered."""
+    if env_id in gym.registry:
+        return
+    close = difflib.get_close_matches(env_id, list(gym.registry), n=5, cutoff=0.5)
+    hint = f"; close matches: {', '.join(close)}" if close else ""
+    raise ConfigError(f"unknown env id {env_id!r}{hint}")
+
+
+def time_limit(env_id: str, max_episode_steps: int | None = None) -> int | None:
+    """The episode step limit: ``max_episode_steps`` if given, else the id's registered one."""
+    if max_episode_steps is not None:
+        return max_episode_steps
+    check_env_id(env_id)
+    return gym.spec(env_id).max_episode_steps
+
+
+def reward_threshold(env_id: str) -> float | None:
+    """The registered success threshold of an env id (475 for CartPole-v1), or ``None``."""
+    check_env_id(env_id)
+    return gym.spec(env_id).reward_threshold
+
+
+def _gym_base(env_id: str, num_envs: int, device, max_episode_steps: int | None) -> EnvBase:
+    make_kwargs = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
+    if num_envs == 1:
+        return GymEnv(env_id, categorical_action_encoding=True, device=device, **make_kwargs)
+    vec = gym.vector.SyncVectorEnv(
+        [lambda: gym.make(env_id, **make_kwargs)] * num_envs,
+        autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
+    )
+    return GymWrapper(vec, categorical_action_encoding=True, device=device)
+
+
+def make_env(
+    env_id: str = "CartPole-v1",
+    *,
+    num_envs: int = 1,
+    seed: int | None = None,
+    device: torch.device | str | None = None,
+    max_episode_steps: int | None = None,
+    backend: str = "auto",
+) -> TransformedEnv:
+    """A gymnasium env with ``StepCounter``, ``DoubleToFloat``, ``RewardSum`` and a finiteness check.
+
+    Args:
+        env_id: any gymnasium id with a discrete action space.
+        num_envs: copies stepped together in this process (batch size ``[num_envs]``;
+            1 gives an unbatched env).
+        seed: seeds the env (sub-env ``i`` with ``seed + i``) and its gymnasium spaces.
+        device: where the env's tensors live (default CPU).
+        max_episode_steps: override the registered time limit.
+        backend: ``"gym"`` (gymnasium through ``GymEnv``/``GymWrapper`` over ``SyncVectorEnv``),
+            ``"torch"`` (:class:`~pipeline.envs.cartpole.CartPoleEnv`, CartPole only), or
+            ``"auto"`` (torch for CartPole-v0/v1, gym otherwise).
+
+    Examples:
+        >>> env = make_env("CartPole-v1", num_envs=4, seed=0)
+        >>> env.rollout(10).shape
+        torch.Size([4, 10])
+    """
+    if backend not in BACKENDS:
+        raise ConfigError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
+        raise ConfigError(f"num_envs must be a positive integer, got {num_envs!r}")
+    if max_episode_steps is not None and (not isinstance(max_episode_steps, int) or max_episode_steps < 1):
+        raise ConfigError(f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}")
+    check_env_id(env_id)
+    device = torch.device(device) if device is not None else torch.device("cpu")
+    if backend == "auto":
+        backend = "torch" if env_id in TIME_LIMITS else "gym"
+    if backend == "torch":
+        if env_id not in TIME_LIMITS:
+            raise ConfigError(f"backend 'torch' implements {sorted(TIME_LIMITS)} only, got {env_id!r}")
+        base = CartPoleEnv(num_envs, device=device, seed=seed)
+        limit = max_episode_steps or TIME_LIMITS[env_id]
+        counter = StepCounter(max_steps=limit)
+    else:
+        base = _gym_base(env_id, num_envs, device, max_episode_steps)
+        if not isinstance(base.action_spec, Categorical):
+            base.close()
+            raise ConfigError(f"{env_id!r} has a {type(base.action_spec).__name__} action space; "
+                              "pipeline's policies need a discrete (Categorical) one")
+        counter = StepCounter()
+    env = TransformedEnv(base, auto_unwrap=True)
+    env.append_transform(counter)
+    env.append_transform(DoubleToFloat())
+    env.append_transform(RewardSum())
+    env.append_transform(FiniteObservationCheck(env_id))
+    env.env_id = env_id
+    if seed is not None:
+        seed_env(env, seed)
+    return env
+
+
+def seed_env(env: EnvBase, seed: int) -> None:
+    """Seed an env made by :func:`make_env` and, for gymnasium ones, its action/observation spaces."""
+    env.set_seed(seed)
+    base = env.base_env if isinstance(env, TransformedEnv) else env
+    gym_env = getattr(base, "_env", None)
+    if gym_env is not None:
+        gym_env.action_space.seed(seed)
+        gym_env.observation_space.seed(seed)

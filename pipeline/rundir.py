@@ -1,0 +1,118 @@
+"""Run directories: where a run's config, events, summary and plots go, written atomically."""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from pipeline.errors import ConfigError
+from pipeline.runtime import run_record
+
+_MARKERS = ("config.json", "summary.json")
+
+
+def default_run_dir(recipe: str) -> Path:
+    """``runs/<recipe>/<UTC timestamp>``."""
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%d-%H%M%S-%f")
+    return Path("runs") / recipe / stamp
+
+
+def prepare_run_dir(out: str | Path | None, recipe: str, overwrite: bool = False) -> Path:
+    """Create the run directory, refusing one that holds an earlier run unless ``overwrite``.
+
+    Args:
+        out: the directory, or ``None`` for :func:`default_run_dir`.
+        recipe: the recipe's name, used for the default.
+        overwrite: allow writing into a directory that already holds a run.
+    """
+    path = Path(out) if out is not None else default_run_dir(recipe)
+    if path.exists() and not path.is_dir():
+        raise ConfigError(f"--out {str(path)!r} exists and is not a directory")
+    if not overwrite and any((path / m).exists() for m in _MARKERS):
+        raise ConfigError(
+            f"--out {str(path)!r} already holds a run (config.json or summary.json); "
+            "choose another directory or pass --overwrite"
+        )
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _jsonable(obj: Any) -> Any:
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return _jsonable(dataclasses.asdict(obj))
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, torch.Tensor):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, Path):
+        return str(obj)
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if hasattr(obj, "item") and callable(obj.item):  # numpy scalars
+        return _jsonable(obj.item())
+    return obj
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    """Write ``data`` to a temporary file beside ``path`` and rename it into place."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_json(path: str | Path, obj: Any) -> None:
+    """Atomically write ``obj`` as indented JSON (tensors, dataclasses, paths converted; NaN -> null)."""
+    text = json.dumps(_jsonable(obj), indent=2, allow_nan=False)
+    atomic_write_bytes(path, (text + "\n").encode())
+
+
+def write_text(path: str | Path, text: str) -> None:
+    """Atomically write a text file."""
+    atomic_write_bytes(path, text.encode())
+
+
+def save_figure(fig, path: str | Path) -> None:
+    """Atomically save a matplotlib figure as PNG and close it."""
+    import io
+
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def save_torch(path: str | Path, obj: Any) -> None:
+    """Atomically ``torch.save`` an object."""
+    import io
+
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def write_config(run_dir: Path, cfg: Any, seed: int, device: torch.device | str) -> dict:
+    """Write ``config.json``: the resolved config plus seed, device and library versions."""
+    record = {"config": _jsonable(cfg), **run_record(seed, device)}
+    write_json(run_dir / "config.json", record)
+    return record

@@ -1,0 +1,171 @@
+"""Experiments 01 + 09: check the installation and every piece of the pipeline; PASS/FAIL each.
+
+    python recipes/check_setup.py          # ends with ALL TESTS PASSED, exit status 1 otherwise
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import traceback
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDict
+from torchrl.data import Categorical
+from torchrl.envs.utils import check_env_specs
+
+from pipeline.cli import run_cli
+from pipeline.envs import make_env
+from pipeline.evaluation import evaluate
+from pipeline.modules.exploration import epsilon_greedy
+from pipeline.modules.policies import cartpole_policy, random_policy
+from pipeline.recipe import RunConfig, start_run
+from pipeline.returns import discounted_returns
+from pipeline.rundir import write_json
+
+
+@dataclass(frozen=True)
+class Config(RunConfig):
+    """Setup verification."""
+
+    env_id: str = "CartPole-v1"
+    """Env to check (CartPole-v0/v1 also check the torch backend against gymnasium)."""
+
+
+def _rollout_obs(env_id, seed, backend, steps=50):
+    env = make_env(env_id, seed=seed, backend=backend)
+    td = env.rollout(steps, random_policy(int(env.action_spec.n), seed), break_when_any_done=False)
+    env.close()
+    return td["observation"]
+
+
+def checks(cfg: Config):
+    env_id = cfg.env_id
+    cartpole = env_id.startswith("CartPole")
+    backends = ("torch", "gym") if cartpole else ("gym",)
+
+    def env_specs():
+        for b in backends:
+            for n in (1, 4):
+                env = make_env(env_id, num_envs=n, seed=cfg.seed, backend=b)
+                check_env_specs(env)
+                env.close()
+        return f"check_env_specs passes for backends {backends}, 1 and 4 envs"
+
+    def spaces():
+        env = make_env(env_id, seed=cfg.seed)
+        obs_shape, n = tuple(env.observation_spec["observation"].shape), int(env.action_spec.n)
+        env.close()
+        assert isinstance(env.action_spec, Categorical), env.action_spec
+        if cartpole:
+            assert obs_shape == (4,) and n == 2, (obs_shape, n)
+        return f"observation {obs_shape}, {n} discrete actions"
+
+    def reset_step():
+        env = make_env(env_id, seed=cfg.seed)
+        td = env.reset()
+        assert "observation" in td.keys()
+        td["action"] = env.action_spec.rand()
+        out = env.step(td)["next"]
+        for key in ("observation", "reward", "done", "terminated", "truncated", "step_count", "episode_reward"):
+            assert key in out.keys(), key
+        env.close()
+        return "reset() gives observation; step() gives reward, done, terminated, truncated"
+
+    def seeding():
+        for b in backends:
+            a, again, other = (_rollout_obs(env_id, s, b) for s in (cfg.seed, cfg.seed, cfg.seed + 1))
+            assert torch.equal(a, again), "same seed, different rollouts"
+            assert not torch.equal(a, other), "different seeds, same rollout"
+        return "same seed -> identical rollouts; another seed -> a different one"
+
+    def backends_agree():
+        if not cartpole:
+            return "skipped (torch backend is CartPole only)"
+        policy = epsilon_greedy(cartpole_policy("angle_velocity"), Categorical(2), 0.2)
+        res = {b: evaluate(env_id, policy, 20, cfg.seed, backend=b)["returns"] for b in backends}
+        assert torch.equal(res["torch"], res["gym"]), res
+        return f"torch CartPole == gymnasium on 20 seeded epsilon-greedy episodes (mean {res['torch'].mean():.1f})"
+
+    def returns():
+        r, d = torch.ones(5), torch.tensor([0, 0, 0, 0, 1]).bool()
+        g09, g099 = (discounted_returns(r, d, g)[0].item() for g in (0.9, 0.99))
+        assert math.isclose(g09, 4.0951, abs_tol=1e-4) and math.isclose(g099, 4.90099, abs_tol=1e-4)
+        return f"G_0 = {g09:.3f} (gamma 0.9), {g099:.3f} (gamma 0.99)"
+
+    def policy_shapes():
+        if not cartpole:
+            return "skipped (CartPole heuristics)"
+        policy = cartpole_policy("angle_velocity")
+        for shape in ((), (7,), (3, 5)):
+            td = TensorDict(observation=torch.randn(*shape, 4), batch_size=shape)
+            assert policy(td)["action"].shape == shape
+        return "heuristic actions have the batch shape for [], [N], [N, T]"
+
+    def exploration():
+        spec = Categorical(2)
+        explorer = epsilon_greedy(cartpole_policy("angle"), spec, 0.2) if cartpole else None
+        if explorer is None:
+            return "skipped"
+        td = TensorDict(observation=torch.tensor([0.0, 0.0, 1.0, 0.0]).expand(20000, 4), batch_size=[20000])
+        rate = (explorer(td)["action"] == 0).float().mean().item()  # eps/2 flips to 0
+        assert abs(rate - 0.1) < 0.01, rate
+        return f"eps=0.2 changes the action {rate:.3f} of the time (expected 0.100)"
+
+    def evaluation():
+        policy = cartpole_policy("angle") if cartpole else random_policy(3, cfg.seed)
+        a = evaluate(env_id, policy, 10, cfg.seed)
+        b = evaluate(env_id, policy, 10, cfg.seed)
+        assert torch.equal(a["returns"], b["returns"])
+        return f"evaluate is paired and repeatable (mean {a['returns'].mean():.1f})"
+
+    def finite_check():
+        env = make_env(env_id, seed=cfg.seed)
+        td = env.reset()
+        td["action"] = env.action_spec.zero()
+        env.transform[-1]._call(TensorDict(observation=torch.full_like(td["observation"], float("nan")),
+                                            step_count=torch.ones(1, dtype=torch.int64)))
+        return "unreachable"
+
+    def finite():
+        try:
+            finite_check()
+        except ValueError as err:
+            assert env_id in str(err) and "step" in str(err)
+            return f"NaN observation refused: {str(err)[:60]}..."
+        raise AssertionError("NaN observation was not refused")
+
+    return [("environment specs", env_specs), ("spaces", spaces), ("reset/step API", reset_step),
+            ("seeding reproducibility", seeding), ("torch backend equals gymnasium", backends_agree),
+            ("discounted returns", returns), ("policy batch shapes", policy_shapes),
+            ("epsilon-greedy rate", exploration), ("paired evaluation", evaluation),
+            ("finite-observation check", finite)]
+
+
+def main(cfg: Config) -> dict:
+    run = start_run(cfg, "check_setup")
+    print("System configuration")
+    for key, value in run.record["versions"].items():
+        print(f"  {key:<12} {value}")
+    print(f"  device       {run.device}")
+    results = []
+    for name, check in checks(cfg):
+        try:
+            detail, ok = check(), True
+        except Exception as err:  # a check failing is a result, not a crash
+            detail, ok = f"{type(err).__name__}: {err}", False
+            traceback.print_exc(file=sys.stderr)
+        results.append({"check": name, "passed": ok, "detail": detail})
+        print(f"[{'PASS' if ok else 'FAIL'}] {name}: {detail}")
+    passed = all(r["passed"] for r in results)
+    summary = {"env_id": cfg.env_id, "passed": passed, "checks": results, "device": str(run.device)}
+    write_json(run.dir / "summary.json", summary)
+    print("ALL TESTS PASSED" if passed else f"{sum(not r['passed'] for r in results)} CHECK(S) FAILED")
+    if not passed:
+        raise SystemExit(1)
+    return summary
+
+
+if __name__ == "__main__":
+    run_cli(Config, main)

@@ -1,0 +1,77 @@
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
+
+from pipeline.envs import make_env, reward_threshold, time_limit
+from pipeline.errors import ConfigError
+
+
+@pytest.mark.parametrize("env_id", ["CartPole-v0", "CartPole-v1", "MountainCar-v0", "Acrobot-v1"])
+@pytest.mark.parametrize("num_envs", [1, 3])
+def test_envs_pass_specs_and_carry_transforms(env_id, num_envs):
+    env = make_env(env_id, num_envs=num_envs, seed=0)
+    check_env_specs(env)
+    td = env.rollout(5, break_when_any_done=False)
+    assert td.shape == ((num_envs, 5) if num_envs > 1 else (5,))
+    for key in ("step_count", "episode_reward"):
+        assert key in td["next"].keys()
+    assert td["observation"].dtype == torch.float32
+    env.close()
+
+
+def test_unknown_id_lists_close_matches():
+    with pytest.raises(ValueError, match="CartPole-v1"):
+        make_env("CartPole-v9")
+    with pytest.raises(ConfigError, match="unknown env id 'NoSuchEnv-v0'"):
+        make_env("NoSuchEnv-v0")
+
+
+def test_continuous_action_space_refused():
+    with pytest.raises(ConfigError, match="discrete"):
+        make_env("Pendulum-v1")
+
+
+@pytest.mark.parametrize("bad", [0, -2, 1.5])
+def test_bad_num_envs(bad):
+    with pytest.raises(ConfigError, match="num_envs"):
+        make_env("CartPole-v1", num_envs=bad)
+
+
+def test_bad_backend():
+    with pytest.raises(ConfigError, match="backend"):
+        make_env("CartPole-v1", backend="jax")
+    with pytest.raises(ConfigError, match="CartPole"):
+        make_env("Acrobot-v1", backend="torch")
+
+
+@pytest.mark.parametrize("backend", ["torch", "gym"])
+def test_nan_observation_names_env_and_step(backend):
+    env = make_env("CartPole-v1", num_envs=2, seed=0, backend=backend)
+    td = env.reset()
+    check = env.transform[-1]
+    bad = TensorDict(observation=torch.tensor([[0.0, 0, 0, 0], [float("nan"), 0, 0, 0]]),
+                     step_count=torch.tensor([[3], [9]]), batch_size=[2])
+    with pytest.raises(ValueError, match=r"CartPole-v1: non-finite 'observation' after step at step \[9\] in sub-env \[1\]"):
+        check._call(bad)
+    # a real NaN state is refused before a policy sees it
+    if backend == "torch":
+        env.base_env.set_state(torch.tensor([[0.0, 0, 0, 0], [float("inf"), 0, 0, 0]]))
+        td["action"] = torch.tensor([0, 1])
+        with pytest.raises(ValueError, match="non-finite"):
+            env.step(td)
+
+
+def test_gym_spaces_are_seeded():
+    a = make_env("MountainCar-v0", seed=5)
+    b = make_env("MountainCar-v0", seed=5)
+    ga, gb = a.base_env._env, b.base_env._env
+    assert [ga.action_space.sample() for _ in range(10)] == [gb.action_space.sample() for _ in range(10)]
+
+
+def test_limits_and_thresholds_from_spec():
+    assert time_limit("CartPole-v0") == 200 and time_limit("CartPole-v1") == 500
+    assert reward_threshold("CartPole-v1") == 475.0 and reward_threshold("CartPole-v0") == 195.0
+    env = make_env("CartPole-v1", max_episode_steps=20, seed=0)
+    from pipeline.modules.policies import cartpole_policy
+    assert env.rollout(100, cartpole_policy("angle_velocity")).shape[-1] == 20

@@ -1,0 +1,60 @@
+import json
+
+from tests.conftest import read_json, run_recipe
+
+
+def test_check_setup_passes(tmp_path):
+    proc = run_recipe("check_setup", "--out", str(tmp_path / "cs"))
+    assert proc.stdout.strip().endswith("ALL TESTS PASSED")
+    assert "[FAIL]" not in proc.stdout
+    summary = read_json(tmp_path / "cs" / "summary.json")
+    assert summary["passed"] and len(summary["checks"]) >= 10
+    config = read_json(tmp_path / "cs" / "config.json")
+    assert config["seed"] == 0 and config["versions"]["torchrl"] == "0.15.0"
+
+
+def test_rl_basics(tmp_path):
+    out = tmp_path / "rb"
+    run_recipe("rl_basics", "--episodes", "30", "--seed", "3", "--out", str(out))
+    s = read_json(out / "summary.json")
+    for key in ("mean_return", "std_return", "mean_length", "terminated_fraction", "truncated_fraction"):
+        assert key in s
+    assert 8 < s["mean_return"] < 45 and s["terminated_fraction"] == 1.0
+    assert abs(s["mean_return"] - sum(s["returns"]) / 30) < 1e-4
+    episodes = json.loads((out / "episodes.json").read_text())
+    assert len(episodes) == 30 and episodes[0]["return"] == s["returns"][0]
+    assert (out / "returns_hist.png").read_bytes()[:4] == b"\x89PNG"
+    from pipeline.tb import read_events
+    ev = read_events(out)
+    assert [v for _, v in ev["scalars"]["EpisodeReturn/random"]] == s["returns"]
+    # same seed, same numbers
+    run_recipe("rl_basics", "--episodes", "30", "--seed", "3", "--out", str(tmp_path / "again"))
+    assert read_json(tmp_path / "again" / "summary.json")["returns"] == s["returns"]
+
+
+def test_returns_discounting(tmp_path):
+    out = tmp_path / "rd"
+    run_recipe("returns_discounting", "--episodes", "5", "--out", str(out))
+    s = read_json(out / "summary.json")
+    g0 = s["g0_by_gamma"]
+    assert set(g0) == {"0.0", "0.5", "0.9", "0.95", "0.99", "1.0"}
+    assert g0["0.0"] == 1.0 and g0["1.0"] == s["mean_length"]
+    values = [g0[k] for k in ("0.0", "0.5", "0.9", "0.95", "0.99", "1.0")]
+    assert values == sorted(values)
+    assert abs(s["lecture_five_ones"]["0.9"] - 4.095) < 1e-3
+    assert (out / "returns_by_gamma.png").exists()
+
+
+def test_bad_input_exits_2_with_one_line_and_keeps_results(tmp_path):
+    out = tmp_path / "keep"
+    run_recipe("rl_basics", "--episodes", "3", "--out", str(out))
+    before = (out / "summary.json").read_text()
+    proc = run_recipe("rl_basics", "--episodes", "3", "--out", str(out), check=False)
+    assert proc.returncode == 2 and "already holds a run" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+    assert (out / "summary.json").read_text() == before
+    proc = run_recipe("rl_basics", "--env-id", "CartPole-v7", "--out", str(tmp_path / "x"), check=False)
+    assert proc.returncode == 2 and "close matches: CartPole-v1" in proc.stderr
+    assert "Traceback" not in proc.stderr and not (tmp_path / "x").exists()
+    proc = run_recipe("returns_discounting", "--gammas", "0.5", "1.5", "--out", str(tmp_path / "y"), check=False)
+    assert proc.returncode == 2 and "1.5" in proc.stderr

@@ -1,0 +1,32 @@
+import pytest
+import torch
+
+from pipeline.errors import ConfigError
+from pipeline.rundir import prepare_run_dir, write_json
+from pipeline.runtime import library_versions, seed_everything, select_device
+
+
+def test_refuses_existing_run_unless_overwrite(tmp_path):
+    d = prepare_run_dir(tmp_path / "r", "x")
+    write_json(d / "summary.json", {"a": 1})
+    with pytest.raises(ConfigError, match="already holds a run"):
+        prepare_run_dir(tmp_path / "r", "x")
+    assert prepare_run_dir(tmp_path / "r", "x", overwrite=True) == d
+
+
+def test_write_json_atomic_and_converts(tmp_path):
+    write_json(tmp_path / "s.json", {"t": torch.tensor([1.0, 2.0]), "nan": float("nan")})
+    assert (tmp_path / "s.json").read_text().count("null") == 1
+    assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
+
+
+def test_seed_everything_and_device():
+    seed_everything(3)
+    a = torch.rand(3)
+    seed_everything(3)
+    assert torch.equal(a, torch.rand(3))
+    with pytest.raises(ValueError, match="seed"):
+        seed_everything(-1)
+    assert select_device("cpu") == torch.device("cpu")
+    assert select_device().type in ("cpu", "cuda", "mps")
+    assert library_versions()["torch"].startswith("2.13.0")
