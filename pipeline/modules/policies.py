@@ -20,9 +20,10 @@ CARTPOLE_HEURISTICS: dict[str, tuple[float, float, float, float]] = {
     "full_state": (0.1, 0.5, 1.0, 0.5),
     # the homework's alternative: the lecture's signal plus the cart's velocity
     "cart_velocity": (0.0, 0.5, 1.0, 0.5),
-    # found by `python recipes/tune_heuristic.py` (CEM on seeds 10_000+, disjoint from
-    # evaluation seeds); see docs/benchmarks.md for the search and its figures
-    "tuned": (0.0, 0.0, 1.0, 0.5),
+    # found by `python recipes/tune_heuristic.py` (defaults, seed 0): CEM maximising the mean
+    # return under 25% random actions on seeds 10,000+, disjoint from the evaluation seeds;
+    # 482.1 there against 394.4 for the lecture's (docs/benchmarks.md)
+    "tuned": (0.02, 0.13, 1.0, 0.399),
 }
 
 

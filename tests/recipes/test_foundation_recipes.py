@@ -58,3 +58,13 @@ def test_bad_input_exits_2_with_one_line_and_keeps_results(tmp_path):
     assert "Traceback" not in proc.stderr and not (tmp_path / "x").exists()
     proc = run_recipe("returns_discounting", "--gammas", "0.5", "1.5", "--out", str(tmp_path / "y"), check=False)
     assert proc.returncode == 2 and "1.5" in proc.stderr
+
+
+def test_tune_heuristic_tiny(tmp_path):
+    out = tmp_path / "t"
+    run_recipe("tune_heuristic", "--generations", "2", "--population", "4", "--elite", "2",
+               "--episodes", "5", "--out", str(out))
+    s = read_json(out / "summary.json")
+    assert len(s["weights"]) == 4 and s["weights"][2] == 1.0 and len(s["history"]) == 2
+    proc = run_recipe("tune_heuristic", "--seed-base", "5", "--out", str(tmp_path / "bad"), check=False)
+    assert proc.returncode == 2 and "disjoint" in proc.stderr
