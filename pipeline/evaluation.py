@@ -74,3 +74,28 @@ def _run(env: EnvBase, policy, n: int, max_steps: int, seed: int, exploration) -
         truncated=eps["truncated"].cpu(),
         batch_size=[n],
     )
+
+
+def plays_summary(returns: torch.Tensor, limit: int | None, seed: int = 0) -> dict:
+    """The seed's "100 plays" figures: episodes, mean, std, min, max, var, 95% CI, solved plays.
+
+    The interval is a percentile bootstrap of the mean (``torchrl.collectors.bootstrap_estimate``,
+    seeded); ``solved_plays`` counts plays reaching the time limit ``limit``.
+    """
+    from torchrl.collectors import bootstrap_estimate
+
+    returns = returns.float()
+    ci = bootstrap_estimate(returns, statistic="mean", generator=torch.Generator().manual_seed(seed))
+    n = returns.numel()
+    return {
+        "episodes": n,
+        "mean": returns.mean().item(),
+        "std": returns.std().item() if n > 1 else 0.0,
+        "min": returns.min().item(),
+        "max": returns.max().item(),
+        "var": returns.var().item() if n > 1 else 0.0,
+        "ci_low": ci["ci_low"].item(),
+        "ci_high": ci["ci_high"].item(),
+        "solved_plays": int((returns >= limit).sum()) if limit is not None else None,
+        "returns": returns.tolist(),
+    }

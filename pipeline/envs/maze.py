@@ -1,0 +1,240 @@
+"""The seed's Maze and its slippery QMaze as batched TorchRL envs.
+
+Description:
+    An agent walks a Prim's maze (:mod:`pipeline.envs.maze_layout`) from an entrance in the
+    second row to the exit. All ``B`` copies share one layout; each has its own agent and
+    entrance, drawn again at every reset.
+
+Action Space:
+    ``Categorical(4)``: UP 0, DOWN 1, LEFT 2, RIGHT 3.
+
+Observation Space:
+    ``MazeEnv``: ``dist_to_exit`` (int64 ``[2]``, exit row/col minus agent row/col) and
+    ``neighbours`` (int64 ``[3, 3]`` cell types around the agent, this episode's entrance as 2).
+    ``QMazeEnv``: ``observation``, the state index ``row * size + col`` (int64).
+
+Reward (the seed's figure 1):
+    -1 for a step onto an empty cell, -5 for walking into a wall (no movement), -5 for
+    stepping back onto this episode's entrance, ``size**2`` for reaching the exit,
+    ``treasure_reward`` for a treasure cell.
+
+Episode End:
+    Terminated at the exit. Optional truncation after ``max_steps`` (off by default, as in
+    the seed).
+
+Arguments:
+    ``slip`` (QMaze): probability of the intended move (0.6); otherwise one of the three
+    other moves, uniformly, with that cell's reward.
+"""
+
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from pipeline.envs.maze_layout import ENTRANCE, EXIT, TREASURE, WALL, entrance_candidates, validate_layout
+from pipeline.errors import ConfigError
+
+UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
+MOVES = torch.tensor([[-1, 0], [1, 0], [0, -1], [0, 1]])
+WALL_REWARD = ENTRANCE_REWARD = -5.0
+STEP_REWARD = -1.0
+
+
+class MazeModel:
+    """The layout's transition table: for every cell and move, the cell reached and the reward.
+
+    ``next_state[s, m]`` (a wall keeps the agent in place), ``reward[s, m]`` for an entrance
+    elsewhere; :meth:`rewards_for_entrance` adds the -5 for stepping onto entrance ``e``.
+    """
+
+    def __init__(self, layout: torch.Tensor, treasure_reward: float = 0.0):
+        self.layout = validate_layout(layout.long())
+        self.size = int(layout.shape[0])
+        n = self.size
+        self.num_states = n * n
+        rows, cols = torch.meshgrid(torch.arange(n), torch.arange(n), indexing="ij")
+        target_r = (rows.flatten()[:, None] + MOVES[:, 0]).clamp(0, n - 1)
+        target_c = (cols.flatten()[:, None] + MOVES[:, 1]).clamp(0, n - 1)
+        target = target_r * n + target_c
+        flat = self.layout.flatten()
+        self.hits_wall = flat[target] == WALL
+        here = torch.arange(self.num_states)[:, None].expand_as(target)
+        self.next_state = torch.where(self.hits_wall, here, target)
+        cell = flat[self.next_state]
+        reward = torch.full(target.shape, STEP_REWARD)
+        reward[cell == TREASURE] = treasure_reward
+        reward[cell == EXIT] = float(n * n)
+        reward[self.hits_wall] = WALL_REWARD
+        self.reward = reward
+        self.exit_state = int((flat == EXIT).nonzero())
+        self.free = flat != WALL
+        # wall cells are never occupied; making them absorbing keeps the exact solvers finite there
+        self.terminal = (self.next_state == self.exit_state) | ~self.free[:, None]
+        self.entrances = entrance_candidates(self.layout)
+
+    def rewards_for_entrance(self, entrance: torch.Tensor) -> torch.Tensor:
+        """``[..., S, 4]`` rewards when ``entrance`` (``[...]`` state indices) is this episode's."""
+        onto = self.next_state == entrance[..., None, None]
+        moved = ~self.hits_wall
+        return torch.where(onto & moved, ENTRANCE_REWARD, self.reward)
+
+    def move_probabilities(self, slip: float) -> torch.Tensor:
+        """``[4, 4]``: P(actual move m | intended action a)."""
+        probs = torch.full((4, 4), (1.0 - slip) / 3.0)
+        probs.fill_diagonal_(slip)
+        return probs
+
+
+class MazeEnv(EnvBase):
+    """The seed's Maze, batched (see the module docstring).
+
+    Args:
+        layout: ``[size, size]`` cell types (e.g. :func:`~pipeline.envs.maze_layout.prim_maze`).
+        batch_size: number of agents ``B`` (0 for an unbatched env).
+        slip: probability of the intended move (1.0: deterministic Maze).
+        max_steps: truncate episodes after this many steps (None: never, as the seed).
+        treasure_reward: reward of a treasure cell.
+        seed: seed of the env's generator (entrances and slips).
+
+    Examples:
+        >>> from pipeline.envs.maze_layout import prim_maze
+        >>> env = MazeEnv(prim_maze(9, seed=0), batch_size=4, seed=0)
+        >>> env.rollout(3)["neighbours"].shape
+        torch.Size([4, 3, 3, 3])
+    """
+
+    batch_locked = True
+
+    def __init__(self, layout: torch.Tensor, batch_size: int = 0, *, slip: float = 1.0,
+                 max_steps: int | None = None, treasure_reward: float = 0.0, seed: int | None = None,
+                 device=None):
+        if not 0.0 <= slip <= 1.0:
+            raise ConfigError(f"slip (probability of the intended move) must be in [0, 1], got {slip}")
+        if max_steps is not None and max_steps < 1:
+            raise ConfigError(f"max_steps must be >= 1 or None, got {max_steps}")
+        shape = torch.Size([batch_size]) if batch_size else torch.Size([])
+        super().__init__(device=device or "cpu", batch_size=shape)
+        self.model = MazeModel(layout, treasure_reward)
+        self.size, self.slip, self.max_steps = self.model.size, float(slip), max_steps
+        self.num_envs = max(batch_size, 1)
+        self._next_state = self.model.next_state.to(self.device)
+        self._terminal = self.model.terminal.to(self.device)
+        self._hits_wall = self.model.hits_wall.to(self.device)
+        self._reward = self.model.reward.to(self.device)
+        self._entrances = self.model.entrances.to(self.device)
+        self._padded = torch.nn.functional.pad(self.model.layout, (1, 1, 1, 1), value=WALL).to(self.device)
+        self._pos = torch.zeros(self.num_envs, dtype=torch.long, device=self.device)
+        self._entrance = torch.zeros_like(self._pos)
+        self._steps = torch.zeros_like(self._pos)
+        self._make_spec()
+        self.set_seed(int(torch.randint(0, 2**31 - 1, ()).item()) if seed is None else seed)
+
+    # specs ---------------------------------------------------------------------------
+    def _observation_spec(self, shape) -> Composite:
+        n = self.size
+        return Composite(
+            dist_to_exit=Unbounded(shape=(*shape, 2), dtype=torch.int64, device=self.device),
+            neighbours=Categorical(5, shape=(*shape, 3, 3), dtype=torch.int64, device=self.device),
+            position=Categorical(n * n, shape=shape, dtype=torch.int64, device=self.device),
+            shape=shape,
+        )
+
+    def _make_spec(self) -> None:
+        shape = self.batch_size
+        self.observation_spec = self._observation_spec(shape)
+        self.action_spec = Categorical(4, shape=shape, dtype=torch.int64, device=self.device)
+        self.reward_spec = Unbounded(shape=(*shape, 1), dtype=torch.float32, device=self.device)
+        self.done_spec = Composite(
+            done=Categorical(2, shape=(*shape, 1), dtype=torch.bool, device=self.device),
+            terminated=Categorical(2, shape=(*shape, 1), dtype=torch.bool, device=self.device),
+            truncated=Categorical(2, shape=(*shape, 1), dtype=torch.bool, device=self.device),
+            shape=shape,
+        )
+
+    def _set_seed(self, seed: int | None) -> None:
+        self.rng = torch.Generator(device=self.device)
+        self.rng.manual_seed(int(seed) if seed is not None else 0)
+
+    # observations ---------------------------------------------------------------------
+    def _observe(self) -> dict:
+        n = self.size
+        r, c = self._pos // n, self._pos % n
+        er, ec = divmod(self.model.exit_state, n)
+        dist = torch.stack([er - r, ec - c], -1)
+        offsets = torch.arange(-1, 2, device=self.device)
+        rr = (r[:, None, None] + 1 + offsets[None, :, None]).expand(-1, 3, 3)
+        cc = (c[:, None, None] + 1 + offsets[None, None, :]).expand(-1, 3, 3)
+        around = self._padded[rr, cc]
+        ent_r, ent_c = self._entrance // n, self._entrance % n
+        is_entrance = (rr - 1 == ent_r[:, None, None]) & (cc - 1 == ent_c[:, None, None])
+        around = torch.where(is_entrance, ENTRANCE, around)
+        shape = self.batch_size
+        return {"dist_to_exit": dist.reshape(*shape, 2), "neighbours": around.reshape(*shape, 3, 3),
+                "position": self._pos.reshape(shape).clone()}
+
+    # reset / step --------------------------------------------------------------------
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        mask = torch.ones(self.num_envs, dtype=torch.bool, device=self.device) if mask is None \
+            else mask.reshape(self.num_envs)
+        draw = torch.randint(len(self._entrances), (self.num_envs,), generator=self.rng, device=self.device)
+        entrance = self._entrances[draw]
+        self._entrance = torch.where(mask, entrance, self._entrance)
+        self._pos = torch.where(mask, entrance, self._pos)
+        self._steps = torch.where(mask, 0, self._steps)
+        falses = torch.zeros(*self.batch_size, 1, dtype=torch.bool, device=self.device)
+        return TensorDict(**self._observe(), done=falses, terminated=falses.clone(), truncated=falses.clone(),
+                          batch_size=self.batch_size, device=self.device)
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get("action").reshape(self.num_envs)
+        move = action
+        if self.slip < 1.0:
+            slipped = torch.rand(self.num_envs, generator=self.rng, device=self.device) >= self.slip
+            other = (action + torch.randint(1, 4, (self.num_envs,), generator=self.rng, device=self.device)) % 4
+            move = torch.where(slipped, other, action)
+        nxt = self._next_state[self._pos, move]
+        reward = self._reward[self._pos, move]
+        onto_entrance = (nxt == self._entrance) & ~self._hits_wall[self._pos, move]
+        reward = torch.where(onto_entrance, ENTRANCE_REWARD, reward)
+        terminated = self._terminal[self._pos, move]
+        self._pos = nxt
+        self._steps = self._steps + 1
+        truncated = (self._steps >= self.max_steps) & ~terminated if self.max_steps else torch.zeros_like(terminated)
+        shape = self.batch_size
+        return TensorDict(
+            **self._observe(), reward=reward.reshape(*shape, 1).float(),
+            done=(terminated | truncated).reshape(*shape, 1), terminated=terminated.reshape(*shape, 1),
+            truncated=truncated.reshape(*shape, 1), batch_size=shape, device=self.device,
+        )
+
+    # rendering -----------------------------------------------------------------------
+    def render_text(self, index: int = 0) -> str:
+        """The toy-text view of copy ``index``: ``#`` wall, ``.`` empty, ``I`` entrance, ``O`` exit,
+        ``T`` treasure, ``A`` the agent. Returns the string; never prints."""
+        chars = {0: ".", WALL: "#", EXIT: "O", TREASURE: "T"}
+        grid = [[chars[v] for v in row] for row in self.model.layout.tolist()]
+        e, p = int(self._entrance[index]), int(self._pos[index])
+        grid[e // self.size][e % self.size] = "I"
+        grid[p // self.size][p % self.size] = "A"
+        return "\n".join("".join(row) for row in grid)
+
+
+class QMazeEnv(MazeEnv):
+    """The slippery QMaze: observes the state index, moves as intended with probability ``slip``.
+
+    Same arguments as :class:`MazeEnv`, with ``slip=0.6`` by default.
+    """
+
+    def __init__(self, layout: torch.Tensor, batch_size: int = 0, *, slip: float = 0.6, **kwargs):
+        super().__init__(layout, batch_size, slip=slip, **kwargs)
+
+    def _observation_spec(self, shape) -> Composite:
+        return Composite(observation=Categorical(self.size * self.size, shape=shape, dtype=torch.int64,
+                                                 device=self.device), shape=shape)
+
+    def _observe(self) -> dict:
+        return {"observation": self._pos.reshape(self.batch_size).clone()}

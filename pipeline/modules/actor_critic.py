@@ -1,0 +1,72 @@
+"""Actor and critic networks for discrete-action envs, built from the env's specs."""
+
+from __future__ import annotations
+
+import torch
+from tensordict.nn import TensorDictModule
+from torch import nn
+from torchrl.envs import EnvBase
+from torchrl.modules import MLP, ActorValueOperator, ProbabilisticActor, ValueOperator
+from torchrl.modules.distributions import MaskedCategorical  # noqa: F401  (documented alternative)
+from torch.distributions import Categorical
+
+ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
+
+
+def _sizes(env: EnvBase) -> tuple[int, int]:
+    obs_dim = env.observation_spec["observation"].shape[-1]
+    num_actions = int(env.action_spec.n)
+    return obs_dim, num_actions
+
+
+def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activation: str = "tanh",
+                      shared: bool = False, device=None) -> tuple[ProbabilisticActor, ValueOperator]:
+    """A categorical ``ProbabilisticActor`` and a ``ValueOperator`` for ``env``.
+
+    Args:
+        env: reads ``observation_spec["observation"]`` and the ``Categorical`` ``action_spec``.
+        hidden: hidden layer widths (the seed's sweep: one layer of 32, 64 or 128; its best (128, 128)).
+        activation: ``"tanh"``, ``"relu"`` or ``"elu"``.
+        shared: one trunk for both heads (``ActorValueOperator``) instead of two networks.
+
+    Returns:
+        ``(actor, critic)``: the actor writes ``logits``, ``action`` and ``action_log_prob``;
+        the critic writes ``state_value``.
+
+    Examples:
+        >>> from pipeline.envs import make_env
+        >>> actor, critic = make_actor_critic(make_env("CartPole-v1"), hidden=(32,))
+        >>> td = critic(actor(make_env("CartPole-v1").reset()))
+        >>> td["action"].shape, td["state_value"].shape
+        (torch.Size([]), torch.Size([1]))
+    """
+    if activation not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
+    if not hidden or any(h < 1 for h in hidden):
+        raise ValueError(f"hidden must be a non-empty tuple of positive widths, got {hidden!r}")
+    obs_dim, num_actions = _sizes(env)
+    act = ACTIVATIONS[activation]
+    if shared:
+        trunk = TensorDictModule(
+            MLP(in_features=obs_dim, out_features=hidden[-1], num_cells=list(hidden[:-1]),
+                activation_class=act, activate_last_layer=True, device=device),
+            in_keys=["observation"], out_keys=["hidden"])
+        policy_head = TensorDictModule(nn.Linear(hidden[-1], num_actions, device=device),
+                                       in_keys=["hidden"], out_keys=["logits"])
+        value_head = ValueOperator(nn.Linear(hidden[-1], 1, device=device), in_keys=["hidden"])
+        policy_head = _probabilistic(policy_head, env)
+        joint = ActorValueOperator(trunk, policy_head, value_head)
+        return joint.get_policy_operator(), joint.get_value_operator()
+    logits = TensorDictModule(
+        MLP(in_features=obs_dim, out_features=num_actions, num_cells=list(hidden), activation_class=act,
+            device=device),
+        in_keys=["observation"], out_keys=["logits"])
+    critic = ValueOperator(
+        MLP(in_features=obs_dim, out_features=1, num_cells=list(hidden), activation_class=act, device=device),
+        in_keys=["observation"])
+    return _probabilistic(logits, env), critic
+
+
+def _probabilistic(module: TensorDictModule, env: EnvBase) -> ProbabilisticActor:
+    return ProbabilisticActor(module, in_keys=["logits"], out_keys=["action"], spec=env.action_spec,
+                              distribution_class=Categorical, return_log_prob=True)

@@ -1,0 +1,248 @@
+"""Exact dynamic programming on a known tabular model: value iteration, policy evaluation,
+expected steps to the goal. Vectorised in torch over states, actions, outcomes and a batch
+of MDP variants (the maze's possible entrances).
+
+A model is ``next [S, A, K]`` (state after outcome ``k`` of action ``a`` in ``s``),
+``prob [S, A, K]``, ``reward [..., S, A, K]`` and ``done [S, A, K]`` (the outcome ends the
+episode). The maze gives ``K = 4`` moves; FrozenLake up to 3 slips.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+
+@dataclass
+class TabularModel:
+    """General model: outcome ``k`` of action ``a`` in state ``s``."""
+
+    next: torch.Tensor
+    prob: torch.Tensor
+    reward: torch.Tensor
+    done: torch.Tensor
+
+    @property
+    def num_states(self) -> int:
+        return self.next.shape[0]
+
+    def backup(self, V: torch.Tensor, gamma: float) -> torch.Tensor:
+        """``Q[..., s, a] = sum_k prob * (reward + gamma * (1 - done) * V[..., next])``."""
+        v_next = V[..., self.next]  # [..., S, A, K]
+        return (self.prob * (self.reward + gamma * (~self.done) * v_next)).sum(-1)
+
+
+@dataclass
+class MovesModel:
+    """A grid model whose outcomes are moves: ``next [S, K]``, ``done [S, K]``, ``reward [..., S, K]``
+    depend on the state and the move only, ``moves [A, K]`` = P(move | action) on the action only.
+
+    The backup gathers ``S x K`` values instead of ``S x A x K`` and mixes them with one matmul.
+    """
+
+    next_sk: torch.Tensor
+    done_sk: torch.Tensor
+    reward_sk: torch.Tensor
+    moves: torch.Tensor
+
+    def __post_init__(self):
+        self.moves = self.moves.double()
+        self.reward_sk = self.reward_sk.double()
+        self._reward_sa = self.reward_sk @ self.moves.T  # [..., S, A]
+        self._cont = (~self.done_sk).double()
+
+    @property
+    def num_states(self) -> int:
+        return self.next_sk.shape[0]
+
+    def backup(self, V: torch.Tensor, gamma: float) -> torch.Tensor:
+        return self._reward_sa + gamma * (V[..., self.next_sk] * self._cont) @ self.moves.T
+
+    @property
+    def next(self):
+        S, K = self.next_sk.shape
+        return self.next_sk[:, None, :].expand(S, self.moves.shape[0], K)
+
+    @property
+    def prob(self):
+        S = self.next_sk.shape[0]
+        return self.moves[None].expand(S, *self.moves.shape)
+
+    @property
+    def done(self):
+        S, K = self.next_sk.shape
+        return self.done_sk[:, None, :].expand(S, self.moves.shape[0], K)
+
+
+def maze_model(env_model, slip: float) -> MovesModel:
+    """The model of a :class:`~pipeline.envs.maze.MazeModel`, one MDP per possible entrance.
+
+    ``reward_sk`` has shape ``[E, S, 4]``: variant ``e`` charges -5 for stepping onto entrance ``e``.
+    """
+    return MovesModel(env_model.next_state, env_model.terminal,
+                      env_model.rewards_for_entrance(env_model.entrances), env_model.move_probabilities(slip))
+
+
+def gym_model(env) -> TabularModel:
+    """The model of a gymnasium toy-text env from ``env.unwrapped.P`` (FrozenLake, CliffWalking, Taxi)."""
+    P = env.unwrapped.P
+    S, A = len(P), len(P[0])
+    K = max(len(P[s][a]) for s in P for a in P[s])
+    nxt = torch.zeros(S, A, K, dtype=torch.long)
+    prob = torch.zeros(S, A, K, dtype=torch.float64)
+    reward = torch.zeros(S, A, K, dtype=torch.float64)
+    done = torch.ones(S, A, K, dtype=torch.bool)
+    for s in P:
+        for a in P[s]:
+            for k, (p, s2, r, d) in enumerate(P[s][a]):
+                nxt[s, a, k], prob[s, a, k], reward[s, a, k], done[s, a, k] = s2, p, r, d
+    return TabularModel(nxt, prob, reward, done)
+
+
+def value_iteration(model: TabularModel, gamma: float, tol: float = 1e-8, max_iter: int = 100_000):
+    """``V*`` and ``Q*`` by value iteration until the largest change is below ``tol``.
+
+    Returns:
+        ``(V [..., S], Q [..., S, A], iterations)``.
+    """
+    if not 0.0 <= gamma < 1.0:
+        raise ValueError(f"value iteration needs gamma in [0, 1), got {gamma}")
+    m = _double(model)
+    V = torch.zeros(*_batch(m), m.num_states, dtype=torch.float64)
+    for it in range(1, max_iter + 1):
+        Q = m.backup(V, gamma)
+        V_new = Q.max(-1).values
+        delta = (V_new - V).abs().max().item()
+        V = V_new
+        if delta < tol * max(1.0, V.abs().max().item()):
+            break
+    return V, Q, it
+
+
+def policy_evaluation(model: TabularModel, policy: torch.Tensor, gamma: float, tol: float = 1e-8,
+                      max_iter: int = 100_000) -> torch.Tensor:
+    """Exact value ``V^pi [..., S]`` of a tabular policy (iterated to ``tol``).
+
+    Args:
+        policy: ``[S]`` actions (deterministic) or ``[S, A]`` action probabilities.
+    """
+    if not 0.0 <= gamma < 1.0:
+        raise ValueError(f"policy evaluation needs gamma in [0, 1), got {gamma}")
+    m = _double(model)
+    pi = _as_probs(policy, m.next.shape[1])
+    V = torch.zeros(*_batch(m), m.num_states, dtype=torch.float64)
+    for _ in range(max_iter):
+        V_new = (pi * m.backup(V, gamma)).sum(-1)
+        delta = (V_new - V).abs().max().item()
+        V = V_new
+        if delta < tol * max(1.0, V.abs().max().item()):
+            break
+    return V
+
+
+def expected_steps(model: TabularModel, policy: torch.Tensor) -> torch.Tensor:
+    """Expected number of steps to the end of the episode under ``policy``, from every state.
+
+    Solves ``T = 1 + P_pi T`` exactly (sparse LU) on the states from which the episode ends
+    with probability 1; states that may never end get ``inf``.
+    """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    S, A, K = model.next.shape
+    pi = _as_probs(policy, A).numpy()
+    p = (pi[:, :, None] * model.prob.double().numpy())  # [S, A, K]
+    cont = p * (~model.done.numpy())
+    rows = np.repeat(np.arange(S), A * K)
+    P = sp.csr_matrix((cont.reshape(-1), (rows, model.next.numpy().reshape(-1))), shape=(S, S))
+    P.sum_duplicates()
+    # T is finite exactly on the states that cannot reach (with positive probability) a state
+    # from which no episode end is reachable: two backward searches on the transition graph
+    ends = (p * model.done.numpy()).sum((1, 2)) > 0
+    reverse = (P > 0).T.tocsr()
+    can_end = _reach(reverse, ends)
+    sure = ~_reach(reverse, ~can_end)
+    idx = np.flatnonzero(sure)
+    T = np.full(S, np.inf)
+    if idx.size:
+        sub = P[idx][:, idx]
+        M = (sp.identity(idx.size, format="csc") - sub).tocsc()
+        sol = spla.spsolve(M, np.ones(idx.size))
+        # a policy that fights its own drift has astronomically long (ill-conditioned) times:
+        # report those as inf instead of round-off
+        resid = np.abs(M @ sol - 1.0)
+        bad = ~np.isfinite(sol) | (sol < 1.0) | (sol > 1e9) | (resid > 1e-6 * np.maximum(1.0, np.abs(sol)))
+        sol[bad] = np.inf
+        T[idx] = sol
+    return torch.from_numpy(np.asarray(T, dtype=np.float64))
+
+
+def _reach(reverse, sources: np.ndarray) -> np.ndarray:
+    """States from which some state in ``sources`` is reachable (``reverse`` = transposed graph)."""
+    from scipy.sparse.csgraph import breadth_first_order
+
+    S = sources.size
+    if not sources.any():
+        return np.zeros(S, dtype=bool)
+    import scipy.sparse as sp
+
+    # a super-source linked to every source, searched on the reversed graph
+    src = np.flatnonzero(sources)
+    link = sp.csr_matrix((np.ones(src.size), (np.full(src.size, S), src)), shape=(S + 1, S + 1))
+    graph = sp.bmat([[reverse, None], [None, sp.csr_matrix((1, 1))]]).tocsr() + link
+    order = breadth_first_order(graph, S, directed=True, return_predecessors=False)
+    out = np.zeros(S + 1, dtype=bool)
+    out[order] = True
+    return out[:S]
+
+
+def min_expected_steps(model, tol: float = 1e-9, max_iter: int = 1_000_000) -> tuple[torch.Tensor, torch.Tensor]:
+    """The fewest expected steps to an episode end from every state, and a policy achieving it.
+
+    Value iteration on the stochastic shortest-path problem (cost 1 per step, no discount),
+    from 0 upwards until the largest relative change is below ``tol``; the greedy policy is
+    then evaluated exactly by :func:`expected_steps`.
+
+    Returns:
+        ``(steps [S], policy [S])``.
+    """
+    S = model.num_states
+    A = model.next.shape[1]
+    ssp = MovesModel(model.next_sk, model.done_sk, -torch.ones_like(model.next_sk, dtype=torch.float64),
+                     model.moves) if isinstance(model, MovesModel) else \
+        TabularModel(model.next, model.prob.double(), -torch.ones(model.next.shape, dtype=torch.float64), model.done)
+    V = torch.zeros(S, dtype=torch.float64)
+    for _ in range(max_iter):
+        Q = ssp.backup(V, 1.0)
+        V_new = Q.max(-1).values
+        if (V_new - V).abs().max().item() < tol * max(1.0, V_new.abs().max().item()):
+            V = V_new
+            break
+        V = V_new
+    policy = Q.argmax(-1)
+    del A
+    return expected_steps(model, policy), policy
+
+
+def _double(model):
+    if isinstance(model, MovesModel):
+        return model
+    return TabularModel(model.next, model.prob.double(), model.reward.double(), model.done)
+
+
+def _batch(model) -> torch.Size:
+    if isinstance(model, MovesModel):
+        return model.reward_sk.shape[:-2]
+    return model.reward.shape[:-3]
+
+
+def _as_probs(policy: torch.Tensor, num_actions: int) -> torch.Tensor:
+    if policy.ndim == 1:
+        return torch.nn.functional.one_hot(policy.long(), num_actions).double()
+    return policy.double()
+
+
+def uniform_policy(num_states: int, num_actions: int) -> torch.Tensor:
+    return torch.full((num_states, num_actions), 1.0 / num_actions, dtype=torch.float64)

@@ -1,0 +1,127 @@
+"""What a training loop remembers: counters, per-update metrics, evaluations, the best model.
+
+Everything in it is plain data, so it goes into a checkpoint and a resumed run ends with
+the same summary as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+from dataclasses import dataclass, field
+
+import torch
+
+RECENT = 100  # episodes in the "recent" window (reward variance, progress bar)
+
+
+@dataclass
+class TrainingRecord:
+    """Counters and histories of one training run.
+
+    Args:
+        threshold: the env's reward threshold (solving = an evaluation mean at or above it).
+        early_stop: stop after this many evaluations in a row at the threshold (0: never).
+    """
+
+    threshold: float | None = None
+    early_stop: int = 0
+    frames: int = 0
+    updates: int = 0
+    episodes: int = 0
+    train_seconds: float = 0.0
+    episode_returns: list = field(default_factory=list)
+    losses: dict = field(default_factory=lambda: {"actor": [], "critic": [], "entropy": [], "total": []})
+    evals: list = field(default_factory=list)
+    best_mean: float = float("-inf")
+    best_state: dict | None = None
+
+    def add_update(self, frames: int, finished: torch.Tensor, losses, total, advantage, grad_norm) -> dict:
+        """Record one update; returns the namespaced metrics to log against frames."""
+        self.frames += frames
+        self.updates += 1
+        self.episodes += finished.numel()
+        self.episode_returns.extend(finished.tolist())
+        values = {
+            "actor": losses["loss_objective"].item(), "critic": losses["loss_critic"].item(),
+            "entropy": losses["loss_entropy"].item() if "loss_entropy" in losses.keys() else 0.0,
+            "total": total.item(),
+        }
+        for k, v in values.items():
+            self.losses[k].append(v)
+        metrics = {f"loss/{k}": v for k, v in values.items()}
+        metrics.update({
+            "train/advantage_mean": advantage.mean().item(), "train/advantage_std": advantage.std().item(),
+            "train/grad_norm": float(grad_norm), "train/episodes": self.episodes,
+            "time/wall": self.train_seconds, "time/fps": self.frames / max(self.train_seconds, 1e-9),
+        })
+        if "entropy" in losses.keys():
+            metrics["train/entropy"] = losses["entropy"].item()
+        if finished.numel():
+            metrics["train/episode_return"] = finished.float().mean().item()
+            recent = torch.tensor(self.episode_returns[-RECENT:])
+            metrics["train/reward_variance"] = recent.var().item() if recent.numel() > 1 else 0.0
+        return metrics
+
+    def recent_mean(self) -> float:
+        recent = self.episode_returns[-RECENT:]
+        return sum(recent) / len(recent) if recent else 0.0
+
+    def next_eval(self, every: int) -> int:
+        last = self.evals[-1]["frames"] if self.evals else 0
+        return (last // every + 1) * every
+
+    def add_eval(self, returns: torch.Tensor, model: torch.nn.Module) -> float:
+        """Record an evaluation; keeps a copy of ``model``'s weights when it is the best so far."""
+        mean = returns.float().mean().item()
+        self.evals.append({"frames": self.frames, "seconds": self.train_seconds, "updates": self.updates,
+                           "mean": mean, "min": returns.min().item()})
+        if mean >= self.best_mean:
+            self.best_mean = mean
+            self.best_state = copy.deepcopy(model.state_dict())
+        return mean
+
+    def should_stop(self) -> bool:
+        k = self.early_stop
+        if not k or self.threshold is None or len(self.evals) < k:
+            return False
+        return all(e["mean"] >= self.threshold for e in self.evals[-k:])
+
+    def solve_points(self) -> dict:
+        """First evaluation at the threshold, and the stable solve (every later one at it too)."""
+        first = next((e for e in self.evals if self.threshold is not None and e["mean"] >= self.threshold), None)
+        stable = None
+        for i, e in enumerate(self.evals):
+            if self.threshold is not None and all(x["mean"] >= self.threshold for x in self.evals[i:]):
+                stable = e
+                break
+        return {
+            "frames_to_solve": first["frames"] if first else None,
+            "seconds_to_solve": first["seconds"] if first else None,
+            "frames_to_stable_solve": stable["frames"] if stable else None,
+            "seconds_to_stable_solve": stable["seconds"] if stable else None,
+        }
+
+    def summary(self) -> dict:
+        """The seed's figure-4 flat metrics plus counters and the evaluation history."""
+        returns = torch.tensor(self.episode_returns or [float("nan")])
+        mean = lambda xs: sum(xs) / len(xs) if xs else float("nan")  # noqa: E731
+        return {
+            "frames": self.frames, "updates": self.updates, "episodes": self.episodes,
+            "train_seconds": self.train_seconds,
+            "mean_reward": returns.mean().item(), "min_reward": returns.min().item(),
+            "max_reward": returns.max().item(),
+            "reward_variance": returns.var().item() if returns.numel() > 1 else 0.0,
+            "mean_actor_loss": mean(self.losses["actor"]), "mean_critic_loss": mean(self.losses["critic"]),
+            "mean_entropy_loss": mean(self.losses["entropy"]), "mean_overall_loss": mean(self.losses["total"]),
+            "wall_time": self.train_seconds,
+            **self.solve_points(),
+            "evaluations": self.evals,
+        }
+
+    def state(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_state(cls, state: dict) -> "TrainingRecord":
+        return cls(**state)

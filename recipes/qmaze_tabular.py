@@ -1,0 +1,237 @@
+"""Tabular Q-learning on the slippery QMaze (or a gymnasium toy-text env) through the TorchRL chain:
+env (B copies) -> Collector -> TD loss -> SGD(lr=alpha) -> logger, then the exact optimum.
+
+    python recipes/qmaze_tabular.py                         # size 40, 2,000 episodes, the seed's first setting
+    python recipes/qmaze_tabular.py --sizes 15 20 30 40     # the seed's table
+    python recipes/qmaze_tabular.py --alpha 0.01 --gamma 0.8   # the seed's second setting
+    python recipes/qmaze_tabular.py --env-id FrozenLake-v1
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import gymnasium as gym
+import torch
+from torchrl.collectors import Collector
+from torchrl.envs import RewardSum, StepCounter, TransformedEnv
+
+from pipeline.cli import run_cli
+from pipeline.envs import check_env_id, make_env
+from pipeline.envs.maze import QMazeEnv
+from pipeline.envs.maze_layout import prim_maze, save_layout
+from pipeline.envs.maze_render import draw_maze
+from pipeline.errors import ConfigError
+from pipeline.losses.q_learning import RULES, TabularTDLoss
+from pipeline.modules.qtable import explorative_policy, greedy_policy, q_value_module
+from pipeline.recipe import RunConfig, config_dict, start_run
+from pipeline.rundir import save_figure, save_torch, write_json, write_text
+from pipeline.tabular import (expected_steps, gym_model, maze_model, min_expected_steps, policy_evaluation,
+                              uniform_policy, value_iteration)
+from pipeline.tb import log_metadata, open_logger
+
+
+@dataclass(frozen=True)
+class Config(RunConfig):
+    """Tabular TD learning on QMaze sizes (or a gymnasium toy-text env)."""
+
+    sizes: tuple[int, ...] = (40,)
+    """Maze sizes to run, one after another."""
+    env_id: str | None = None
+    """A gymnasium toy-text id (FrozenLake-v1, CliffWalking-v1, Taxi-v3) instead of the maze."""
+    episodes: int = 2000
+    """Training episodes, counted over all parallel envs."""
+    num_envs: int = 32
+    """Parallel envs B (at most episodes / 20, so every env completes many episodes)."""
+    steps: int = 8
+    """Steps per env between updates (frames per batch = num_envs * steps)."""
+    alpha: float = 0.1
+    """Learning rate of the TD update (SGD lr)."""
+    gamma: float = 0.9
+    """Discount factor."""
+    eps_init: float = 1.0
+    """Initial epsilon."""
+    eps_decay: float = 0.999
+    """Epsilon is multiplied by this once per finished episode."""
+    eps_end: float = 0.0
+    """Floor of epsilon."""
+    rule: str = "q_learning"
+    """q_learning, sarsa or double_q."""
+    slip: float = 0.6
+    """Probability of the intended move in QMaze."""
+    max_steps_factor: int = 10
+    """Episode cap = factor * size**2 steps (so a run always ends; the seed had none)."""
+    eval_episodes: int = 200
+    """Greedy episodes for the success rate."""
+    maze_seed: int | None = None
+    """Seed of the layout (default: --seed)."""
+
+
+def validate(cfg: Config) -> None:
+    if cfg.env_id is not None:
+        check_env_id(cfg.env_id)
+    for size in cfg.sizes:
+        if size < 5:
+            raise ConfigError(f"--sizes must be >= 5, got {size}")
+    if cfg.episodes < 1 or cfg.num_envs < 1 or cfg.steps < 1:
+        raise ConfigError(f"--episodes, --num-envs and --steps must be >= 1, got {cfg.episodes}, {cfg.num_envs}, {cfg.steps}")
+    if cfg.num_envs > max(1, cfg.episodes // 20):
+        raise ConfigError(f"--num-envs must be at most episodes / 20 = {max(1, cfg.episodes // 20)} so every env "
+                          f"completes many episodes, got {cfg.num_envs}")
+    if not 0 < cfg.alpha <= 1 or not 0 <= cfg.gamma < 1:
+        raise ConfigError(f"--alpha must be in (0, 1] and --gamma in [0, 1), got {cfg.alpha}, {cfg.gamma}")
+    if not 0 < cfg.eps_decay <= 1 or not 0 <= cfg.eps_end <= cfg.eps_init <= 1:
+        raise ConfigError(f"need 0 < --eps-decay <= 1 and 0 <= --eps-end <= --eps-init <= 1, got "
+                          f"{cfg.eps_decay}, {cfg.eps_end}, {cfg.eps_init}")
+    if cfg.rule not in RULES:
+        raise ConfigError(f"--rule must be one of {RULES}, got {cfg.rule!r}")
+    if not 0 <= cfg.slip <= 1:
+        raise ConfigError(f"--slip must be in [0, 1], got {cfg.slip}")
+
+
+def make_task(cfg: Config, size: int | None, num_envs: int, seed: int):
+    """(env, tabular model, start states, layout) for one maze size or the gymnasium env."""
+    if cfg.env_id is None:
+        layout = prim_maze(size, seed=cfg.maze_seed if cfg.maze_seed is not None else cfg.seed)
+        base = QMazeEnv(layout, num_envs, slip=cfg.slip, max_steps=cfg.max_steps_factor * size * size, seed=seed)
+        env = TransformedEnv(base, RewardSum())
+        env.append_transform(StepCounter())
+        return env, maze_model(base.model, cfg.slip), base.model.entrances, layout
+    env = make_env(cfg.env_id, num_envs=num_envs, seed=seed)
+    model = gym_model(gym.make(cfg.env_id))
+    return env, model, torch.tensor([0]), None
+
+
+def start_values(V: torch.Tensor, starts: torch.Tensor) -> float:
+    """Mean over possible starts ``e`` of the value from ``e`` (in the MDP where ``e`` is the entrance)."""
+    if V.ndim == 2:
+        return V[torch.arange(len(starts)), starts].mean().item()
+    return V[starts].mean().item()
+
+
+def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
+    # Create env, Q-table, policies
+    env, model, starts, layout = make_task(cfg, size, cfg.num_envs, cfg.seed)
+    num_states = int(env.observation_spec["observation"].n)
+    num_actions = int(env.action_spec.n)
+    qmodule = q_value_module(num_states, num_actions, num_tables=2 if cfg.rule == "double_q" else 1)
+    policy = explorative_policy(qmodule, cfg.eps_init, cfg.eps_end, cfg.eps_decay)
+    explore = policy[-1]
+
+    # Create loss, optimiser, collector
+    loss_module = TabularTDLoss(qmodule, cfg.gamma, cfg.rule, seed=cfg.seed)
+    optim = torch.optim.SGD(qmodule.parameters(), lr=cfg.alpha)
+    collector = Collector(env, policy, frames_per_batch=cfg.num_envs * cfg.steps, total_frames=-1,
+                          auto_register_policy_transforms=False)
+
+    # Train until cfg.episodes episodes have finished over all envs
+    returns, lengths, frames, t0 = [], [], 0, time.perf_counter()
+    for data in collector:
+        losses = loss_module(data)
+        optim.zero_grad(set_to_none=True)
+        losses["loss_td"].backward()
+        optim.step()
+        frames += data.numel()
+        done = data["next", "done"].squeeze(-1)
+        if done.any():
+            finished_r = data["next", "episode_reward"].squeeze(-1)[done].tolist()
+            finished_n = data["next", "step_count"].squeeze(-1)[done].tolist()
+            for r, n in zip(finished_r, finished_n):
+                k = len(returns)
+                if k >= cfg.episodes:
+                    break
+                logger.log_scalar(f"{tag}/return", r, step=k)
+                logger.log_scalar(f"{tag}/length", n, step=k)
+                logger.log_scalar(f"{tag}/epsilon", float(explore.eps), step=k)
+                returns.append(r), lengths.append(n)
+            explore.step(len(finished_r))
+        logger.log_scalar(f"{tag}/td_error", losses["td_error"].item(), step=frames)
+        if len(returns) >= cfg.episodes:
+            break
+    train_seconds = time.perf_counter() - t0
+    collector.shutdown()
+
+    # Greedy evaluation and the exact comparison with the optimum
+    Q = qmodule.module.values
+    greedy = Q.argmax(-1)
+    eval_env, *_ = make_task(cfg, size, cfg.eval_episodes, cfg.seed + 1)
+    with torch.no_grad():
+        roll = eval_env.rollout(10**9, greedy_policy(qmodule), break_when_any_done=False, break_when_all_done=True)
+    done = roll["next", "done"].squeeze(-1)
+    first = done.float().argmax(-1)
+    idx = torch.arange(done.shape[0])
+    success = roll["next", "terminated"].squeeze(-1)[idx, first]
+    if cfg.env_id is not None:
+        success = success & (roll["next", "reward"].squeeze(-1)[idx, first] > 0)
+    V_star, _, _ = value_iteration(model, cfg.gamma)
+    V_greedy = policy_evaluation(model, greedy, cfg.gamma)
+    V_random = policy_evaluation(model, uniform_policy(num_states, num_actions), cfg.gamma)
+    optimal, greedy_v, random_v = (start_values(v, starts) for v in (V_star, V_greedy, V_random))
+    steps_greedy = expected_steps(model, greedy)[starts].mean().item()
+    steps_min, _ = min_expected_steps(model)
+    steps_opt = steps_min[starts].mean().item()
+    entry = {
+        "size": size, "env_id": cfg.env_id or "QMaze", "episodes": len(returns), "frames": frames,
+        "train_seconds": train_seconds, "steps_per_second": frames / train_seconds,
+        "avg_steps_per_episode": sum(lengths) / len(lengths), "avg_reward_per_episode": sum(returns) / len(returns),
+        "final_epsilon": float(explore.eps),
+        "greedy_success_rate": success.float().mean().item(),
+        "greedy_value": greedy_v, "optimal_value": optimal, "random_value": random_v,
+        "normalised_gap": (optimal - greedy_v) / (optimal - random_v) if optimal != random_v else 0.0,
+        "greedy_expected_steps": steps_greedy if math.isfinite(steps_greedy) else None,
+        "optimal_expected_steps": steps_opt,
+    }
+
+    # Save the table, layout, renderings
+    out = run.dir / tag
+    save_torch(out / "q_table.pt", qmodule.module.tables.detach())
+    if layout is not None:
+        save_layout(layout, out / "layout.txt")
+        write_text(out / "maze.txt", eval_env.base_env.render_text(0) + "\n")
+        values = Q.max(-1).values
+        fig = draw_maze(layout, values=values, policy=greedy, entrances=starts, title=f"learned (size {size})")
+        save_figure(fig, out / "learned_policy.png")
+        opt_values = V_star.mean(0) if V_star.ndim == 2 else V_star
+        _, opt_policy = min_expected_steps(model)
+        fig = draw_maze(layout, values=opt_values, policy=opt_policy, entrances=starts,
+                        title=f"optimum: V* and fewest-steps policy (size {size})")
+        save_figure(fig, out / "optimal_policy.png")
+        path = roll["observation"][0, : int(first[0]) + 1].tolist()
+        save_figure(draw_maze(layout, path=path, title="a greedy episode"), out / "greedy_path.png")
+    env.close(), eval_env.close()
+    return entry
+
+
+def main(cfg: Config) -> dict:
+    validate(cfg)
+    run = start_run(cfg, "qmaze_tabular")
+    torch.set_num_threads(1)
+    logger = open_logger(run.dir)
+    log_metadata(logger, run.record, config_dict(cfg))
+    items = [None] if cfg.env_id is not None else list(cfg.sizes)
+    runs = []
+    for size in items:
+        tag = cfg.env_id or f"size{size}"
+        runs.append(run_one(cfg, size, run, logger, tag))
+    logger.experiment.close()
+    summary = {"config": config_dict(cfg), "runs": runs}
+    write_json(run.dir / "summary.json", summary)
+    print(f"alpha {cfg.alpha}, gamma {cfg.gamma}, epsilon decay {cfg.eps_decay} per episode, {cfg.rule}, "
+          f"{cfg.num_envs} envs")
+    print(f"{'task':>12} {'episodes':>8} {'avg steps':>10} {'avg reward':>11} {'train s':>8} {'success':>8} "
+          f"{'V greedy':>9} {'V*':>9} {'V random':>9} {'gap':>6} {'E[steps]':>9} {'min E[steps]':>12}")
+    for r in runs:
+        steps = f"{r['greedy_expected_steps']:.1f}" if r["greedy_expected_steps"] is not None else "inf"
+        print(f"{r['size'] or r['env_id']:>12} {r['episodes']:>8} {r['avg_steps_per_episode']:>10.1f} "
+              f"{r['avg_reward_per_episode']:>11.1f} {r['train_seconds']:>8.1f} {r['greedy_success_rate']:>8.1%} "
+              f"{r['greedy_value']:>9.3f} {r['optimal_value']:>9.3f} {r['random_value']:>9.3f} "
+              f"{r['normalised_gap']:>6.3f} {steps:>9} {r['optimal_expected_steps']:>12.1f}")
+    print(f"run directory: {run.dir}")
+    return summary
+
+
+if __name__ == "__main__":
+    run_cli(Config, main)

@@ -1,0 +1,51 @@
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.objectives import A2CLoss
+from torchrl.objectives.value import GAE
+
+from pipeline.envs import make_env
+from pipeline.modules.actor_critic import make_actor_critic
+
+
+@pytest.mark.parametrize("shared", [False, True])
+@pytest.mark.parametrize("env_id,obs,acts", [("CartPole-v1", 4, 2), ("Acrobot-v1", 6, 3)])
+def test_shapes_from_specs(shared, env_id, obs, acts):
+    env = make_env(env_id, num_envs=3, seed=0)
+    actor, critic = make_actor_critic(env, hidden=(32,), shared=shared)
+    for shape in ((3,), (3, 7)):
+        td = TensorDict(observation=torch.randn(*shape, obs), batch_size=shape)
+        out = critic(actor(td))
+        assert out["logits"].shape == (*shape, acts)
+        assert out["action"].shape == shape and out["state_value"].shape == (*shape, 1)
+        assert out["action_log_prob"].shape == shape
+    env.close()
+
+
+def test_hidden_and_activation_configurable():
+    env = make_env("CartPole-v1")
+    actor, critic = make_actor_critic(env, hidden=(128, 128), activation="relu")
+    linears = [m for m in actor.modules() if isinstance(m, torch.nn.Linear)]
+    assert [l.out_features for l in linears] == [128, 128, 2]
+    assert any(isinstance(m, torch.nn.ReLU) for m in critic.modules())
+    with pytest.raises(ValueError, match="activation"):
+        make_actor_critic(env, activation="gelu2")
+
+
+def test_one_loss_step_changes_weights():
+    torch.manual_seed(0)
+    env = make_env("CartPole-v1", num_envs=4, seed=0)
+    actor, critic = make_actor_critic(env, hidden=(16,))
+    data = env.rollout(10, actor, break_when_any_done=False)
+    GAE(gamma=0.99, lmbda=1.0, value_network=critic)(data)
+    loss = A2CLoss(actor, critic)
+    before = [p.detach().clone() for p in loss.parameters()]
+    out = loss(data)
+    assert {"loss_objective", "loss_critic", "loss_entropy"} <= set(out.keys())
+    total = sum(v for k, v in out.items() if k.startswith("loss_"))
+    assert torch.isfinite(total)
+    opt = torch.optim.Adam(loss.parameters(), lr=1e-2)
+    total.backward()
+    assert all(p.grad is not None for p in loss.parameters())
+    opt.step()
+    assert all(not torch.equal(a, b) for a, b in zip(before, loss.parameters()))
