@@ -254,7 +254,7 @@ def main(cfg: Config) -> dict:
     for name, value in (("test/mean_return", test_last["mean"]), ("test/best_model_mean_return", test_best["mean"])):
         logger.log_scalar(name, value, step=record.frames)
     logger.experiment.close()
-    env.close(), eval_env.close()
+    env.close(raise_if_closed=False), eval_env.close(raise_if_closed=False)
 
     summary = {"env_id": cfg.env_id, "reward_threshold": threshold, "budget": budget,
                **record.summary(), "test": test_last, "test_best": test_best}

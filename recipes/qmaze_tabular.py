@@ -201,7 +201,7 @@ def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
         save_figure(fig, out / "optimal_policy.png")
         path = roll["observation"][0, : int(first[0]) + 1].tolist()
         save_figure(draw_maze(layout, path=path, title="a greedy episode"), out / "greedy_path.png")
-    env.close(), eval_env.close()
+    env.close(raise_if_closed=False), eval_env.close(raise_if_closed=False)
     return entry
 
 

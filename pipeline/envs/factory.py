@@ -14,6 +14,7 @@ from torchrl.envs import (
     GymEnv,
     GymWrapper,
     RewardSum,
+    SerialEnv,
     StepCounter,
     TransformedEnv,
 )
@@ -92,6 +93,14 @@ def _gym_base(env_id: str, num_envs: int, device, max_episode_steps: int | None)
     make_kwargs = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
     if num_envs == 1:
         return GymEnv(env_id, categorical_action_encoding=True, device=device, **make_kwargs)
+    probe = gym.make(env_id)
+    discrete_obs = isinstance(probe.observation_space, gym.spaces.Discrete)
+    probe.close()
+    if discrete_obs:
+        # torchrl 0.15's VecGymEnvTransform writes the float final observation into an integer
+        # one under SAME_STEP autoreset; toy-text envs are cheap, so step them in a SerialEnv
+        return SerialEnv(num_envs, lambda: GymEnv(env_id, categorical_action_encoding=True, **make_kwargs),
+                         device=device)
     vec = gym.vector.SyncVectorEnv(
         [lambda: gym.make(env_id, **make_kwargs)] * num_envs,
         autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
@@ -164,7 +173,10 @@ def seed_env(env: EnvBase, seed: int) -> None:
     """Seed an env made by :func:`make_env` and, for gymnasium ones, its action/observation spaces."""
     env.set_seed(seed)
     base = env.base_env if isinstance(env, TransformedEnv) else env
-    gym_env = getattr(base, "_env", None)
-    if gym_env is not None:
-        gym_env.action_space.seed(seed)
-        gym_env.observation_space.seed(seed)
+    gym_envs = [getattr(base, "_env", None)]
+    if isinstance(base, SerialEnv):
+        gym_envs = [getattr(e, "_env", None) for e in base._envs]
+    for i, gym_env in enumerate(gym_envs):
+        if gym_env is not None:
+            gym_env.action_space.seed(seed + i)
+            gym_env.observation_space.seed(seed + i)
