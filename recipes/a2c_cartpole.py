@@ -42,7 +42,7 @@ class Config(RunConfig):
     """Gymnasium id (CartPole-v0, CartPole-v1, Acrobot-v1, ...)."""
     backend: str = "auto"
     """Env backend: auto (torch for CartPole), torch, gym."""
-    num_envs: int = 64
+    num_envs: int = 32
     """Parallel env copies in the collector."""
     steps: int = 5
     """Rollout length per update (frames per batch = num_envs * steps)."""
@@ -54,18 +54,18 @@ class Config(RunConfig):
     """Discount factor."""
     gae_lambda: float = 1.0
     """GAE lambda; 1.0 is the classic n-step A2C advantage."""
-    lr: float = 3e-3
+    lr: float = 2e-3
     """Learning rate."""
-    lr_schedule: str = "constant"
+    lr_schedule: str = "linear"
     """constant, or linear: annealed to 0 at the end of the frame budget."""
-    optimizer: str = "adam"
+    optimizer: str = "rmsprop"
     """adam or rmsprop."""
     optim_eps: float = 1e-5
     """Epsilon of Adam / RMSprop."""
     max_grad_norm: float = 0.5
     """Gradient clipping by global norm."""
-    entropy_coef: float = 0.01
-    """Entropy bonus coefficient."""
+    entropy_coef: float = 0.0
+    """Entropy bonus coefficient (0, as rl-baselines3-zoo's CartPole A2C)."""
     critic_coef: float = 0.5
     """Critic loss coefficient."""
     critic_loss: str = "l2"

@@ -81,3 +81,53 @@ def epsilon_greedy(policy: TensorDictModuleBase, spec: TensorSpec, eps_init: flo
         0.1
     """
     return TensorDictSequential(policy, EpsilonGreedy(spec, eps_init, **kwargs))
+
+
+def epsilon_schedule(steps: torch.Tensor, schedule: str, eps_init: float, eps_end: float, decay: float) -> torch.Tensor:
+    """:func:`epsilon_at` for a tensor of step counts."""
+    steps = steps.to(torch.float64)
+    if schedule == "constant":
+        return torch.full_like(steps, eps_init)
+    if schedule == "linear":
+        return (eps_init - (eps_init - eps_end) * steps / decay).clamp(min=eps_end)
+    return (eps_init * torch.exp(steps * math.log(decay))).clamp(min=eps_end)
+
+
+class ScheduledEpsilonGreedy(EpsilonGreedy):
+    """Epsilon-greedy whose epsilon is read per env from the tensordict, so it works inside one
+    batched rollout where every sub-env has its own clock:
+
+    - ``clock="step_count"``: epsilon follows the schedule over the steps of each episode;
+    - ``clock="env_index"``: sub-env ``i`` plays at ``schedule(i)`` (episode ``i`` of a run,
+      when episodes run side by side, one per sub-env).
+    """
+
+    def __init__(self, spec: TensorSpec, eps_init: float, eps_end: float, schedule: str, decay: float,
+                 clock: str = "step_count", **kwargs):
+        super().__init__(spec, eps_init, eps_end, schedule, decay, **kwargs)
+        if clock not in ("step_count", "env_index"):
+            raise ValueError(f"clock must be 'step_count' or 'env_index', got {clock!r}")
+        self.clock = clock
+        if clock == "step_count":
+            self.in_keys = [*self.in_keys, "step_count"]
+
+    def current_epsilon(self, tensordict) -> torch.Tensor:
+        shape = tensordict.batch_size
+        if self.clock == "step_count":
+            steps = tensordict.get("step_count").reshape(shape)
+        else:
+            steps = torch.arange(shape.numel()).reshape(shape) if len(shape) else torch.zeros(())
+        return epsilon_schedule(steps, self.schedule, float(self.eps_init), float(self.eps_end), self.decay)
+
+    def forward(self, tensordict):
+        from torchrl.envs.utils import ExplorationType, exploration_type
+
+        if exploration_type() not in (ExplorationType.RANDOM, None):
+            return tensordict
+        action = tensordict.get(self.action_key)
+        eps = self.current_epsilon(tensordict).to(action.device)
+        explore = torch.rand(tensordict.batch_size, device=action.device, dtype=torch.float64) < eps
+        spec = self.spec[self.action_key] if hasattr(self.spec, "keys") else self.spec
+        random = spec.rand(tensordict.batch_size).to(action.device)
+        tensordict.set(self.action_key, torch.where(explore, random, action))
+        return tensordict

@@ -1,0 +1,176 @@
+"""Experiments 04 + 06 + 07 + 08: random, heuristics and epsilon-greedy on the same seeds, with
+honest statistics and TensorBoard.
+
+    python recipes/policy_comparison.py                     # CartPole-v1, 100 episodes per policy
+    python recipes/policy_comparison.py --env-id MountainCar-v0
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import torch
+
+from pipeline.cli import run_cli
+from pipeline.envs import reward_threshold, time_limit
+from pipeline.errors import ConfigError
+from pipeline.evaluation import evaluate
+from pipeline.policy_set import EPSILONS, bases_for, policy_set
+from pipeline.recipe import RunConfig, config_dict, start_run
+from pipeline.rundir import save_figure, write_json
+from pipeline.stats import adjust, compare, episodes_needed, summarize
+from pipeline.tb import log_metadata, open_logger
+
+# the lecture's "Performance Benchmarks" (CartPole-v1): mean, its +-, success rate
+LECTURE = {"random": (22, 18, 0.0), "angle_velocity": (480, 45, 0.85),
+           "egreedy_angle_velocity_0.1": (430, 60, 0.75), "egreedy_angle_velocity_0.2": (350, 80, 0.60)}
+
+
+@dataclass(frozen=True)
+class Config(RunConfig):
+    """Policy comparison on common seeds."""
+
+    env_id: str = "CartPole-v1"
+    """CartPole-v0/v1, MountainCar-v0 or Acrobot-v1."""
+    episodes: int = 100
+    """Episodes per policy (episode i of every policy starts from seed eval_seed + i)."""
+    eval_seed: int = 0
+    """Seed of the first episode."""
+    reference: str = "angle_velocity"
+    """Policy every other one is compared with (velocity for MountainCar/Acrobot)."""
+    power: float = 0.8
+    """Target power of the sample-size table."""
+    alpha: float = 0.05
+    """Significance level."""
+
+
+def validate(cfg: Config) -> None:
+    if cfg.env_id not in ("CartPole-v0", "CartPole-v1", "MountainCar-v0", "Acrobot-v1"):
+        raise ConfigError(f"--env-id must be CartPole-v0, CartPole-v1, MountainCar-v0 or Acrobot-v1, got {cfg.env_id!r}")
+    if cfg.episodes < 2:
+        raise ConfigError(f"--episodes must be >= 2 for the tests, got {cfg.episodes}")
+    if not 0 < cfg.alpha < 1 or not 0 < cfg.power < 1:
+        raise ConfigError(f"--alpha and --power must be in (0, 1), got {cfg.alpha}, {cfg.power}")
+
+
+def success_rule(env_id: str) -> tuple[float, str]:
+    """CartPole: reaching the time limit; MountainCar/Acrobot: the env's reward threshold."""
+    if env_id.startswith("CartPole"):
+        limit = time_limit(env_id)
+        return float(limit), f"return {limit} (the time limit; the registered threshold is {reward_threshold(env_id)})"
+    thr = reward_threshold(env_id)
+    return float(thr), f"return >= {thr} (the env's registered reward threshold)"
+
+
+def main(cfg: Config) -> dict:
+    validate(cfg)
+    reference = cfg.reference if cfg.env_id.startswith("CartPole") or cfg.reference != "angle_velocity" else "velocity"
+    policies = policy_set(cfg.env_id, cfg.seed)
+    if reference not in policies:
+        raise ConfigError(f"--reference must be one of {sorted(policies)}, got {reference!r}")
+    run = start_run(cfg, "policy_comparison")
+    success_at, success_text = success_rule(cfg.env_id)
+
+    # Evaluate every policy on the same starts
+    t0 = time.perf_counter()
+    returns = {name: evaluate(cfg.env_id, p, cfg.episodes, cfg.eval_seed)["returns"] for name, p in policies.items()}
+    eval_seconds = time.perf_counter() - t0
+    table = {name: {**summarize(r, success_at, seed=cfg.seed), "returns": r.tolist()} for name, r in returns.items()}
+
+    # Compare with the reference, adjust for multiple comparisons, size the samples
+    others = [n for n in policies if n != reference]
+    comparisons = [{"a": reference, "b": n, **compare(returns[reference], returns[n], seed=cfg.seed)} for n in others]
+    for method in ("holm", "bonferroni"):
+        for c, p in zip(comparisons, adjust([c["welch_p"] for c in comparisons], method)):
+            c[f"p_{method}"] = p
+    power = {f"{c['a']} vs {c['b']}": episodes_needed(c["cohens_d"], cfg.alpha, cfg.power) for c in comparisons}
+
+    # Log to TensorBoard (experiment 07)
+    logger = open_logger(run.dir)
+    log_metadata(logger, run.record, config_dict(cfg))
+    for name, r in returns.items():
+        for i, value in enumerate(r.tolist()):
+            logger.log_scalar(f"EpisodeReturn/{name}", value, step=i)
+        logger.log_scalar(f"MeanReturn/{name}", table[name]["mean"], step=0)
+        logger.log_histogram(f"ReturnDistribution/{name}", r, step=0, bins="auto")
+    logger.experiment.close()
+
+    plot_distributions(returns, run.dir / "return_distributions.png", cfg.env_id)
+    plot_epsilon(table, cfg.env_id, run.dir / "return_vs_epsilon.png")
+    summary = {"env_id": cfg.env_id, "episodes": cfg.episodes, "success": success_text,
+               "eval_seconds": eval_seconds, "episodes_per_second": cfg.episodes * len(policies) / eval_seconds,
+               "policies": table, "comparisons": comparisons, "power": power,
+               "lecture": lecture_check(table) if cfg.env_id == "CartPole-v1" else None}
+    write_json(run.dir / "summary.json", summary)
+    report(cfg, summary, reference)
+    print(f"run directory: {run.dir}")
+    return summary
+
+
+def lecture_check(table: dict) -> dict:
+    """A lecture figure is reproduced when the measured mean lies within its +-, the success rate
+    within 10 points, and the spread within a factor 2 of its +- (a std of 0 is not "45")."""
+    out = {}
+    for name, (mean, pm, success) in LECTURE.items():
+        got = table[name]
+        out[name] = {"lecture_mean": mean, "lecture_pm": pm, "lecture_success": success,
+                     "measured_mean": got["mean"], "measured_std": got["std"], "measured_success": got["success_rate"],
+                     "reproduced": abs(got["mean"] - mean) <= pm and abs(got["success_rate"] - success) <= 0.10
+                     and pm / 2 <= got["std"] <= 2 * pm}
+    return out
+
+
+def report(cfg: Config, s: dict, reference: str) -> None:
+    print(f"{cfg.env_id}: {cfg.episodes} episodes per policy, same seeds; success = {s['success']}")
+    print(f"evaluation: {s['eval_seconds']:.1f} s, {s['episodes_per_second']:,.0f} episodes/s\n")
+    print(f"{'policy':<30} {'mean ± std':>16} {'95% CI (mean)':>18} {'IQM':>7} {'success':>8}   lecture")
+    for name, t in s["policies"].items():
+        lec = ""
+        if s["lecture"] and name in s["lecture"]:
+            l = s["lecture"][name]
+            verdict = "reproduced" if l["reproduced"] else "NOT reproduced"
+            lec = f"{l['lecture_mean']} ± {l['lecture_pm']}, {l['lecture_success']:.0%}: {verdict}"
+        print(f"{name:<30} {t['mean']:>8.1f} ± {t['std']:>5.1f} [{t['ci_low']:>7.1f}, {t['ci_high']:>7.1f}] "
+              f"{t['iqm']:>7.1f} {t['success_rate']:>8.0%}   {lec}")
+    if s["lecture"]:
+        missed = [n for n, l in s["lecture"].items() if not l["reproduced"]]
+        for n in missed:
+            l = s["lecture"][n]
+            print(f"  the lecture's {n} figure ({l['lecture_mean']} ± {l['lecture_pm']}) is not reproduced: "
+                  f"measured {l['measured_mean']:.1f} ± {l['measured_std']:.1f}, success {l['measured_success']:.0%}")
+    print(f"\nagainst {reference} (Welch p adjusted by Holm and Bonferroni over {len(s['comparisons'])} comparisons)")
+    print(f"{'policy':<30} {'diff':>8} {'p Holm':>9} {'p Bonf':>9} {'d':>7} {'P(ref better)':>13} {'n for power':>11}")
+    for c in s["comparisons"]:
+        n = s["power"][f"{c['a']} vs {c['b']}"]
+        print(f"{c['b']:<30} {c['mean_difference']:>8.1f} {c['p_holm']:>9.2g} {c['p_bonferroni']:>9.2g} "
+              f"{c['cohens_d']:>7.2f} {c['prob_improvement']:>13.2f} {str(n) if n else 'never':>11}")
+
+
+def plot_distributions(returns: dict, path, env_id: str) -> None:
+    fig, ax = plt.subplots(figsize=(max(8, len(returns) * 0.6), 5))
+    ax.boxplot([r.numpy() for r in returns.values()], tick_labels=list(returns), showmeans=True)
+    ax.set_ylabel("episode return")
+    ax.set_title(f"Return distributions on {env_id}")
+    plt.setp(ax.get_xticklabels(), rotation=60, ha="right")
+    save_figure(fig, path)
+
+
+def plot_epsilon(table: dict, env_id: str, path) -> None:
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for base in bases_for(env_id)[1]:
+        names = [f"egreedy_{base}_{e}" for e in EPSILONS]
+        means = [table[n]["mean"] for n in names]
+        err = [[table[n]["mean"] - table[n]["ci_low"] for n in names], [table[n]["ci_high"] - table[n]["mean"] for n in names]]
+        ax.errorbar(EPSILONS, means, yerr=err, marker="o", capsize=3, label=base)
+    ax.set(xlabel="epsilon", ylabel="mean return (95% bootstrap CI)", title=f"Epsilon-greedy on {env_id}")
+    ax.legend()
+    save_figure(fig, path)
+
+
+if __name__ == "__main__":
+    run_cli(Config, main)

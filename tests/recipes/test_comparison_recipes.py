@@ -1,0 +1,59 @@
+import pytest
+
+from pipeline.tb import read_events
+from tests.conftest import read_json, run_recipe
+
+NAMES = ["random", "angle", "angle_velocity", "full_state", "cart_velocity", "tuned",
+         *[f"egreedy_{b}_{e}" for b in ("angle_velocity", "full_state") for e in (0.0, 0.05, 0.1, 0.2, 0.4)],
+         "decay_angle_velocity", "decay_full_state"]
+
+
+def test_policy_comparison_and_tensorboard_readback(tmp_path):
+    out = tmp_path / "pc"
+    run_recipe("policy_comparison", "--episodes", "12", "--out", str(out))
+    s = read_json(out / "summary.json")
+    assert sorted(s["policies"]) == sorted(NAMES)
+    for name, p in s["policies"].items():
+        for key in ("mean", "std", "iqm", "ci_low", "ci_high", "success_rate", "returns"):
+            assert key in p, (name, key)
+        assert len(p["returns"]) == 12 and p["ci_low"] <= p["mean"] + 1e-4 <= p["ci_high"] + 2e-4
+    for c in s["comparisons"]:
+        for key in ("a", "b", "welch_p", "p_holm", "p_bonferroni", "cohens_d", "prob_improvement"):
+            assert key in c
+        assert c["p_holm"] <= c["p_bonferroni"] + 1e-12 and c["welch_p"] <= c["p_holm"] + 1e-12
+    assert len(s["power"]) == len(NAMES) - 1
+    assert s["policies"]["angle_velocity"]["mean"] > s["policies"]["random"]["mean"]
+    # the TensorBoard events hold exactly the numbers of summary.json
+    ev = read_events(out)
+    for name, p in s["policies"].items():
+        assert [v for _, v in ev["scalars"][f"EpisodeReturn/{name}"]] == pytest.approx(p["returns"])
+        assert ev["scalars"][f"MeanReturn/{name}"][0][1] == pytest.approx(p["mean"], rel=1e-6)
+        step, count, total = ev["histograms"][f"ReturnDistribution/{name}"][0]
+        assert count == 12 and total == pytest.approx(sum(p["returns"]), rel=1e-5)
+    assert any('"seed": 0' in t for texts in ev["texts"].values() for t in texts)
+    for png in ("return_distributions.png", "return_vs_epsilon.png"):
+        assert (out / png).read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("env_id,threshold", [("MountainCar-v0", "-110"), ("Acrobot-v1", "-100")])
+def test_other_envs(tmp_path, env_id, threshold):
+    out = tmp_path / env_id
+    proc = run_recipe("policy_comparison", "--env-id", env_id, "--episodes", "6", "--out", str(out))
+    s = read_json(out / "summary.json")
+    assert threshold in s["success"] and threshold in proc.stdout
+    assert s["policies"]["velocity"]["mean"] > s["policies"]["random"]["mean"]
+
+
+def test_epsilon_decay_and_sample_size(tmp_path):
+    run_recipe("epsilon_decay", "--episodes", "40", "--out", str(tmp_path / "ed"))
+    s = read_json(tmp_path / "ed" / "summary.json")
+    assert set(s["schedules"]) == {"constant", "linear", "exponential"}
+    assert s["schedules"]["exponential"]["mean_epsilon"] < s["schedules"]["constant"]["mean_epsilon"]
+    assert (tmp_path / "ed" / "returns_and_epsilon.png").exists()
+    run_recipe("sample_size", "--pilot", "20", "--out", str(tmp_path / "ss"))
+    s = read_json(tmp_path / "ss" / "summary.json")
+    assert s["episodes_needed"] >= 2 and s["pilot_n"] == [20, 20]
+    powers = [p for _, p in s["power_curve"]]
+    assert powers == sorted(powers) and (tmp_path / "ss" / "power_curve.png").exists()
+    proc = run_recipe("sample_size", "--a", "nope", "--out", str(tmp_path / "x"), check=False)
+    assert proc.returncode == 2 and "unknown policy 'nope'" in proc.stderr
