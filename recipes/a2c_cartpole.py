@@ -263,6 +263,25 @@ def main(cfg: Config) -> dict:
     return summary
 
 
+def read_summary(run_dir: Path) -> dict:
+    """``summary.json`` of a finished run."""
+    return json.loads((Path(run_dir) / "summary.json").read_text())
+
+
+def load_actor(run_dir: Path, which: str = "last", env_id: str | None = None):
+    """The trained actor of a run directory (``which``: ``"last"`` or ``"best"``), for ``env_id``'s specs."""
+    cfg = resumed_config(run_dir)
+    path = Path(run_dir) / f"{which}_model.pt"
+    if not path.exists():
+        raise ConfigError(f"{str(run_dir)!r} has no {path.name}; is it a finished a2c_cartpole run?")
+    env = make_env(env_id or cfg.env_id)
+    actor, critic = make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared)
+    loss_module = A2CLoss(actor, critic)
+    loss_module.load_state_dict(torch.load(path, weights_only=False))
+    env.close()
+    return actor, cfg
+
+
 def print_report(cfg: Config, s: dict, run_dir: Path) -> None:
     solve = (f"first reached {s['reward_threshold']:.0f} after {s['frames_to_solve']:,} frames "
              f"({s['seconds_to_solve']:.1f} s)" if s["frames_to_solve"] is not None else "never reached the threshold")

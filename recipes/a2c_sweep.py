@@ -1,0 +1,241 @@
+"""Tasks 3's hyperparameter study, reproducibly: a grid of A2C configurations x seeds on Ray Tune.
+
+Every trial calls ``recipes/a2c_cartpole.py``'s ``main(cfg)``; its run directory (TensorBoard
+events, checkpoint, summary) lives under the sweep's. Local by default (one trial per core);
+``--address`` runs the same sweep on an existing Ray cluster. Needs ``pip install -e ".[sweep]"``.
+
+    python recipes/a2c_sweep.py --quick                 # 3 tiny trials, a first try
+    python recipes/a2c_sweep.py --seeds 3               # the seed's 54-configuration grid, 3 seeds each
+    python recipes/a2c_sweep.py --resume runs/a2c_sweep/<stamp>   # finish an interrupted sweep
+
+Selection rule (results.md, best_config.json): highest IQM over seeds of the final 100-play
+test mean; ties broken by the higher lower end of its 95% interval over seeds, then by the
+shorter mean wall time.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import itertools
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import torch
+
+import a2c_cartpole
+from pipeline.cli import run_cli
+from pipeline.errors import ConfigError
+from pipeline.recipe import RunConfig, start_run
+from pipeline.rundir import save_figure, write_json, write_text
+from pipeline.stats import iqm, summarize
+
+METRICS = ("test_mean", "mean_reward", "min_reward", "max_reward", "reward_variance", "mean_actor_loss",
+           "mean_critic_loss", "mean_entropy_loss", "mean_overall_loss", "wall_time")
+HYPERS = ("num_envs", "lr", "hidden", "episodes")
+QUICK = {"num_envs": (4,), "lr": (0.002, 0.003, 0.004), "hidden": (16,), "episodes": (30,)}
+
+
+@dataclass(frozen=True)
+class Config(RunConfig):
+    """A2C hyperparameter sweep on Ray Tune."""
+
+    num_envs: tuple[int, ...] = (6, 12, 24)
+    """Grid: parallel envs."""
+    lr: tuple[float, ...] = (0.001, 0.002, 0.003)
+    """Grid: learning rates."""
+    hidden: tuple[int, ...] = (32, 64, 128)
+    """Grid: width of the one hidden layer."""
+    episodes: tuple[int, ...] = (1000, 2000)
+    """Grid: training budgets in completed episodes (the seed's unit)."""
+    seeds: int = 1
+    """Repeats (training seeds) per configuration."""
+    grid: str | None = None
+    """A smaller grid as JSON, e.g. '{"num_envs": [6], "lr": [0.002], "hidden": [64], "episodes": [500]}'."""
+    quick: bool = False
+    """A tiny grid of 3 trials (tests, a first try)."""
+    test_episodes: int = 100
+    """The final test plays of every trial."""
+    address: str | None = None
+    """Address of an existing Ray cluster (default: start Ray on this machine)."""
+    cpus: int | None = None
+    """CPUs Ray may use locally (default: all cores); one trial per CPU."""
+    resume: Path | None = None
+    """Finish the sweep in this directory (Ray Tune's restore): finished trials are not rerun."""
+
+
+def resolve_grid(cfg: Config) -> dict:
+    grid = {"num_envs": cfg.num_envs, "lr": cfg.lr, "hidden": cfg.hidden, "episodes": cfg.episodes}
+    if cfg.quick:
+        grid = dict(QUICK)
+    if cfg.grid:
+        try:
+            given = json.loads(cfg.grid)
+        except json.JSONDecodeError as err:
+            raise ConfigError(f"--grid is not valid JSON: {err}") from None
+        unknown = set(given) - set(HYPERS)
+        if unknown:
+            raise ConfigError(f"--grid keys must be among {HYPERS}, got {sorted(unknown)}")
+        grid.update({k: tuple(v) if isinstance(v, list) else (v,) for k, v in given.items()})
+    for key, values in grid.items():
+        if not values:
+            raise ConfigError(f"grid {key} is empty")
+    return grid
+
+
+def trial_config(params: dict, trial_dir: Path, test_episodes: int, device: str) -> a2c_cartpole.Config:
+    return a2c_cartpole.Config(num_envs=params["num_envs"], lr=params["lr"], hidden=(params["hidden"],),
+                               episodes=params["episodes"], frames=10**9, seed=params["seed"], early_stop=0,
+                               eval_every=max(1000, params["num_envs"] * 5 * 50), test_episodes=test_episodes,
+                               out=trial_dir, overwrite=True, progress=False, device=device)
+
+
+def run_trial(params: dict) -> None:
+    """Ray Tune's trainable: one A2C run, reported once at the end."""
+    from ray import tune
+
+    torch.set_num_threads(1)
+    name = "_".join(f"{k}{params[k]}" for k in (*HYPERS, "seed"))
+    trial_dir = Path(params["sweep_dir"]) / "trials" / name
+    s = a2c_cartpole.main(trial_config(params, trial_dir, params["test_episodes"], params["device"]))
+    row = {**{k: params[k] for k in (*HYPERS, "seed")}, "trial_dir": str(trial_dir), "frames": s["frames"],
+           "test_mean": s["test"]["mean"], "test_std": s["test"]["std"], "test_min": s["test"]["min"],
+           "test_max": s["test"]["max"], "solved_plays": s["test"]["solved_plays"],
+           **{k: s[k] for k in METRICS if k in s}}
+    tune.report(row)
+
+
+def main(cfg: Config) -> dict:
+    try:
+        import ray
+        from ray import tune
+    except ImportError:
+        raise ConfigError('a2c_sweep needs Ray Tune: pip install -e ".[sweep]"') from None
+    resuming = cfg.resume is not None
+    if resuming:
+        stored = json.loads((Path(cfg.resume) / "config.json").read_text())["config"]
+        fields = {f.name for f in dataclasses.fields(Config)}
+        stored = {k: (tuple(v) if isinstance(v, list) else v) for k, v in stored.items() if k in fields}
+        cfg = Config(**{**stored, "out": Path(cfg.resume), "resume": Path(cfg.resume), "overwrite": True})
+    grid = resolve_grid(cfg)
+    run = start_run(cfg, "a2c_sweep")
+    sweep_dir = run.dir.resolve()
+    space = {k: tune.grid_search(list(v)) for k, v in grid.items()}
+    space.update(seed=tune.grid_search([cfg.seed + k for k in range(cfg.seeds)]), sweep_dir=str(sweep_dir),
+                 test_episodes=cfg.test_episodes, device=str(run.device))
+
+    if cfg.address:
+        ray.init(address=cfg.address, log_to_driver=False)
+    else:
+        ray.init(num_cpus=cfg.cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False,
+                 runtime_env={"env_vars": {"PYTHONPATH": os.pathsep.join([str(Path(__file__).parent),
+                                                                         os.environ.get("PYTHONPATH", "")])}})
+    try:
+        trainable = tune.with_resources(run_trial, {"cpu": 1})
+        tune_dir = sweep_dir / "tune"
+        if resuming and tune.Tuner.can_restore(str(tune_dir / "sweep")):
+            tuner = tune.Tuner.restore(str(tune_dir / "sweep"), trainable, resume_unfinished=True,
+                                       restart_errored=True)
+        else:
+            tuner = tune.Tuner(trainable, param_space=space,
+                               run_config=tune.RunConfig(name="sweep", storage_path=str(tune_dir), verbose=0))
+        results = tuner.fit()
+    finally:
+        ray.shutdown()
+
+    rows = [r.metrics for r in results if r.metrics and "test_mean" in r.metrics]
+    rows = [{k: r[k] for k in (*HYPERS, "seed", "trial_dir", "frames", "test_mean", "test_std", "test_min",
+                               "test_max", "solved_plays", *METRICS) if k in r} for r in rows]
+    rows.sort(key=lambda r: tuple(r[k] for k in (*HYPERS, "seed")))
+    summary = report(cfg, grid, rows, sweep_dir)
+    return summary
+
+
+def report(cfg: Config, grid: dict, rows: list[dict], sweep_dir: Path) -> dict:
+    fields = list(rows[0]) if rows else []
+    with open(sweep_dir / "results.csv.tmp", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    os.replace(sweep_dir / "results.csv.tmp", sweep_dir / "results.csv")
+
+    configs = {}
+    for r in rows:
+        configs.setdefault(tuple(r[k] for k in HYPERS), []).append(r)
+    table = []
+    for key, rs in configs.items():
+        tests = torch.tensor([r["test_mean"] for r in rs])
+        s = summarize(tests, seed=cfg.seed)
+        entry = dict(zip(HYPERS, key), seeds=len(rs), test_iqm=iqm(tests), test_mean=s["mean"],
+                     test_ci_low=s["ci_low"], test_ci_high=s["ci_high"])
+        for m in METRICS:
+            if m != "test_mean":
+                entry[m] = sum(r[m] for r in rs) / len(rs)
+        table.append(entry)
+    # the selection rule: IQM over seeds, then the interval's lower end, then wall time
+    table.sort(key=lambda e: (-e["test_iqm"], -e["test_ci_low"], e["wall_time"]))
+    lines = ["| rank | " + " | ".join(HYPERS) + " | seeds | test IQM | test mean [95% CI] | "
+             + " | ".join(m for m in METRICS if m != "test_mean") + " |",
+             "|" + "---|" * (len(HYPERS) + 4 + len(METRICS) - 1)]
+    for i, e in enumerate(table, 1):
+        lines.append(f"| {i} | " + " | ".join(str(e[k]) for k in HYPERS) + f" | {e['seeds']} | {e['test_iqm']:.1f} | "
+                     f"{e['test_mean']:.1f} [{e['test_ci_low']:.1f}, {e['test_ci_high']:.1f}] | "
+                     + " | ".join(f"{e[m]:.4g}" for m in METRICS if m != "test_mean") + " |")
+    rule = ("Sorted by the selection rule: test-return IQM over seeds (higher first), then the lower end of its "
+            "95% bootstrap interval over seeds, then mean wall time (shorter first).")
+    write_text(sweep_dir / "results.md", f"# A2C sweep\n\n{rule}\n\n" + "\n".join(lines) + "\n")
+    best = table[0] if table else None
+    if best:
+        best_cfg = trial_config({**best, "seed": cfg.seed}, Path("runs/a2c_cartpole/best"), cfg.test_episodes, "auto")
+        best_fields = {k: v for k, v in dataclasses.asdict(best_cfg).items() if k not in ("out", "resume")}
+        args = [f"--num-envs={best['num_envs']}", f"--lr={best['lr']}", f"--hidden={best['hidden']}",
+                f"--episodes={best['episodes']}"]
+        write_json(sweep_dir / "best_config.json", {"config": best_fields, "args": args,
+                                                    "command": "python recipes/a2c_cartpole.py " + " ".join(args)})
+        plot_metrics(rows, grid, sweep_dir)
+        plot_best_curves(rows, best, sweep_dir)
+    summary = {"trials": len(rows), "configurations": len(table), "best": best, "table": table,
+               "wall_time_total": sum(r["wall_time"] for r in rows)}
+    write_json(sweep_dir / "summary.json", summary)
+    print("\n".join(lines[:12]))
+    print(f"{len(rows)} trials, {len(table)} configurations; results in {sweep_dir}")
+    return summary
+
+
+def plot_metrics(rows: list[dict], grid: dict, sweep_dir: Path) -> None:
+    for h in HYPERS:
+        if len(grid[h]) < 2:
+            continue
+        fig, axes = plt.subplots(2, 5, figsize=(18, 6))
+        for ax, m in zip(axes.flatten(), METRICS):
+            ax.scatter([r[h] for r in rows], [r[m] for r in rows], s=12)
+            ax.set(xlabel=h, title=m)
+        save_figure(fig, sweep_dir / f"metrics_vs_{h}.png")
+
+
+def plot_best_curves(rows: list[dict], best: dict, sweep_dir: Path) -> None:
+    trials = [r for r in rows if all(r[k] == best[k] for k in HYPERS)]
+    curves = []
+    for r in trials:
+        evals = a2c_cartpole.read_summary(Path(r["trial_dir"]))["evaluations"]
+        curves.append(([e["frames"] for e in evals], [e["mean"] for e in evals]))
+    fig, ax = plt.subplots(figsize=(7, 4))
+    n = min(len(c[0]) for c in curves)
+    x = torch.tensor(curves[0][0][:n], dtype=torch.float64)
+    y = torch.tensor([c[1][:n] for c in curves], dtype=torch.float64)
+    ax.plot(x, y.mean(0), label=f"mean over {len(curves)} seeds")
+    ax.fill_between(x, y.min(0).values, y.max(0).values, alpha=0.3, label="min-max over seeds")
+    ax.set(xlabel="frames", ylabel="greedy evaluation return",
+           title=" ".join(f"{k}={best[k]}" for k in HYPERS))
+    ax.legend()
+    save_figure(fig, sweep_dir / "best_learning_curves.png")
+
+
+if __name__ == "__main__":
+    run_cli(Config, main)
