@@ -191,7 +191,8 @@ def main(cfg: Config) -> dict:
 
     budget = f"{cfg.episodes} episodes" if cfg.episodes else f"{cfg.frames:,} frames"
     bar = tqdm(total=cfg.episodes or cfg.frames, initial=record.episodes if cfg.episodes else record.frames,
-               unit="ep" if cfg.episodes else "frames", disable=not cfg.progress, file=sys.stderr, dynamic_ncols=True)
+               unit="ep" if cfg.episodes else "frames", file=sys.stderr, dynamic_ncols=True,
+               mininterval=0.5, disable=not cfg.progress or not sys.stderr.isatty())
     with StopRequest() as stop:
         tick = time.perf_counter()
         for data in collector:

@@ -44,7 +44,7 @@ class Config(RunConfig):
     """A gymnasium toy-text id (FrozenLake-v1, CliffWalking-v1, Taxi-v3) instead of the maze."""
     episodes: int = 2000
     """Training episodes, counted over all parallel envs."""
-    num_envs: int = 32
+    num_envs: int = 100
     """Parallel envs B (at most episodes / 20, so every env completes many episodes)."""
     steps: int = 8
     """Steps per env between updates (frames per batch = num_envs * steps)."""
