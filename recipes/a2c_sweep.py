@@ -20,6 +20,7 @@ import dataclasses
 import itertools
 import json
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -101,13 +102,14 @@ def run_trial(params: dict) -> None:
     from ray import tune
 
     torch.set_num_threads(1)
+    t0 = time.perf_counter()
     name = "_".join(f"{k}{params[k]}" for k in (*HYPERS, "seed"))
     trial_dir = Path(params["sweep_dir"]) / "trials" / name
     s = a2c_cartpole.main(trial_config(params, trial_dir, params["test_episodes"], params["device"]))
     row = {**{k: params[k] for k in (*HYPERS, "seed")}, "trial_dir": str(trial_dir), "frames": s["frames"],
            "test_mean": s["test"]["mean"], "test_std": s["test"]["std"], "test_min": s["test"]["min"],
            "test_max": s["test"]["max"], "solved_plays": s["test"]["solved_plays"],
-           **{k: s[k] for k in METRICS if k in s}}
+           **{k: s[k] for k in METRICS if k in s}, "trial_seconds": time.perf_counter() - t0}
     tune.report(row)
 
 
@@ -130,6 +132,7 @@ def main(cfg: Config) -> dict:
     space.update(seed=tune.grid_search([cfg.seed + k for k in range(cfg.seeds)]), sweep_dir=str(sweep_dir),
                  test_episodes=cfg.test_episodes, device=str(run.device))
 
+    t_start = time.perf_counter()
     if cfg.address:
         ray.init(address=cfg.address, log_to_driver=False)
     else:
@@ -145,19 +148,23 @@ def main(cfg: Config) -> dict:
         else:
             tuner = tune.Tuner(trainable, param_space=space,
                                run_config=tune.RunConfig(name="sweep", storage_path=str(tune_dir), verbose=0))
+        t_fit = time.perf_counter()
         results = tuner.fit()
+        t_end = time.perf_counter()
     finally:
         ray.shutdown()
 
     rows = [r.metrics for r in results if r.metrics and "test_mean" in r.metrics]
     rows = [{k: r[k] for k in (*HYPERS, "seed", "trial_dir", "frames", "test_mean", "test_std", "test_min",
-                               "test_max", "solved_plays", *METRICS) if k in r} for r in rows]
+                               "test_max", "solved_plays", *METRICS, "trial_seconds") if k in r} for r in rows]
     rows.sort(key=lambda r: tuple(r[k] for k in (*HYPERS, "seed")))
-    summary = report(cfg, grid, rows, sweep_dir)
+    timing = {"ray_init_seconds": t_fit - t_start, "fit_seconds": t_end - t_fit,
+              "trial_seconds": sum(r.get("trial_seconds", 0.0) for r in rows)}
+    summary = report(cfg, grid, rows, sweep_dir, timing)
     return summary
 
 
-def report(cfg: Config, grid: dict, rows: list[dict], sweep_dir: Path) -> dict:
+def report(cfg: Config, grid: dict, rows: list[dict], sweep_dir: Path, timing: dict) -> dict:
     fields = list(rows[0]) if rows else []
     with open(sweep_dir / "results.csv.tmp", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=fields)
@@ -201,10 +208,14 @@ def report(cfg: Config, grid: dict, rows: list[dict], sweep_dir: Path) -> dict:
         plot_metrics(rows, grid, sweep_dir)
         plot_best_curves(rows, best, sweep_dir)
     summary = {"trials": len(rows), "configurations": len(table), "best": best, "table": table,
-               "wall_time_total": sum(r["wall_time"] for r in rows)}
+               "train_seconds_total": sum(r["wall_time"] for r in rows), **timing,
+               "trials_per_hour": 3600 * len(rows) / max(timing["fit_seconds"], 1e-9)}
     write_json(sweep_dir / "summary.json", summary)
     print("\n".join(lines[:12]))
-    print(f"{len(rows)} trials, {len(table)} configurations; results in {sweep_dir}")
+    print(f"{len(rows)} trials, {len(table)} configurations; Ray start {timing['ray_init_seconds']:.1f} s, "
+          f"sweep {timing['fit_seconds']:.1f} s ({summary['trials_per_hour']:.0f} trials/hour), of which training "
+          f"{summary['train_seconds_total']:.1f} s and whole trials (training, evaluation, test) "
+          f"{timing['trial_seconds']:.1f} s summed over trials; results in {sweep_dir}")
     return summary
 
 

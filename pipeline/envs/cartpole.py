@@ -35,6 +35,8 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from pipeline.envs.specs import done_spec
+
 GRAVITY = 9.8
 MASS_CART = 1.0
 MASS_POLE = 0.1
@@ -112,12 +114,7 @@ class CartPoleEnv(EnvBase):
         )
         self.action_spec = Categorical(2, shape=shape, dtype=torch.int64, device=self.device)
         self.reward_spec = Unbounded(shape=(*shape, 1), dtype=torch.float32, device=self.device)
-        self.done_spec = Composite(
-            done=Categorical(2, shape=(*shape, 1), dtype=torch.bool, device=self.device),
-            terminated=Categorical(2, shape=(*shape, 1), dtype=torch.bool, device=self.device),
-            truncated=Categorical(2, shape=(*shape, 1), dtype=torch.bool, device=self.device),
-            shape=shape,
-        )
+        self.done_spec = done_spec(shape, self.device)
 
     def _set_seed(self, seed: int | None) -> None:
         self._rngs = [np.random.default_rng(None if seed is None else seed + i) for i in range(self.num_envs)]

@@ -34,6 +34,8 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from pipeline.envs.specs import done_spec
+
 from pipeline.envs.maze_layout import ENTRANCE, EXIT, TREASURE, WALL, entrance_candidates, validate_layout
 from pipeline.errors import ConfigError
 
@@ -147,12 +149,7 @@ class MazeEnv(EnvBase):
         self.observation_spec = self._observation_spec(shape)
         self.action_spec = Categorical(4, shape=shape, dtype=torch.int64, device=self.device)
         self.reward_spec = Unbounded(shape=(*shape, 1), dtype=torch.float32, device=self.device)
-        self.done_spec = Composite(
-            done=Categorical(2, shape=(*shape, 1), dtype=torch.bool, device=self.device),
-            terminated=Categorical(2, shape=(*shape, 1), dtype=torch.bool, device=self.device),
-            truncated=Categorical(2, shape=(*shape, 1), dtype=torch.bool, device=self.device),
-            shape=shape,
-        )
+        self.done_spec = done_spec(shape, self.device)
 
     def _set_seed(self, seed: int | None) -> None:
         self.rng = torch.Generator(device=self.device)
