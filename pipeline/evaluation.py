@@ -76,11 +76,11 @@ def _run(env: EnvBase, policy, n: int, max_steps: int, seed: int, exploration) -
     )
 
 
-def plays_summary(returns: torch.Tensor, limit: int | None, seed: int = 0) -> dict:
+def plays_summary(returns: torch.Tensor, success_at: float | None, seed: int = 0) -> dict:
     """The seed's "100 plays" figures: episodes, mean, std, min, max, var, 95% CI, solved plays.
 
     The interval is a percentile bootstrap of the mean (``torchrl.collectors.bootstrap_estimate``,
-    seeded); ``solved_plays`` counts plays reaching the time limit ``limit``.
+    seeded); ``solved_plays`` counts plays whose return reaches ``success_at`` (CartPole: its time limit).
     """
     from torchrl.collectors import bootstrap_estimate
 
@@ -96,6 +96,6 @@ def plays_summary(returns: torch.Tensor, limit: int | None, seed: int = 0) -> di
         "var": returns.var().item() if n > 1 else 0.0,
         "ci_low": ci["ci_low"].item(),
         "ci_high": ci["ci_high"].item(),
-        "solved_plays": int((returns >= limit).sum()) if limit is not None else None,
+        "solved_plays": int((returns >= success_at).sum()) if success_at is not None else None,
         "returns": returns.tolist(),
     }

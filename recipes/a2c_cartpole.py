@@ -135,6 +135,9 @@ def main(cfg: Config) -> dict:
     validate(cfg)
     threshold = reward_threshold(cfg.env_id)
     limit = time_limit(cfg.env_id)
+    # a "solved play": CartPole reaches its time limit (the seed's plays reaching 500); elsewhere
+    # (Acrobot, where the limit means failure) the return reaches the env's reward threshold
+    success_at = limit if cfg.env_id.startswith("CartPole") else threshold
     run = start_run(dataclasses.replace(cfg, overwrite=cfg.overwrite or resuming), "a2c_cartpole")
     torch.set_num_threads(1) if run.device.type == "cpu" else None
 
@@ -248,10 +251,10 @@ def main(cfg: Config) -> dict:
     save_torch(run.dir / "last_model.pt", loss_module.state_dict())
     save_torch(run.dir / "best_model.pt", record.best_state or loss_module.state_dict())
     test_last = plays_summary(evaluate(cfg.env_id, actor, cfg.test_episodes, TEST_SEED, backend=cfg.backend,
-                                       deterministic=True, device=run.device)["returns"], limit)
+                                       deterministic=True, device=run.device)["returns"], success_at)
     loss_module.load_state_dict(record.best_state or loss_module.state_dict())
     test_best = plays_summary(evaluate(cfg.env_id, actor, cfg.test_episodes, TEST_SEED, backend=cfg.backend,
-                                       deterministic=True, device=run.device)["returns"], limit)
+                                       deterministic=True, device=run.device)["returns"], success_at)
     for name, value in (("test/mean_return", test_last["mean"]), ("test/best_model_mean_return", test_best["mean"])):
         logger.log_scalar(name, value, step=record.frames)
     logger.experiment.close()

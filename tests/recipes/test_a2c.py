@@ -90,3 +90,12 @@ def test_default_run_solves_cartpole_v1(tmp_path, seed):
     run_recipe("a2c_cartpole", "--seed", str(seed), "--no-progress", "--out", str(out), timeout=1200)
     s = read_json(out / "summary.json")
     assert s["test"]["mean"] >= 475, s["test"]
+
+
+def test_acrobot_runs_with_its_own_threshold(tmp_path):
+    out = tmp_path / "acro"
+    run_recipe("a2c_cartpole", "--env-id", "Acrobot-v1", "--frames", "3000", "--eval-every", "0",
+               "--test-episodes", "5", "--no-progress", "--out", str(out))
+    s = read_json(out / "summary.json")
+    assert s["reward_threshold"] == -100.0
+    assert s["test"]["solved_plays"] == sum(r >= -100.0 for r in s["test"]["returns"])
