@@ -21,7 +21,7 @@ def collect_episodes(env: EnvBase, policy, *, max_steps: int, seed: int | None =
         a TensorDict of batch ``[N, T]`` (T the longest episode) with the rollout's keys
         (``observation``, ``action``, ``("next", "reward")``, ``("next", "terminated")``,
         ``("next", "truncated")``, ...), ``mask`` (True on the steps of the episode) and
-        ``length`` (``[N]``, in ``episodes.get_non_tensor``-free form: ``episodes["length"][:, 0]``).
+        ``length`` (the episode's length, repeated along T: ``episodes["length"][:, 0]``).
     """
     if seed is not None:
         env.set_seed(seed)

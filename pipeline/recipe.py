@@ -41,7 +41,7 @@ def start_run(cfg: RunConfig, recipe: str, device: str | None = None) -> Run:
     Call it after the config is validated, so bad input leaves no directory behind.
     """
     seed_everything(cfg.seed)
-    dev = select_device(device or cfg.device)
+    dev = select_device(device or cfg.device)  # both refuse bad input before any directory is made
     run_dir = prepare_run_dir(cfg.out, recipe, cfg.overwrite)
     record = write_config(run_dir, cfg, cfg.seed, dev)
     return Run(run_dir, dev, record)

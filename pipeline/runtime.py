@@ -25,7 +25,9 @@ def seed_everything(seed: int) -> None:
         True
     """
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {seed!r}")
+        from pipeline.errors import ConfigError
+
+        raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
     random.seed(seed)
     np.random.seed(seed % 2**32)
     torch.manual_seed(seed)
@@ -39,12 +41,17 @@ def select_device(prefer: str | None = None) -> torch.device:
     Args:
         prefer: ``"cpu"``, ``"cuda"``, ``"cuda:1"``, ``"mps"`` or ``None``/``"auto"``.
     """
+    from pipeline.errors import ConfigError
+
     if prefer not in (None, "auto"):
-        device = torch.device(prefer)
+        try:
+            device = torch.device(prefer)
+        except RuntimeError:
+            raise ConfigError(f"device must be auto, cpu, cuda, cuda:N or mps, got {prefer!r}") from None
         if device.type == "cuda" and not torch.cuda.is_available():
-            raise ValueError(f"device {prefer!r} requested but CUDA is not available")
+            raise ConfigError(f"device {prefer!r} requested but CUDA is not available")
         if device.type == "mps" and not torch.backends.mps.is_available():
-            raise ValueError(f"device {prefer!r} requested but MPS is not available")
+            raise ConfigError(f"device {prefer!r} requested but MPS is not available")
         return device
     if torch.cuda.is_available():
         return torch.device("cuda")

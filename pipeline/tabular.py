@@ -209,7 +209,6 @@ def min_expected_steps(model, tol: float = 1e-9, max_iter: int = 1_000_000) -> t
         ``(steps [S], policy [S])``.
     """
     S = model.num_states
-    A = model.next.shape[1]
     ssp = MovesModel(model.next_sk, model.done_sk, -torch.ones_like(model.next_sk, dtype=torch.float64),
                      model.moves) if isinstance(model, MovesModel) else \
         TabularModel(model.next, model.prob.double(), -torch.ones(model.next.shape, dtype=torch.float64), model.done)
@@ -222,7 +221,6 @@ def min_expected_steps(model, tol: float = 1e-9, max_iter: int = 1_000_000) -> t
             break
         V = V_new
     policy = Q.argmax(-1)
-    del A
     return expected_steps(model, policy), policy
 
 

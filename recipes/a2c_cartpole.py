@@ -98,6 +98,12 @@ def validate(cfg: Config) -> None:
     for name, value in positive.items():
         if value < 1:
             raise ConfigError(f"--{name.replace('_', '-')} must be >= 1, got {value}")
+    for name, value in (("eval_every", cfg.eval_every), ("early_stop", cfg.early_stop),
+                        ("checkpoint_every", cfg.checkpoint_every)):
+        if value < 0:
+            raise ConfigError(f"--{name.replace('_', '-')} must be >= 0, got {value}")
+    if cfg.max_grad_norm <= 0 or cfg.optim_eps <= 0:
+        raise ConfigError(f"--max-grad-norm and --optim-eps must be > 0, got {cfg.max_grad_norm}, {cfg.optim_eps}")
     if cfg.episodes is not None and cfg.episodes < 1:
         raise ConfigError(f"--episodes must be >= 1, got {cfg.episodes}")
     if not 0 < cfg.lr < 1:
@@ -139,7 +145,8 @@ def main(cfg: Config) -> dict:
     # (Acrobot, where the limit means failure) the return reaches the env's reward threshold
     success_at = limit if cfg.env_id.startswith("CartPole") else threshold
     run = start_run(dataclasses.replace(cfg, overwrite=cfg.overwrite or resuming), "a2c_cartpole")
-    torch.set_num_threads(1) if run.device.type == "cpu" else None
+    if run.device.type == "cpu":
+        torch.set_num_threads(1)
 
     # Create env
     env = make_env(cfg.env_id, num_envs=cfg.num_envs, seed=cfg.seed, device=run.device, backend=cfg.backend)
@@ -196,9 +203,13 @@ def main(cfg: Config) -> dict:
     bar = tqdm(total=cfg.episodes or cfg.frames, initial=record.episodes if cfg.episodes else record.frames,
                unit="ep" if cfg.episodes else "frames", file=sys.stderr, dynamic_ncols=True,
                mininterval=0.5, disable=not cfg.progress or not sys.stderr.isatty())
+    def out_of_budget() -> bool:
+        return record.episodes >= cfg.episodes if cfg.episodes else record.frames >= cfg.frames
+
     with StopRequest() as stop:
         tick = time.perf_counter()
-        for data in collector:
+        # a resumed run that had already ended goes straight to the end
+        for data in (collector if not (out_of_budget() or record.should_stop()) else ()):
             # Advantage, loss, update
             with torch.no_grad():
                 advantage(data)
@@ -227,8 +238,7 @@ def main(cfg: Config) -> dict:
             # Evaluate (off the clock), checkpoint, stop
             if cfg.eval_every and record.frames >= record.next_eval(cfg.eval_every):
                 evaluate_now()
-            out_of_budget = (record.episodes >= cfg.episodes) if cfg.episodes else record.frames >= cfg.frames
-            if record.should_stop() or out_of_budget or stop.requested:
+            if record.should_stop() or out_of_budget() or stop.requested:
                 break
             if cfg.checkpoint_every and record.updates % cfg.checkpoint_every == 0:
                 checkpoint()

@@ -87,6 +87,12 @@ def resolve_grid(cfg: Config) -> dict:
     for key, values in grid.items():
         if not values:
             raise ConfigError(f"grid {key} is empty")
+    for combo in itertools.product(*grid.values()):  # refuse a bad value now, not inside a Ray worker
+        params = dict(zip(grid, combo), seed=cfg.seed)
+        try:
+            a2c_cartpole.validate(trial_config(params, Path("."), cfg.test_episodes, cfg.device))
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f"--grid {params}: {err}") from None
     return grid
 
 
@@ -121,11 +127,16 @@ def main(cfg: Config) -> dict:
         raise ConfigError('a2c_sweep needs Ray Tune: pip install -e ".[sweep]"') from None
     resuming = cfg.resume is not None
     if resuming:
+        if not (Path(cfg.resume) / "config.json").exists():
+            raise ConfigError(f"--resume {str(cfg.resume)!r} is not a sweep directory (no config.json)")
         stored = json.loads((Path(cfg.resume) / "config.json").read_text())["config"]
         fields = {f.name for f in dataclasses.fields(Config)}
         stored = {k: (tuple(v) if isinstance(v, list) else v) for k, v in stored.items() if k in fields}
         cfg = Config(**{**stored, "out": Path(cfg.resume), "resume": Path(cfg.resume), "overwrite": True})
     grid = resolve_grid(cfg)
+    if cfg.seeds < 1 or cfg.test_episodes < 1 or (cfg.cpus is not None and cfg.cpus < 1):
+        raise ConfigError(f"--seeds, --test-episodes and --cpus must be >= 1, got {cfg.seeds}, "
+                          f"{cfg.test_episodes}, {cfg.cpus}")
     run = start_run(cfg, "a2c_sweep")
     sweep_dir = run.dir.resolve()
     space = {k: tune.grid_search(list(v)) for k, v in grid.items()}

@@ -86,6 +86,9 @@ def validate(cfg: Config) -> None:
     if not 0 < cfg.eps_decay <= 1 or not 0 <= cfg.eps_end <= cfg.eps_init <= 1:
         raise ConfigError(f"need 0 < --eps-decay <= 1 and 0 <= --eps-end <= --eps-init <= 1, got "
                           f"{cfg.eps_decay}, {cfg.eps_end}, {cfg.eps_init}")
+    if cfg.eval_episodes < 1 or cfg.max_steps_factor < 1:
+        raise ConfigError(f"--eval-episodes and --max-steps-factor must be >= 1, got {cfg.eval_episodes}, "
+                          f"{cfg.max_steps_factor}")
     if cfg.rule not in RULES:
         raise ConfigError(f"--rule must be one of {RULES}, got {cfg.rule!r}")
     if not 0 <= cfg.slip <= 1:
@@ -171,7 +174,7 @@ def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
     V_random = policy_evaluation(model, uniform_policy(num_states, num_actions), cfg.gamma)
     optimal, greedy_v, random_v = (start_values(v, starts) for v in (V_star, V_greedy, V_random))
     steps_greedy = expected_steps(model, greedy)[starts].mean().item()
-    steps_min, _ = min_expected_steps(model)
+    steps_min, opt_policy = min_expected_steps(model)
     steps_opt = steps_min[starts].mean().item()
     entry = {
         "size": size, "env_id": cfg.env_id or "QMaze", "episodes": len(returns), "frames": frames,
@@ -195,7 +198,6 @@ def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
         fig = draw_maze(layout, values=values, policy=greedy, entrances=starts, title=f"learned (size {size})")
         save_figure(fig, out / "learned_policy.png")
         opt_values = V_star.mean(0) if V_star.ndim == 2 else V_star
-        _, opt_policy = min_expected_steps(model)
         fig = draw_maze(layout, values=opt_values, policy=opt_policy, entrances=starts,
                         title=f"optimum: V* and fewest-steps policy (size {size})")
         save_figure(fig, out / "optimal_policy.png")

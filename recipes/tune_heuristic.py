@@ -50,6 +50,10 @@ def score(cfg: Config, weights: torch.Tensor, seed: int) -> float:
 
 
 def main(cfg: Config) -> dict:
+    if cfg.generations < 1 or cfg.episodes < 1:
+        raise ConfigError(f"--generations and --episodes must be >= 1, got {cfg.generations}, {cfg.episodes}")
+    if not 0 <= cfg.noise_eps <= 1:
+        raise ConfigError(f"--noise-eps must be in [0, 1], got {cfg.noise_eps}")
     if not 0 < cfg.elite <= cfg.population:
         raise ConfigError(f"--elite must be in [1, --population={cfg.population}], got {cfg.elite}")
     if cfg.seed_base < 10_000:

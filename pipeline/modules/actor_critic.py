@@ -7,7 +7,6 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.envs import EnvBase
 from torchrl.modules import MLP, ActorValueOperator, ProbabilisticActor, ValueOperator
-from torchrl.modules.distributions import MaskedCategorical  # noqa: F401  (documented alternative)
 from torch.distributions import Categorical
 
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}

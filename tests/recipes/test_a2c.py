@@ -99,3 +99,14 @@ def test_acrobot_runs_with_its_own_threshold(tmp_path):
     s = read_json(out / "summary.json")
     assert s["reward_threshold"] == -100.0
     assert s["test"]["solved_plays"] == sum(r >= -100.0 for r in s["test"]["returns"])
+
+
+def test_resuming_a_finished_run_changes_nothing(tmp_path):
+    out = tmp_path / "done"
+    run_recipe("a2c_cartpole", *TINY, "--out", str(out))
+    before = read_json(out / "summary.json")
+    run_recipe("a2c_cartpole", "--resume", str(out))
+    after = read_json(out / "summary.json")
+    assert after["frames"] == before["frames"] and after["test"]["returns"] == before["test"]["returns"]
+    proc = run_recipe("a2c_cartpole", "--eval-every", "-5", "--out", str(tmp_path / "x"), check=False)
+    assert proc.returncode == 2 and "--eval-every must be >= 0" in proc.stderr
