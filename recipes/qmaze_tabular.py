@@ -1,5 +1,12 @@
-"""Tabular Q-learning on the slippery QMaze (or a gymnasium toy-text env) through the TorchRL chain:
-env (B copies) -> Collector -> TD loss -> SGD(lr=alpha) -> logger, then the exact optimum.
+"""Tabular Q-learning on the slippery QMaze (or a gymnasium toy-text env), then the exact optimum.
+
+Two engines run the same learner (B agents sharing one Q table, epsilon decayed per finished episode):
+
+- ``collector``: the TorchRL chain, env (B copies) -> Collector -> TD loss -> SGD(lr=alpha) -> logger,
+  one update per ``--steps`` steps of every env; any env with a discrete state (FrozenLake, ...).
+- ``fused`` (the maze's default with ``q_learning``): :class:`pipeline.fused_q.FusedQLearning`,
+  policy, maze step and the loss's SGD step fused into one compiled loop, an update at every
+  step; ~14 µs per batched step against the chain's ~600 µs.
 
     python recipes/qmaze_tabular.py                         # size 40, 2,000 episodes, the seed's first setting
     python recipes/qmaze_tabular.py --sizes 15 20 30 40     # the seed's table
@@ -25,7 +32,9 @@ from pipeline.envs.maze import QMazeEnv
 from pipeline.envs.maze_layout import prim_maze, save_layout
 from pipeline.envs.maze_render import draw_maze
 from pipeline.errors import ConfigError
+from pipeline.fused_q import FusedQLearning
 from pipeline.losses.q_learning import RULES, TabularTDLoss
+from pipeline.modules.exploration import epsilon_at
 from pipeline.modules.qtable import explorative_policy, greedy_policy, q_value_module
 from pipeline.recipe import RunConfig, config_dict, start_run
 from pipeline.rundir import save_figure, save_torch, write_json, write_text
@@ -46,8 +55,14 @@ class Config(RunConfig):
     """Training episodes, counted over all parallel envs."""
     num_envs: int = 100
     """Parallel envs B (at most episodes / 20, so every env completes many episodes)."""
+    engine: str = "auto"
+    """fused (maze, q_learning), collector (any env and rule), or auto: fused where it applies."""
     steps: int = 8
-    """Steps per env between updates (frames per batch = num_envs * steps)."""
+    """Collector engine: steps per env between updates (frames per batch = num_envs * steps)."""
+    fused_steps: int = 256
+    """Fused engine: steps per compiled call (it updates at every step)."""
+    compile: bool = True
+    """Fused engine: compile the loop with torch.compile (False: run it eagerly, same numbers, slower)."""
     alpha: float = 0.1
     """Learning rate of the TD update (SGD lr)."""
     gamma: float = 0.9
@@ -76,8 +91,14 @@ def validate(cfg: Config) -> None:
     for size in cfg.sizes:
         if size < 5:
             raise ConfigError(f"--sizes must be >= 5, got {size}")
-    if cfg.episodes < 1 or cfg.num_envs < 1 or cfg.steps < 1:
-        raise ConfigError(f"--episodes, --num-envs and --steps must be >= 1, got {cfg.episodes}, {cfg.num_envs}, {cfg.steps}")
+    if cfg.episodes < 1 or cfg.num_envs < 1 or cfg.steps < 1 or cfg.fused_steps < 1:
+        raise ConfigError(f"--episodes, --num-envs, --steps and --fused-steps must be >= 1, got {cfg.episodes}, "
+                          f"{cfg.num_envs}, {cfg.steps}, {cfg.fused_steps}")
+    if cfg.engine not in ENGINES:
+        raise ConfigError(f"--engine must be one of {ENGINES}, got {cfg.engine!r}")
+    if cfg.engine == "fused" and (cfg.env_id is not None or cfg.rule != "q_learning"):
+        raise ConfigError(f"--engine fused runs q_learning on the maze only (got env {cfg.env_id or 'QMaze'}, "
+                          f"rule {cfg.rule!r}); use --engine collector")
     if cfg.num_envs > max(1, cfg.episodes // 20):
         raise ConfigError(f"--num-envs must be at most episodes / 20 = {max(1, cfg.episodes // 20)} so every env "
                           f"completes many episodes, got {cfg.num_envs}")
@@ -93,6 +114,15 @@ def validate(cfg: Config) -> None:
         raise ConfigError(f"--rule must be one of {RULES}, got {cfg.rule!r}")
     if not 0 <= cfg.slip <= 1:
         raise ConfigError(f"--slip must be in [0, 1], got {cfg.slip}")
+
+
+ENGINES = ("auto", "fused", "collector")
+
+
+def engine_of(cfg: Config) -> str:
+    if cfg.engine != "auto":
+        return cfg.engine
+    return "fused" if cfg.env_id is None and cfg.rule == "q_learning" else "collector"
 
 
 def make_task(cfg: Config, size: int | None, num_envs: int, seed: int):
@@ -115,23 +145,28 @@ def start_values(V: torch.Tensor, starts: torch.Tensor) -> float:
     return V[starts].mean().item()
 
 
-def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
-    # Create env, Q-table, policies
-    env, model, starts, layout = make_task(cfg, size, cfg.num_envs, cfg.seed)
-    num_states = int(env.observation_spec["observation"].n)
-    num_actions = int(env.action_spec.n)
-    qmodule = q_value_module(num_states, num_actions, num_tables=2 if cfg.rule == "double_q" else 1)
+def log_episodes(logger, tag: str, returns: list, lengths: list, new_r: list, new_n: list, cfg: Config) -> None:
+    """Append finished episodes (up to the budget) and log return, length and epsilon of each."""
+    for r, n in zip(new_r, new_n):
+        k = len(returns)
+        if k >= cfg.episodes:
+            return
+        logger.log_scalar(f"{tag}/return", r, step=k)
+        logger.log_scalar(f"{tag}/length", n, step=k)
+        logger.log_scalar(f"{tag}/epsilon", epsilon_at(k, "exponential", cfg.eps_init, cfg.eps_end, cfg.eps_decay),
+                          step=k)
+        returns.append(r), lengths.append(n)
+
+
+def train_collector(cfg: Config, env, qmodule, logger, tag: str):
+    """The TorchRL chain: Collector -> TabularTDLoss -> SGD(lr=alpha) -> logger."""
     policy = explorative_policy(qmodule, cfg.eps_init, cfg.eps_end, cfg.eps_decay)
     explore = policy[-1]
-
-    # Create loss, optimiser, collector
     loss_module = TabularTDLoss(qmodule, cfg.gamma, cfg.rule, seed=cfg.seed)
     optim = torch.optim.SGD(qmodule.parameters(), lr=cfg.alpha)
     collector = Collector(env, policy, frames_per_batch=cfg.num_envs * cfg.steps, total_frames=-1,
                           auto_register_policy_transforms=False)
-
-    # Train until cfg.episodes episodes have finished over all envs
-    returns, lengths, frames, t0 = [], [], 0, time.perf_counter()
+    returns, lengths, frames = [], [], 0
     for data in collector:
         losses = loss_module(data)
         optim.zero_grad(set_to_none=True)
@@ -141,21 +176,49 @@ def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
         done = data["next", "done"].squeeze(-1)
         if done.any():
             finished_r = data["next", "episode_reward"].squeeze(-1)[done].tolist()
-            finished_n = data["next", "step_count"].squeeze(-1)[done].tolist()
-            for r, n in zip(finished_r, finished_n):
-                k = len(returns)
-                if k >= cfg.episodes:
-                    break
-                logger.log_scalar(f"{tag}/return", r, step=k)
-                logger.log_scalar(f"{tag}/length", n, step=k)
-                logger.log_scalar(f"{tag}/epsilon", float(explore.eps), step=k)
-                returns.append(r), lengths.append(n)
+            log_episodes(logger, tag, returns, lengths, finished_r,
+                         data["next", "step_count"].squeeze(-1)[done].tolist(), cfg)
             explore.step(len(finished_r))
         logger.log_scalar(f"{tag}/td_error", losses["td_error"].item(), step=frames)
         if len(returns) >= cfg.episodes:
             break
-    train_seconds = time.perf_counter() - t0
     collector.shutdown()
+    return returns, lengths, frames
+
+
+def train_fused(cfg: Config, maze: QMazeEnv, qmodule, logger, tag: str):
+    """The same learner with policy, step and TD update fused in one compiled loop."""
+    engine = FusedQLearning(maze.model, qmodule.module.tables.data[0], num_envs=cfg.num_envs, alpha=cfg.alpha,
+                            gamma=cfg.gamma, slip=cfg.slip, max_steps=maze.max_steps, eps_init=cfg.eps_init,
+                            eps_end=cfg.eps_end, decay=cfg.eps_decay, seed=cfg.seed,
+                            steps_per_call=cfg.fused_steps, compile=cfg.compile)
+    compile_seconds = engine.compile_now()
+    returns, lengths, frames = [], [], 0
+    while len(returns) < cfg.episodes:
+        batch = engine.run_call()
+        frames += int(batch["frames"])
+        log_episodes(logger, tag, returns, lengths, batch["episode_reward"].tolist(),
+                     batch["step_count"].tolist(), cfg)
+        logger.log_scalar(f"{tag}/td_error", batch["td_error"].item(), step=frames)
+    return returns, lengths, frames, compile_seconds
+
+
+def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
+    # Create env, Q-table, policies
+    env, model, starts, layout = make_task(cfg, size, cfg.num_envs, cfg.seed)
+    num_states = int(env.observation_spec["observation"].n)
+    num_actions = int(env.action_spec.n)
+    qmodule = q_value_module(num_states, num_actions, num_tables=2 if cfg.rule == "double_q" else 1)
+
+    # Train until cfg.episodes episodes have finished over all envs
+    engine = engine_of(cfg)
+    t0 = time.perf_counter()
+    if engine == "fused":  # train_seconds leaves out the one-off compilation, reported beside it
+        returns, lengths, frames, compile_seconds = train_fused(cfg, env.base_env, qmodule, logger, tag)
+    else:
+        returns, lengths, frames = train_collector(cfg, env, qmodule, logger, tag)
+        compile_seconds = 0.0
+    train_seconds = time.perf_counter() - t0 - compile_seconds
 
     # Greedy evaluation and the exact comparison with the optimum
     Q = qmodule.module.values
@@ -177,10 +240,10 @@ def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
     steps_min, opt_policy = min_expected_steps(model)
     steps_opt = steps_min[starts].mean().item()
     entry = {
-        "size": size, "env_id": cfg.env_id or "QMaze", "episodes": len(returns), "frames": frames,
-        "train_seconds": train_seconds, "steps_per_second": frames / train_seconds,
+        "size": size, "env_id": cfg.env_id or "QMaze", "engine": engine, "episodes": len(returns), "frames": frames,
+        "train_seconds": train_seconds, "compile_seconds": compile_seconds, "steps_per_second": frames / train_seconds,
         "avg_steps_per_episode": sum(lengths) / len(lengths), "avg_reward_per_episode": sum(returns) / len(returns),
-        "final_epsilon": float(explore.eps),
+        "final_epsilon": epsilon_at(len(returns), "exponential", cfg.eps_init, cfg.eps_end, cfg.eps_decay),
         "greedy_success_rate": success.float().mean().item(),
         "greedy_value": greedy_v, "optimal_value": optimal, "random_value": random_v,
         "normalised_gap": (optimal - greedy_v) / (optimal - random_v) if optimal != random_v else 0.0,

@@ -14,6 +14,7 @@ def test_qmaze_short_run(tmp_path):
     s = read_json(out / "summary.json")
     assert [r["size"] for r in s["runs"]] == [9, 11]
     for r in s["runs"]:
+        assert r["engine"] == "fused" and r["compile_seconds"] > 0
         for key in KEYS:
             assert key in r, key
         assert r["episodes"] == 400
@@ -27,6 +28,16 @@ def test_qmaze_short_run(tmp_path):
     from pipeline.tb import read_events
     scalars = read_events(out)["scalars"]
     assert len(scalars["size9/return"]) == 400 and "size9/epsilon" in scalars and "size9/td_error" in scalars
+
+
+def test_maze_through_the_collector_chain_and_eager_fused_engine(tmp_path):
+    for engine, extra in (("collector", ()), ("fused", ("--no-compile",))):
+        out = tmp_path / engine
+        run_recipe("qmaze_tabular", "--sizes", "9", "--episodes", "300", "--num-envs", "10", "--engine", engine,
+                   "--eval-episodes", "50", "--gamma", "0.99", *extra, "--out", str(out))
+        r = read_json(out / "summary.json")["runs"][0]
+        assert r["engine"] == engine and r["episodes"] == 300
+        assert r["greedy_success_rate"] == 1.0 and r["normalised_gap"] < 0.05
 
 
 def test_frozenlake_through_the_same_chain(tmp_path):
@@ -43,3 +54,7 @@ def test_bad_input(tmp_path):
     assert proc.returncode == 2 and ">= 5" in proc.stderr
     proc = run_recipe("qmaze_tabular", "--num-envs", "500", "--out", str(tmp_path / "x"), check=False)
     assert proc.returncode == 2 and "episodes / 20" in proc.stderr
+    proc = run_recipe("qmaze_tabular", "--engine", "fused", "--rule", "sarsa", "--out", str(tmp_path / "x"),
+                      check=False)
+    assert proc.returncode == 2 and "--engine collector" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "x").exists()

@@ -1,0 +1,165 @@
+"""Tabular Q-learning on the QMaze with the policy, the env step and the TD update fused into one
+compiled loop: the fast engine of ``recipes/qmaze_tabular.py``.
+
+Why it exists: through TorchRL's ``Collector`` every batched step costs ~0.6 ms of TensorDict
+work whatever the batch, so at the fair batch of B = 100 mazes the chain ran 0.7x a plain
+NumPy loop (``docs/benchmarks.md``). Here one call runs ``steps_per_call`` steps of B agents as
+a ``torch._higher_order_ops.while_loop`` compiled by ``torch.compile`` (~20 µs per batched
+step), and every step updates the table at once, like the textbook algorithm.
+
+It is the same learner as the chain, step for step:
+
+- the env: :class:`~pipeline.envs.maze.QMazeEnv`'s dynamics from its :class:`MazeModel`
+  (intended move with probability ``slip``, otherwise one of the three others uniformly; -5
+  for a wall or for stepping back onto this episode's entrance; ``size**2`` at the exit;
+  truncation after ``max_steps``; a new entrance at every reset);
+- the policy: epsilon-greedy on ``argmax_a Q(s, a)`` (first maximum, as ``QValueModule``),
+  epsilon ``eps_init * decay**k`` floored at ``eps_end`` after ``k`` finished episodes;
+- the update: one SGD step of :class:`~pipeline.losses.q_learning.TabularTDLoss`
+  (``q_learning``) with ``lr = alpha`` on the B transitions of the step, i.e.
+  ``Q(s, a) += alpha * mean(target - Q(s, a))`` over the agents that took ``(s, a)``
+  (the loss's 1/count weight), target ``r + gamma * max_a' Q(s', a')`` unless terminated.
+
+The random numbers are drawn outside the compiled loop from the engine's own generator, so
+the compiled and the eager engine (``compile=False``) follow the same trajectory (tested).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import torch
+from tensordict import TensorDict
+from torch._higher_order_ops import scan
+
+from pipeline.envs.maze import ENTRANCE_REWARD, MazeModel
+from pipeline.errors import ConfigError
+
+# uniforms per agent and step: explore?, random action, slip?, slipped move, next entrance
+_U_EXPLORE, _U_ACTION, _U_SLIP, _U_OTHER, _U_ENTRANCE = range(5)
+
+
+class FusedQLearning:
+    """B agents on one maze sharing one Q table, learning at every step.
+
+    Args:
+        model: the maze's :class:`~pipeline.envs.maze.MazeModel`.
+        table: ``[num_states, 4]`` tensor updated in place (e.g. ``QTable.tables.data[0]``).
+        num_envs: agents B.
+        alpha, gamma: the TD step size and discount.
+        slip: probability of the intended move.
+        max_steps: episode cap (truncation; bootstraps from the last state).
+        eps_init, eps_end, decay: epsilon ``max(eps_end, eps_init * decay**k)``.
+        seed: seed of the engine's generator (entrances, exploration, slips).
+        steps_per_call: steps run by one compiled call.
+        compile: compile the loop with ``torch.compile`` (False: the same loop, eagerly).
+
+    Examples:
+        >>> from pipeline.envs.maze_layout import prim_maze
+        >>> model = MazeModel(prim_maze(9, seed=0))
+        >>> engine = FusedQLearning(model, torch.zeros(81, 4), num_envs=4, alpha=0.1, gamma=0.9,
+        ...                         slip=0.6, max_steps=800, seed=0, compile=False)
+        >>> batch = engine.run_call()
+        >>> int(batch["frames"])
+        64
+    """
+
+    def __init__(self, model: MazeModel, table: torch.Tensor, *, num_envs: int, alpha: float, gamma: float,
+                 slip: float, max_steps: int, eps_init: float = 1.0, eps_end: float = 0.0, decay: float = 0.999,
+                 seed: int = 0, steps_per_call: int = 16, compile: bool = True):
+        if table.shape != (model.num_states, 4):
+            raise ConfigError(f"table must have shape ({model.num_states}, 4), got {tuple(table.shape)}")
+        if num_envs < 1 or steps_per_call < 1 or max_steps < 1:
+            raise ConfigError(f"num_envs, steps_per_call and max_steps must be >= 1, got {num_envs}, "
+                              f"{steps_per_call}, {max_steps}")
+        self.model, self.table, self.num_envs, self.steps_per_call = model, table, num_envs, steps_per_call
+        self.alpha, self.gamma, self.slip, self.max_steps = float(alpha), float(gamma), float(slip), int(max_steps)
+        self.eps_init, self.eps_end, self.log_decay = float(eps_init), float(eps_end), math.log(decay)
+        dev = table.device
+        self._next = model.next_state.flatten().to(dev)
+        self._reward = model.reward.flatten().to(dev, table.dtype)
+        self._terminal = model.terminal.flatten().to(dev)
+        self._hits_wall = model.hits_wall.flatten().to(dev)
+        self._entrances = model.entrances.to(dev)
+        self.rng = torch.Generator(device=dev).manual_seed(int(seed))
+        first = self._entrances[self._draw(torch.rand(num_envs, generator=self.rng, device=dev))]
+        self.state = {"pos": first, "entrance": first.clone(),
+                      "length": torch.zeros(num_envs, dtype=torch.long, device=dev),
+                      "ret": torch.zeros(num_envs, dtype=table.dtype, device=dev),
+                      "finished": torch.zeros((), dtype=torch.long, device=dev)}
+        self.compiled = compile
+        self._call = (torch.compile(self._loop, dynamic=False, fullgraph=True, options={"cpp_wrapper": True})
+                      if compile else self._loop)
+
+    @property
+    def finished(self) -> int:
+        """Episodes finished so far, over all agents."""
+        return int(self.state["finished"])
+
+    @property
+    def epsilon(self) -> float:
+        return max(self.eps_end, self.eps_init * math.exp(self.finished * self.log_decay))
+
+    def _draw(self, u: torch.Tensor) -> torch.Tensor:
+        return (u * len(self._entrances)).long().clamp(max=len(self._entrances) - 1)
+
+    def _loop(self, Q, pos, entrance, length, ret, finished, u):
+        B, S = self.num_envs, Q.shape[0] * 4
+        ones = torch.ones(B, dtype=Q.dtype, device=Q.device)
+
+        def step(carry, ut):
+            Q, pos, entrance, length, ret, finished, err_sum = carry
+            eps = (self.eps_init * torch.exp(finished.to(torch.float64) * self.log_decay)).clamp(min=self.eps_end)
+            flat = Q.view(-1)
+            greedy = Q[pos].argmax(-1)
+            action = torch.where(ut[_U_EXPLORE].to(torch.float64) < eps, (ut[_U_ACTION] * 4).long().clamp(max=3),
+                                 greedy)
+            other = (action + 1 + (ut[_U_OTHER] * 3).long().clamp(max=2)) % 4
+            move = torch.where(ut[_U_SLIP] >= self.slip, other, action)
+            sm = pos * 4 + move
+            nxt = self._next[sm]
+            reward = torch.where((nxt == entrance) & ~self._hits_wall[sm], ENTRANCE_REWARD, self._reward[sm])
+            terminated = self._terminal[sm]
+            pair = pos * 4 + action
+            target = reward + self.gamma * (~terminated).to(Q.dtype) * Q[nxt].amax(-1)
+            err = target - flat[pair]
+            count = torch.zeros(S, dtype=Q.dtype, device=Q.device).index_add(0, pair, ones)
+            Q = flat.index_add(0, pair, self.alpha * err / count[pair]).view_as(Q)
+            length, ret = length + 1, ret + reward
+            done = terminated | (length >= self.max_steps)
+            row = torch.stack([torch.where(done, ret, float("nan")), length.to(Q.dtype)])
+            finished = finished + done.sum()
+            fresh = self._entrances[self._draw(ut[_U_ENTRANCE])]
+            entrance = torch.where(done, fresh, entrance)
+            pos = torch.where(done, fresh, nxt)
+            length = torch.where(done, 0, length)
+            ret = torch.where(done, 0.0, ret)
+            return (Q, pos, entrance, length, ret, finished, err_sum + err.abs().sum()), row
+
+        init = (Q.clone(), pos, entrance, length, ret, finished, torch.zeros((), dtype=Q.dtype, device=Q.device))
+        carry, log = scan(step, init, u)
+        return (*carry[:6], log, carry[6])
+
+    def compile_now(self) -> float:
+        """Compile the loop (one call on throwaway copies, no random numbers drawn); returns its seconds."""
+        if not self.compiled:
+            return 0.0
+        t0 = time.perf_counter()
+        u = torch.zeros(self.steps_per_call, 5, self.num_envs, device=self.table.device)
+        self._call(self.table.clone(), *(v.clone() for v in self.state.values()), u)
+        return time.perf_counter() - t0
+
+    def run_call(self) -> TensorDict:
+        """Run ``steps_per_call`` steps; returns the finished episodes (``episode_reward``,
+        ``step_count``, ``epsilon`` when each started its last step), ``td_error`` (mean absolute) and ``frames``."""
+        u = torch.rand(self.steps_per_call, 5, self.num_envs, generator=self.rng, device=self.table.device)
+        s = self.state
+        Q, pos, entrance, length, ret, finished, log, err_sum = self._call(
+            self.table, s["pos"], s["entrance"], s["length"], s["ret"], s["finished"], u)
+        self.table.copy_(Q)
+        self.state = {"pos": pos, "entrance": entrance, "length": length, "ret": ret, "finished": finished}
+        done = ~log[:, 0].isnan()  # [T, B], time-major: episodes in the order they finished
+        frames = self.steps_per_call * self.num_envs
+        return TensorDict(episode_reward=log[:, 0][done], step_count=log[:, 1][done].long(),
+                          td_error=err_sum / frames, frames=torch.tensor(frames))
