@@ -1,9 +1,11 @@
-"""QMaze tabular Q-learning: the recipe's batched TorchRL chain against a plain per-step Python loop.
+"""QMaze tabular Q-learning: the recipe's two engines against a plain per-step Python loop.
 
 Same size-40 layout, same hyperparameters (alpha 0.1, gamma 0.9, epsilon 1.0 decayed by 0.999
 per finished episode, slip 0.6, cap 10 * size**2 steps), 2,000 episodes each. The plain loop
 is the seed's shape: one env, one episode after another, a NumPy Q table, one update per step.
-Work is compared both per episode (wall seconds for 2,000 episodes) and per env step.
+The recipe runs B = 100 envs (episodes / 20: every env finishes ~20 episodes), once with the
+fused engine (compiled; its one-off compile time is printed apart) and once through the TorchRL
+Collector chain. Work is compared per 2,000 completed episodes, and per env step.
 
     python benchmarks/bench_qmaze.py [--size 40] [--num-envs 100]
 """
@@ -70,23 +72,28 @@ def main() -> None:
     entrances = MazeModel(layout).entrances
     idx = torch.arange(len(entrances))
     plain_value = policy_evaluation(model, torch.from_numpy(Q).argmax(-1), 0.9)[idx, entrances].mean().item()
+    runs = {}
     with tempfile.TemporaryDirectory() as tmp:
-        cfg = qmaze_tabular.Config(sizes=(args.size,), episodes=args.episodes, num_envs=args.num_envs,
-                                   out=Path(tmp) / "q", overwrite=True)
-        ours = qmaze_tabular.main(cfg)["runs"][0]
+        for engine in ("fused", "collector"):
+            cfg = qmaze_tabular.Config(sizes=(args.size,), episodes=args.episodes, num_envs=args.num_envs,
+                                       engine=engine, out=Path(tmp) / engine, overwrite=True)
+            runs[engine] = qmaze_tabular.main(cfg)["runs"][0]
     plain_sps = steps.sum() / seconds
-    print(f"\n## QMaze size {args.size}, {args.episodes} episodes (layout seed 0)")
+    print(f"\n## QMaze size {args.size}, {args.episodes} episodes (layout seed 0), B = {args.num_envs} envs")
     print("| run | wall s | steps/episode | env steps/s | greedy value from the start | V* |")
     print("|---|---|---|---|---|---|")
     print(f"| plain Python loop, one env, NumPy table | {seconds:.1f} | {steps.mean():.0f} | {plain_sps:,.0f} | "
-          f"{plain_value:.3f} | {ours['optimal_value']:.3f} |")
-    print(f"| recipe, {args.num_envs} envs, TorchRL Collector + TD loss + SGD | {ours['train_seconds']:.1f} | "
-          f"{ours['avg_steps_per_episode']:.0f} | {ours['steps_per_second']:,.0f} | {ours['greedy_value']:.3f} | "
-          f"{ours['optimal_value']:.3f} |")
-    print(f"\nper 2,000 episodes: recipe is {seconds / ours['train_seconds']:.1f}x the plain loop; "
-          f"per env step: {ours['steps_per_second'] / plain_sps:.1f}x")
-    print(f"recipe: greedy success {ours['greedy_success_rate']:.1%}, normalised gap {ours['normalised_gap']:.3f}, "
-          f"expected steps {ours['greedy_expected_steps']} vs fewest possible {ours['optimal_expected_steps']:.1f}")
+          f"{plain_value:.3f} | {runs['fused']['optimal_value']:.3f} |")
+    names = {"fused": "recipe, fused engine (compiled scan)", "collector": "recipe, TorchRL Collector + TD loss + SGD"}
+    for engine, r in runs.items():
+        print(f"| {names[engine]} | {r['train_seconds']:.1f} | {r['avg_steps_per_episode']:.0f} | "
+              f"{r['steps_per_second']:,.0f} | {r['greedy_value']:.3f} | {r['optimal_value']:.3f} |")
+    print(f"\nfused engine compile (one-off, not in its wall s): {runs['fused']['compile_seconds']:.1f} s")
+    for engine, r in runs.items():
+        print(f"{engine}: per {args.episodes} episodes {seconds / r['train_seconds']:.1f}x the plain loop, "
+              f"per env step {r['steps_per_second'] / plain_sps:.1f}x; greedy success {r['greedy_success_rate']:.1%}, "
+              f"gap {r['normalised_gap']:.3f}, expected steps {r['greedy_expected_steps']} "
+              f"vs fewest {r['optimal_expected_steps']:.1f}")
 
 
 if __name__ == "__main__":

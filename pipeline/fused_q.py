@@ -104,12 +104,13 @@ class FusedQLearning:
     def _draw(self, u: torch.Tensor) -> torch.Tensor:
         return (u * len(self._entrances)).long().clamp(max=len(self._entrances) - 1)
 
-    def _loop(self, Q, pos, entrance, length, ret, finished, u):
+    def _loop(self, Q, pos, entrance, length, ret, finished, u, limit):
         B, S = self.num_envs, Q.shape[0] * 4
         ones = torch.ones(B, dtype=Q.dtype, device=Q.device)
 
         def step(carry, ut):
-            Q, pos, entrance, length, ret, finished, err_sum = carry
+            Q, pos, entrance, length, ret, finished, err_sum, live_steps = carry
+            live = finished < limit  # learning stops at the step that finishes the budget's last episode
             eps = (self.eps_init * torch.exp(finished.to(torch.float64) * self.log_decay)).clamp(min=self.eps_end)
             flat = Q.view(-1)
             greedy = Q[pos].argmax(-1)
@@ -125,21 +126,22 @@ class FusedQLearning:
             target = reward + self.gamma * (~terminated).to(Q.dtype) * Q[nxt].amax(-1)
             err = target - flat[pair]
             count = torch.zeros(S, dtype=Q.dtype, device=Q.device).index_add(0, pair, ones)
-            Q = flat.index_add(0, pair, self.alpha * err / count[pair]).view_as(Q)
+            Q = flat.index_add(0, pair, (self.alpha * live) * err / count[pair]).view_as(Q)
             length, ret = length + 1, ret + reward
             done = terminated | (length >= self.max_steps)
-            row = torch.stack([torch.where(done, ret, float("nan")), length.to(Q.dtype)])
-            finished = finished + done.sum()
+            row = torch.stack([torch.where(done & live, ret, float("nan")), length.to(Q.dtype)])
+            finished = finished + (done & live).sum()
             fresh = self._entrances[self._draw(ut[_U_ENTRANCE])]
             entrance = torch.where(done, fresh, entrance)
             pos = torch.where(done, fresh, nxt)
             length = torch.where(done, 0, length)
             ret = torch.where(done, 0.0, ret)
-            return (Q, pos, entrance, length, ret, finished, err_sum + err.abs().sum()), row
+            return (Q, pos, entrance, length, ret, finished, err_sum + live * err.abs().sum(), live_steps + live), row
 
-        init = (Q.clone(), pos, entrance, length, ret, finished, torch.zeros((), dtype=Q.dtype, device=Q.device))
+        zero = torch.zeros((), dtype=torch.long, device=Q.device)
+        init = (Q.clone(), pos, entrance, length, ret, finished, torch.zeros((), dtype=Q.dtype, device=Q.device), zero)
         carry, log = scan(step, init, u)
-        return (*carry[:6], log, carry[6])
+        return (*carry[:6], log, carry[6], carry[7])
 
     def compile_now(self) -> float:
         """Compile the loop (one call on throwaway copies, no random numbers drawn); returns its seconds."""
@@ -147,19 +149,25 @@ class FusedQLearning:
             return 0.0
         t0 = time.perf_counter()
         u = torch.zeros(self.steps_per_call, 5, self.num_envs, device=self.table.device)
-        self._call(self.table.clone(), *(v.clone() for v in self.state.values()), u)
+        self._call(self.table.clone(), *(v.clone() for v in self.state.values()), u, self._limit(None))
         return time.perf_counter() - t0
 
-    def run_call(self) -> TensorDict:
-        """Run ``steps_per_call`` steps; returns the finished episodes (``episode_reward``,
-        ``step_count``, ``epsilon`` when each started its last step), ``td_error`` (mean absolute) and ``frames``."""
+    def _limit(self, episodes: int | None) -> torch.Tensor:
+        return torch.tensor(2**62 if episodes is None else int(episodes), device=self.table.device)
+
+    def run_call(self, episodes: int | None = None) -> TensorDict:
+        """Run ``steps_per_call`` steps, learning until ``episodes`` episodes have finished in all
+        (None: no limit; past it the agents still move, but nothing is learned or counted).
+
+        Returns the finished episodes in the order they finished (``episode_reward``,
+        ``step_count``), ``td_error`` (mean absolute) and ``frames`` (env steps that learned)."""
         u = torch.rand(self.steps_per_call, 5, self.num_envs, generator=self.rng, device=self.table.device)
         s = self.state
-        Q, pos, entrance, length, ret, finished, log, err_sum = self._call(
-            self.table, s["pos"], s["entrance"], s["length"], s["ret"], s["finished"], u)
+        Q, pos, entrance, length, ret, finished, log, err_sum, live_steps = self._call(
+            self.table, s["pos"], s["entrance"], s["length"], s["ret"], s["finished"], u, self._limit(episodes))
         self.table.copy_(Q)
         self.state = {"pos": pos, "entrance": entrance, "length": length, "ret": ret, "finished": finished}
-        done = ~log[:, 0].isnan()  # [T, B], time-major: episodes in the order they finished
-        frames = self.steps_per_call * self.num_envs
+        done = ~log[:, 0].isnan()  # [T, B], time-major
+        frames = int(live_steps) * self.num_envs
         return TensorDict(episode_reward=log[:, 0][done], step_count=log[:, 1][done].long(),
-                          td_error=err_sum / frames, frames=torch.tensor(frames))
+                          td_error=err_sum / max(frames, 1), frames=torch.tensor(frames))

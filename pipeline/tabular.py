@@ -121,25 +121,37 @@ def value_iteration(model: TabularModel, gamma: float, tol: float = 1e-8, max_it
     return V, Q, it
 
 
-def policy_evaluation(model: TabularModel, policy: torch.Tensor, gamma: float, tol: float = 1e-8,
-                      max_iter: int = 100_000) -> torch.Tensor:
-    """Exact value ``V^pi [..., S]`` of a tabular policy (iterated to ``tol``).
+def policy_evaluation(model: TabularModel, policy: torch.Tensor, gamma: float) -> torch.Tensor:
+    """Exact value ``V^pi [..., S]`` of a tabular policy: one sparse LU solve of
+    ``(I - gamma * P_pi) V = r_pi``, every reward variant (the maze's entrances) a right-hand side.
 
     Args:
         policy: ``[S]`` actions (deterministic) or ``[S, A]`` action probabilities.
     """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
     if not 0.0 <= gamma < 1.0:
         raise ValueError(f"policy evaluation needs gamma in [0, 1), got {gamma}")
     m = _double(model)
-    pi = _as_probs(policy, m.next.shape[1])
-    V = torch.zeros(*_batch(m), m.num_states, dtype=torch.float64)
-    for _ in range(max_iter):
-        V_new = (pi * m.backup(V, gamma)).sum(-1)
-        delta = (V_new - V).abs().max().item()
-        V = V_new
-        if delta < tol * max(1.0, V.abs().max().item()):
-            break
-    return V
+    S, A, K = m.next.shape
+    pi = _as_probs(policy, A)
+    r_pi = (pi * _reward_sa(m)).sum(-1)  # [..., S]
+    cont = (pi[:, :, None] * m.prob * (~m.done)).numpy()
+    rows = np.repeat(np.arange(S), A * K)
+    P = sp.csr_matrix((cont.reshape(-1), (rows, m.next.numpy().reshape(-1))), shape=(S, S))
+    lu = spla.splu((sp.identity(S, format="csc") - gamma * P).tocsc())
+    batch = r_pi.shape[:-1]
+    rhs = r_pi.reshape(-1, S).T.numpy()
+    V = lu.solve(np.ascontiguousarray(rhs))
+    return torch.from_numpy(np.ascontiguousarray(V.T)).reshape(*batch, S)
+
+
+def _reward_sa(m) -> torch.Tensor:
+    """Expected reward ``[..., S, A]`` of each action."""
+    if isinstance(m, MovesModel):
+        return m._reward_sa
+    return (m.prob * m.reward).sum(-1)
 
 
 def expected_steps(model: TabularModel, policy: torch.Tensor) -> torch.Tensor:

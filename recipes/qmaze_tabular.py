@@ -195,12 +195,77 @@ def train_fused(cfg: Config, maze: QMazeEnv, qmodule, logger, tag: str):
     compile_seconds = engine.compile_now()
     returns, lengths, frames = [], [], 0
     while len(returns) < cfg.episodes:
-        batch = engine.run_call()
+        batch = engine.run_call(cfg.episodes)
         frames += int(batch["frames"])
         log_episodes(logger, tag, returns, lengths, batch["episode_reward"].tolist(),
                      batch["step_count"].tolist(), cfg)
         logger.log_scalar(f"{tag}/td_error", batch["td_error"].item(), step=frames)
     return returns, lengths, frames, compile_seconds
+
+
+@dataclass
+class Optimum:
+    """What the exact solvers say of a task, computed once: ``V*`` (per entrance variant), the
+    uniform random policy's value, and the fewest-expected-steps policy."""
+
+    V_star: torch.Tensor
+    optimal_value: float
+    random_value: float
+    fewest_policy: torch.Tensor
+    optimal_expected_steps: float
+    vstar_greedy_expected_steps: float
+    fewest_steps_policy_gap: float
+
+    def summary(self) -> dict:
+        return {"optimal_value": self.optimal_value, "random_value": self.random_value,
+                "optimal_expected_steps": self.optimal_expected_steps,
+                "vstar_greedy_expected_steps": finite_or_none(self.vstar_greedy_expected_steps),
+                "fewest_steps_policy_gap": self.fewest_steps_policy_gap}
+
+
+def finite_or_none(x: float):
+    return x if math.isfinite(x) else None
+
+
+def normalised_gap(optimal: float, value: float, random: float) -> float:
+    """``(V*(start) - V(start)) / (V*(start) - V_random(start))``."""
+    return (optimal - value) / (optimal - random) if optimal != random else 0.0
+
+
+def solve_optimum(model, starts: torch.Tensor, gamma: float) -> Optimum:
+    V_star, Q_star, _ = value_iteration(model, gamma)
+    num_states, num_actions = Q_star.shape[-2:]
+    optimal = start_values(V_star, starts)
+    random_v = start_values(policy_evaluation(model, uniform_policy(num_states, num_actions), gamma), starts)
+    steps_min, fewest = min_expected_steps(model)
+    vstar_greedy = (Q_star.mean(0) if Q_star.ndim == 3 else Q_star).argmax(-1)  # one policy for all entrances
+    fewest_v = start_values(policy_evaluation(model, fewest, gamma), starts)
+    return Optimum(V_star, optimal, random_v, fewest, steps_min[starts].mean().item(),
+                   expected_steps(model, vstar_greedy)[starts].mean().item(),
+                   normalised_gap(optimal, fewest_v, random_v))
+
+
+def score_policy(model, starts: torch.Tensor, opt: Optimum, policy: torch.Tensor, gamma: float) -> dict:
+    """Exact value from the start, normalised gap and expected steps of a deterministic policy."""
+    value = start_values(policy_evaluation(model, policy, gamma), starts)
+    steps = expected_steps(model, policy)[starts].mean().item()
+    return {"greedy_value": value, "normalised_gap": normalised_gap(opt.optimal_value, value, opt.random_value),
+            "greedy_expected_steps": finite_or_none(steps)}
+
+
+def greedy_success(cfg: Config, size: int | None, qmodule):
+    """Success rate of the greedy policy over ``cfg.eval_episodes`` episodes (one per env copy, seed + 1),
+    with the rollout, each copy's last step and the eval env."""
+    eval_env, *_ = make_task(cfg, size, cfg.eval_episodes, cfg.seed + 1)
+    with torch.no_grad():
+        roll = eval_env.rollout(10**9, greedy_policy(qmodule), break_when_any_done=False, break_when_all_done=True)
+    done = roll["next", "done"].squeeze(-1)
+    first = done.float().argmax(-1)
+    idx = torch.arange(done.shape[0])
+    success = roll["next", "terminated"].squeeze(-1)[idx, first]
+    if cfg.env_id is not None:
+        success = success & (roll["next", "reward"].squeeze(-1)[idx, first] > 0)
+    return success.float().mean().item(), roll, first, eval_env
 
 
 def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
@@ -223,32 +288,14 @@ def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
     # Greedy evaluation and the exact comparison with the optimum
     Q = qmodule.module.values
     greedy = Q.argmax(-1)
-    eval_env, *_ = make_task(cfg, size, cfg.eval_episodes, cfg.seed + 1)
-    with torch.no_grad():
-        roll = eval_env.rollout(10**9, greedy_policy(qmodule), break_when_any_done=False, break_when_all_done=True)
-    done = roll["next", "done"].squeeze(-1)
-    first = done.float().argmax(-1)
-    idx = torch.arange(done.shape[0])
-    success = roll["next", "terminated"].squeeze(-1)[idx, first]
-    if cfg.env_id is not None:
-        success = success & (roll["next", "reward"].squeeze(-1)[idx, first] > 0)
-    V_star, _, _ = value_iteration(model, cfg.gamma)
-    V_greedy = policy_evaluation(model, greedy, cfg.gamma)
-    V_random = policy_evaluation(model, uniform_policy(num_states, num_actions), cfg.gamma)
-    optimal, greedy_v, random_v = (start_values(v, starts) for v in (V_star, V_greedy, V_random))
-    steps_greedy = expected_steps(model, greedy)[starts].mean().item()
-    steps_min, opt_policy = min_expected_steps(model)
-    steps_opt = steps_min[starts].mean().item()
+    success, roll, first, eval_env = greedy_success(cfg, size, qmodule)
+    opt = solve_optimum(model, starts, cfg.gamma)
     entry = {
         "size": size, "env_id": cfg.env_id or "QMaze", "engine": engine, "episodes": len(returns), "frames": frames,
         "train_seconds": train_seconds, "compile_seconds": compile_seconds, "steps_per_second": frames / train_seconds,
         "avg_steps_per_episode": sum(lengths) / len(lengths), "avg_reward_per_episode": sum(returns) / len(returns),
         "final_epsilon": epsilon_at(len(returns), "exponential", cfg.eps_init, cfg.eps_end, cfg.eps_decay),
-        "greedy_success_rate": success.float().mean().item(),
-        "greedy_value": greedy_v, "optimal_value": optimal, "random_value": random_v,
-        "normalised_gap": (optimal - greedy_v) / (optimal - random_v) if optimal != random_v else 0.0,
-        "greedy_expected_steps": steps_greedy if math.isfinite(steps_greedy) else None,
-        "optimal_expected_steps": steps_opt,
+        "greedy_success_rate": success, **score_policy(model, starts, opt, greedy, cfg.gamma), **opt.summary(),
     }
 
     # Save the table, layout, renderings
@@ -260,8 +307,8 @@ def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
         values = Q.max(-1).values
         fig = draw_maze(layout, values=values, policy=greedy, entrances=starts, title=f"learned (size {size})")
         save_figure(fig, out / "learned_policy.png")
-        opt_values = V_star.mean(0) if V_star.ndim == 2 else V_star
-        fig = draw_maze(layout, values=opt_values, policy=opt_policy, entrances=starts,
+        opt_values = opt.V_star.mean(0) if opt.V_star.ndim == 2 else opt.V_star
+        fig = draw_maze(layout, values=opt_values, policy=opt.fewest_policy, entrances=starts,
                         title=f"optimum: V* and fewest-steps policy (size {size})")
         save_figure(fig, out / "optimal_policy.png")
         path = roll["observation"][0, : int(first[0]) + 1].tolist()

@@ -27,7 +27,7 @@ def one_step(engine, pos, entrance, u_slip=0.0):
     u[0, 2] = u_slip  # < slip: the intended move
     length = torch.zeros(B, dtype=torch.long)
     return engine._loop(engine.table, torch.tensor(pos), torch.tensor(entrance), length, torch.zeros(B),
-                        torch.zeros((), dtype=torch.long), u)
+                        torch.zeros((), dtype=torch.long), u, engine._limit(None))
 
 
 def test_fused_update_is_the_loss_sgd_step_with_duplicates():
@@ -60,13 +60,13 @@ def test_fused_update_is_the_loss_sgd_step_with_duplicates():
 def test_fused_rewards_walls_entrance_and_episode_log():
     engine = engine_on(ROOM, torch.zeros(25, 4), 3, alpha=0.0)
     # all-zero table: greedy is UP (first maximum); from 6 UP is a wall, from 12 UP is 7, from 13 UP is 8
-    Q, pos, entrance, length, ret, finished, log, err = one_step(engine, [6, 12, 13], [6, 7, 6])
+    Q, pos, entrance, length, ret, finished, log, err, live = one_step(engine, [6, 12, 13], [6, 7, 6])
     assert ret.tolist() == [WALL_REWARD, ENTRANCE_REWARD, -1.0]
     assert pos.tolist() == [6, 7, 8] and length.tolist() == [1, 1, 1] and int(finished) == 0
     assert log[0, 0].isnan().all()  # nobody finished
     # truncation at max_steps ends the episode, logs return and length, resets the agent
     engine = engine_on(ROOM, torch.zeros(25, 4), 1, max_steps=1)
-    Q, pos, entrance, length, ret, finished, log, err = one_step(engine, [12], [6])
+    Q, pos, entrance, length, ret, finished, log, err, live = one_step(engine, [12], [6])
     assert int(finished) == 1 and log[0, :, 0].tolist() == [-1.0, 1.0]
     assert length.tolist() == [0] and int(pos[0]) == int(entrance[0]) and int(pos[0]) in (6, 7, 8)
 
@@ -78,7 +78,7 @@ def test_fused_slip_frequency():
     u[0, 0] = 1.0
     start = torch.full((20000,), 12)
     _, pos, *_ = engine._loop(engine.table, start, torch.full((20000,), 6), torch.zeros(20000, dtype=torch.long),
-                              torch.zeros(20000), torch.zeros((), dtype=torch.long), u)
+                              torch.zeros(20000), torch.zeros((), dtype=torch.long), u, engine._limit(None))
     intended = (pos == 7).float().mean().item()  # greedy UP from 12 is 7
     assert abs(intended - 0.6) < 4 * (0.6 * 0.4 / 20000) ** 0.5
     assert set(pos.tolist()) == {7, 17, 11, 13}
@@ -106,3 +106,16 @@ def test_fused_refuses_bad_arguments():
         engine_on(ROOM, torch.zeros(24, 4), 2)
     with pytest.raises(ConfigError, match="num_envs"):
         engine_on(ROOM, torch.zeros(25, 4), 0)
+
+
+def test_learning_stops_at_the_episode_budget():
+    layout = prim_maze(7, seed=1)
+    table = torch.zeros(49, 4)
+    engine = FusedQLearning(MazeModel(layout), table, num_envs=4, alpha=0.1, gamma=0.9, slip=0.6, max_steps=200,
+                            seed=2, steps_per_call=512, compile=False)
+    batch = engine.run_call(episodes=3)
+    assert 3 <= engine.finished <= 6 and len(batch["episode_reward"]) == engine.finished  # 4 may end on one step
+    assert 0 < int(batch["frames"]) < 512 * 4
+    frozen = table.clone()
+    batch = engine.run_call(episodes=3)
+    assert torch.equal(table, frozen) and int(batch["frames"]) == 0 and len(batch["episode_reward"]) == 0
