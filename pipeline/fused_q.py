@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 
 import torch
 from tensordict import TensorDict
@@ -144,12 +145,21 @@ class FusedQLearning:
         return (*carry[:6], log, carry[6], carry[7])
 
     def compile_now(self) -> float:
-        """Compile the loop (one call on throwaway copies, no random numbers drawn); returns its seconds."""
+        """Compile the loop (one call on throwaway copies, no random numbers drawn); returns its seconds.
+
+        Where compilation fails (no C++ compiler, say) the engine warns once and runs the same
+        loop eagerly: the same numbers, ~30x slower (``self.compiled`` then reads False)."""
         if not self.compiled:
             return 0.0
         t0 = time.perf_counter()
         u = torch.zeros(self.steps_per_call, 5, self.num_envs, device=self.table.device)
-        self._call(self.table.clone(), *(v.clone() for v in self.state.values()), u, self._limit(None))
+        try:
+            self._call(self.table.clone(), *(v.clone() for v in self.state.values()), u, self._limit(None))
+        except Exception as err:  # inductor raises many kinds; the eager loop is the same computation
+            first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
+            warnings.warn(f"torch.compile of the fused Q-learning loop failed ({type(err).__name__}: {first}); "
+                          "running it eagerly (same numbers, slower)", RuntimeWarning, stacklevel=2)
+            self.compiled, self._call = False, self._loop
         return time.perf_counter() - t0
 
     def _limit(self, episodes: int | None) -> torch.Tensor:

@@ -223,6 +223,10 @@ class Optimum:
                 "fewest_steps_policy_gap": self.fewest_steps_policy_gap}
 
 
+def steps_text(x) -> str:
+    return "inf" if x is None else f"{x:,.1f}"
+
+
 def finite_or_none(x: float):
     return x if math.isfinite(x) else None
 
@@ -279,7 +283,8 @@ def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
     engine = engine_of(cfg)
     t0 = time.perf_counter()
     if engine == "fused":  # train_seconds leaves out the one-off compilation, reported beside it
-        returns, lengths, frames, compile_seconds = train_fused(cfg, env.base_env, qmodule, logger, tag)
+        returns, lengths, frames, compile_seconds, compiled = train_fused(cfg, env.base_env, qmodule, logger, tag)
+        engine = "fused" if compiled else "fused (eager)"
     else:
         returns, lengths, frames = train_collector(cfg, env, qmodule, logger, tag)
         compile_seconds = 0.0
@@ -334,13 +339,15 @@ def main(cfg: Config) -> dict:
     print(f"alpha {cfg.alpha}, gamma {cfg.gamma}, epsilon decay {cfg.eps_decay} per episode, {cfg.rule}, "
           f"{cfg.num_envs} envs")
     print(f"{'task':>12} {'episodes':>8} {'avg steps':>10} {'avg reward':>11} {'train s':>8} {'success':>8} "
-          f"{'V greedy':>9} {'V*':>9} {'V random':>9} {'gap':>6} {'E[steps]':>9} {'min E[steps]':>12}")
+          f"{'V greedy':>9} {'V*':>9} {'V random':>9} {'gap':>6} {'E[steps]':>9} {'fewest':>8} {'V*-greedy':>10}")
     for r in runs:
-        steps = f"{r['greedy_expected_steps']:.1f}" if r["greedy_expected_steps"] is not None else "inf"
         print(f"{r['size'] or r['env_id']:>12} {r['episodes']:>8} {r['avg_steps_per_episode']:>10.1f} "
               f"{r['avg_reward_per_episode']:>11.1f} {r['train_seconds']:>8.1f} {r['greedy_success_rate']:>8.1%} "
               f"{r['greedy_value']:>9.3f} {r['optimal_value']:>9.3f} {r['random_value']:>9.3f} "
-              f"{r['normalised_gap']:>6.3f} {steps:>9} {r['optimal_expected_steps']:>12.1f}")
+              f"{r['normalised_gap']:>6.3f} {steps_text(r['greedy_expected_steps']):>9} "
+              f"{r['optimal_expected_steps']:>8.1f} {steps_text(r['vstar_greedy_expected_steps']):>10}")
+    print("E[steps]: expected steps to the end from the start (greedy policy; fewest possible; V*'s own greedy "
+          "policy, which at a low gamma need not head for the exit)")
     print(f"run directory: {run.dir}")
     return summary
 

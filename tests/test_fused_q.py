@@ -119,3 +119,23 @@ def test_learning_stops_at_the_episode_budget():
     frozen = table.clone()
     batch = engine.run_call(episodes=3)
     assert torch.equal(table, frozen) and int(batch["frames"]) == 0 and len(batch["episode_reward"]) == 0
+
+
+def test_failed_compilation_falls_back_to_the_same_eager_loop():
+    layout = prim_maze(7, seed=1)
+    tables = []
+    for broken in (False, True):
+        table = torch.zeros(49, 4)
+        engine = FusedQLearning(MazeModel(layout), table, num_envs=4, alpha=0.1, gamma=0.9, slip=0.6,
+                                max_steps=200, seed=2, steps_per_call=64, compile=broken)
+        if broken:
+            def no_compiler(*args):
+                raise RuntimeError("C++ compile error: cc not found")
+            engine._call = no_compiler
+            with pytest.warns(RuntimeWarning, match="running it eagerly"):
+                engine.compile_now()
+            assert not engine.compiled
+        for _ in range(3):
+            engine.run_call()
+        tables.append(table)
+    assert torch.equal(tables[0], tables[1]) and (tables[0] != 0).any()

@@ -31,12 +31,12 @@ def test_qmaze_short_run(tmp_path):
 
 
 def test_maze_through_the_collector_chain_and_eager_fused_engine(tmp_path):
-    for engine, extra in (("collector", ()), ("fused", ("--no-compile",))):
+    for engine, extra, name in (("collector", (), "collector"), ("fused", ("--no-compile",), "fused (eager)")):
         out = tmp_path / engine
         run_recipe("qmaze_tabular", "--sizes", "9", "--episodes", "300", "--num-envs", "10", "--engine", engine,
                    "--eval-episodes", "50", "--gamma", "0.99", *extra, "--out", str(out))
         r = read_json(out / "summary.json")["runs"][0]
-        assert r["engine"] == engine and r["episodes"] == 300
+        assert r["engine"] == name and r["episodes"] == 300
         assert r["greedy_success_rate"] == 1.0 and r["normalised_gap"] < 0.05
 
 
