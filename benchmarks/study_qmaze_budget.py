@@ -5,12 +5,13 @@ The aims (issue 5), for the greedy policy of the learned table: normalised value
 99%, and expected steps to the exit within 10% of the fewest possible. One fused Q-learning run
 per (size, gamma) with the recipe's other defaults (B = 100, alpha 0.1, epsilon 1.0 x 0.999 per
 episode, slip 0.6, cap 10 * size**2); the table is scored exactly at every budget of the ladder,
-and the ladder stops at the first budget that meets all three.
+and the ladder stops at the first budget that meets all three. ``--seeds`` repeats it on other
+layouts (``prim_maze(size, seed)``), each trained from its own seed.
 
 Also printed per (size, gamma), from the exact solvers: the expected steps of ``V*``'s own greedy
 policy and the value gap of the fewest-steps policy — whether the three aims can hold together.
 
-    python benchmarks/study_qmaze_budget.py [--sizes 40 60 100] [--gammas 0.9 0.99]
+    python benchmarks/study_qmaze_budget.py [--sizes 40 60 100] [--gammas 0.9 0.99] [--seeds 0 1 2]
 """
 
 from __future__ import annotations
@@ -81,12 +82,17 @@ def main() -> None:
     parser.add_argument("--gammas", type=float, nargs="+", default=[0.9, 0.99])
     parser.add_argument("--budgets", type=int, nargs="+", default=[2000, 5000, 10000, 20000, 50000])
     parser.add_argument("--num-envs", type=int, default=100)
-    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="layout and training seeds, one run each")
     args = parser.parse_args()
     torch.set_num_threads(1)
     for size in args.sizes:
         for gamma in args.gammas:
-            study(size, gamma, sorted(args.budgets), args.num_envs, args.seed)
+            first = {}
+            for seed in args.seeds:
+                rows = study(size, gamma, sorted(args.budgets), args.num_envs, seed)
+                first[seed] = next((r["episodes"] for r in rows if r["ok"]), None)
+            print(f"\nsize {size}, gamma {gamma}: first budget meeting all three, per seed: "
+                  + ", ".join(f"seed {s}: {'none in the ladder' if e is None else f'{e:,}'}" for s, e in first.items()))
 
 
 if __name__ == "__main__":
