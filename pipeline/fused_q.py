@@ -4,8 +4,9 @@ compiled loop: the fast engine of ``recipes/qmaze_tabular.py``.
 Why it exists: through TorchRL's ``Collector`` every batched step costs ~0.6 ms of TensorDict
 work whatever the batch, so at the fair batch of B = 100 mazes the chain ran 0.7x a plain
 NumPy loop (``docs/benchmarks.md``). Here one call runs ``steps_per_call`` steps of B agents as
-a ``torch._higher_order_ops.while_loop`` compiled by ``torch.compile`` (~20 µs per batched
-step), and every step updates the table at once, like the textbook algorithm.
+one ``torch._higher_order_ops.scan`` compiled by ``torch.compile`` with the C++ wrapper (~14 µs
+per batched step of 100 agents at size 40), and every step updates the table at once, like the
+textbook algorithm.
 
 It is the same learner as the chain, step for step:
 

@@ -102,7 +102,7 @@ def gym_model(env) -> TabularModel:
 
 
 def value_iteration(model: TabularModel, gamma: float, tol: float = 1e-8, max_iter: int = 100_000):
-    """``V*`` and ``Q*`` by value iteration until the largest change is below ``tol``.
+    """``V*`` and ``Q*`` by value iteration, to within ``tol * max(1, max |V|)`` of the fixed point.
 
     Returns:
         ``(V [..., S], Q [..., S, A], iterations)``.
@@ -111,12 +111,14 @@ def value_iteration(model: TabularModel, gamma: float, tol: float = 1e-8, max_it
         raise ValueError(f"value iteration needs gamma in [0, 1), got {gamma}")
     m = _double(model)
     V = torch.zeros(*_batch(m), m.num_states, dtype=torch.float64)
+    # stop when the error bound gamma / (1 - gamma) * delta is below tol * scale
+    factor = gamma / (1.0 - gamma) if gamma > 0 else 0.0
     for it in range(1, max_iter + 1):
         Q = m.backup(V, gamma)
         V_new = Q.max(-1).values
         delta = (V_new - V).abs().max().item()
         V = V_new
-        if delta < tol * max(1.0, V.abs().max().item()):
+        if delta * factor <= tol * max(1.0, V.abs().max().item()):
             break
     return V, Q, it
 

@@ -200,7 +200,7 @@ def train_fused(cfg: Config, maze: QMazeEnv, qmodule, logger, tag: str):
         log_episodes(logger, tag, returns, lengths, batch["episode_reward"].tolist(),
                      batch["step_count"].tolist(), cfg)
         logger.log_scalar(f"{tag}/td_error", batch["td_error"].item(), step=frames)
-    return returns, lengths, frames, compile_seconds
+    return returns, lengths, frames, compile_seconds, engine.compiled
 
 
 @dataclass
