@@ -37,8 +37,9 @@ def meets_aims(success: float, gap: float, steps, fewest: float) -> bool:
     return success >= 0.99 and gap < 0.05 and steps is not None and steps <= 1.1 * fewest
 
 
-def study(size: int, gamma: float, budgets: list[int], num_envs: int, seed: int) -> list[dict]:
-    cfg = recipe.Config(sizes=(size,), gamma=gamma, num_envs=num_envs, seed=seed)
+def study(size: int, gamma: float, budgets: list[int], num_envs: int, seed: int, eps_decay: float = 0.999,
+          eps_end: float = 0.0) -> list[dict]:
+    cfg = recipe.Config(sizes=(size,), gamma=gamma, num_envs=num_envs, seed=seed, eps_decay=eps_decay, eps_end=eps_end)
     layout = prim_maze(size, seed=seed)
     maze = MazeModel(layout)
     model = maze_model(maze, cfg.slip)
@@ -46,7 +47,8 @@ def study(size: int, gamma: float, budgets: list[int], num_envs: int, seed: int)
     opt = recipe.solve_optimum(model, maze.entrances, gamma)
     exact_s = time.perf_counter() - t0
     steps_star = opt.vstar_greedy_expected_steps
-    print(f"\nsize {size}, gamma {gamma}: V* {opt.optimal_value:.3f}, V random {opt.random_value:.3f}; "
+    print(f"\nsize {size}, gamma {gamma}, epsilon x {eps_decay} per episode, floor {eps_end}, seed {seed}: "
+          f"V* {opt.optimal_value:.3f}, V random {opt.random_value:.3f}; "
           f"fewest expected steps {opt.optimal_expected_steps:.1f} (that policy's gap {opt.fewest_steps_policy_gap:.3f}); "
           f"V*'s greedy policy needs {steps_star:,.1f} expected steps (exact solvers {exact_s:.1f} s)", flush=True)
     print("| size | gamma | episodes | env steps | train s | greedy success | gap | E[steps] greedy / fewest | all three |")
@@ -82,6 +84,8 @@ def main() -> None:
     parser.add_argument("--gammas", type=float, nargs="+", default=[0.9, 0.99])
     parser.add_argument("--budgets", type=int, nargs="+", default=[2000, 5000, 10000, 20000, 50000])
     parser.add_argument("--num-envs", type=int, default=100)
+    parser.add_argument("--eps-decay", type=float, default=0.999)
+    parser.add_argument("--eps-end", type=float, default=0.0)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="layout and training seeds, one run each")
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -89,7 +93,7 @@ def main() -> None:
         for gamma in args.gammas:
             first = {}
             for seed in args.seeds:
-                rows = study(size, gamma, sorted(args.budgets), args.num_envs, seed)
+                rows = study(size, gamma, sorted(args.budgets), args.num_envs, seed, args.eps_decay, args.eps_end)
                 first[seed] = next((r["episodes"] for r in rows if r["ok"]), None)
             print(f"\nsize {size}, gamma {gamma}: first budget meeting all three, per seed: "
                   + ", ".join(f"seed {s}: {'none in the ladder' if e is None else f'{e:,}'}" for s, e in first.items()))
