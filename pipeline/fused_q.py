@@ -106,14 +106,15 @@ class FusedQLearning:
     def _draw(self, u: torch.Tensor) -> torch.Tensor:
         return (u * len(self._entrances)).long().clamp(max=len(self._entrances) - 1)
 
-    def _loop(self, Q, pos, entrance, length, ret, finished, u, limit):
+    def _loop(self, Q, pos, entrance, length, ret, finished, u, limit, rates):
+        # rates = [alpha, eps_init, eps_end] as a tensor, so that greedy evaluation reuses the compiled loop
         B, S = self.num_envs, Q.shape[0] * 4
         ones = torch.ones(B, dtype=Q.dtype, device=Q.device)
 
         def step(carry, ut):
             Q, pos, entrance, length, ret, finished, err_sum, live_steps = carry
             live = finished < limit  # learning stops at the step that finishes the budget's last episode
-            eps = (self.eps_init * torch.exp(finished.to(torch.float64) * self.log_decay)).clamp(min=self.eps_end)
+            eps = torch.maximum(rates[1] * torch.exp(finished.to(torch.float64) * self.log_decay), rates[2])
             flat = Q.view(-1)
             greedy = Q[pos].argmax(-1)
             action = torch.where(ut[_U_EXPLORE].to(torch.float64) < eps, (ut[_U_ACTION] * 4).long().clamp(max=3),
@@ -128,10 +129,10 @@ class FusedQLearning:
             target = reward + self.gamma * (~terminated).to(Q.dtype) * Q[nxt].amax(-1)
             err = target - flat[pair]
             count = torch.zeros(S, dtype=Q.dtype, device=Q.device).index_add(0, pair, ones)
-            Q = flat.index_add(0, pair, (self.alpha * live) * err / count[pair]).view_as(Q)
+            Q = flat.index_add(0, pair, (rates[0] * live).to(Q.dtype) * err / count[pair]).view_as(Q)
             length, ret = length + 1, ret + reward
             done = terminated | (length >= self.max_steps)
-            row = torch.stack([torch.where(done & live, ret, float("nan")), length.to(Q.dtype)])
+            row = torch.stack([torch.where(done & live, ret, float("nan")), length.to(Q.dtype), terminated.to(Q.dtype)])
             finished = finished + (done & live).sum()
             fresh = self._entrances[self._draw(ut[_U_ENTRANCE])]
             entrance = torch.where(done, fresh, entrance)
@@ -145,6 +146,9 @@ class FusedQLearning:
         carry, log = scan(step, init, u)
         return (*carry[:6], log, carry[6], carry[7])
 
+    def _rates(self, alpha: float, eps_init: float, eps_end: float) -> torch.Tensor:
+        return torch.tensor([alpha, eps_init, eps_end], dtype=torch.float64, device=self.table.device)
+
     def compile_now(self) -> float:
         """Compile the loop (one call on throwaway copies, no random numbers drawn); returns its seconds.
 
@@ -155,7 +159,8 @@ class FusedQLearning:
         t0 = time.perf_counter()
         u = torch.zeros(self.steps_per_call, 5, self.num_envs, device=self.table.device)
         try:
-            self._call(self.table.clone(), *(v.clone() for v in self.state.values()), u, self._limit(None))
+            self._call(self.table.clone(), *(v.clone() for v in self.state.values()), u, self._limit(None),
+                       self._rates(0.0, 0.0, 0.0))
         except Exception as err:  # inductor raises many kinds; the eager loop is the same computation
             first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
             warnings.warn(f"torch.compile of the fused Q-learning loop failed ({type(err).__name__}: {first}); "
@@ -175,10 +180,38 @@ class FusedQLearning:
         u = torch.rand(self.steps_per_call, 5, self.num_envs, generator=self.rng, device=self.table.device)
         s = self.state
         Q, pos, entrance, length, ret, finished, log, err_sum, live_steps = self._call(
-            self.table, s["pos"], s["entrance"], s["length"], s["ret"], s["finished"], u, self._limit(episodes))
+            self.table, s["pos"], s["entrance"], s["length"], s["ret"], s["finished"], u, self._limit(episodes),
+            self._rates(self.alpha, self.eps_init, self.eps_end))
         self.table.copy_(Q)
         self.state = {"pos": pos, "entrance": entrance, "length": length, "ret": ret, "finished": finished}
         done = ~log[:, 0].isnan()  # [T, B], time-major
         frames = int(live_steps) * self.num_envs
         return TensorDict(episode_reward=log[:, 0][done], step_count=log[:, 1][done].long(),
                           td_error=err_sum / max(frames, 1), frames=torch.tensor(frames))
+
+    def evaluate_greedy(self, episodes: int, seed: int) -> TensorDict:
+        """``episodes`` greedy episodes on the current table (epsilon 0, nothing learned), on the
+        same compiled loop: rounds of B fresh agents from a generator seeded with ``seed``, each
+        agent's first episode. Returns ``success`` (reached the exit within ``max_steps``),
+        ``step_count`` and ``episode_reward`` per episode."""
+        if episodes < 1:
+            raise ConfigError(f"episodes must be >= 1, got {episodes}")
+        dev, B = self.table.device, self.num_envs
+        rng = torch.Generator(device=dev).manual_seed(int(seed))
+        rates, limit = self._rates(0.0, 0.0, 0.0), self._limit(None)
+        rows = []
+        while sum(r.shape[-1] for r in rows) < episodes:
+            first = self._entrances[self._draw(torch.rand(B, generator=rng, device=dev))]
+            state = (first, first.clone(), torch.zeros(B, dtype=torch.long, device=dev),
+                     torch.zeros(B, dtype=self.table.dtype, device=dev), torch.zeros((), dtype=torch.long, device=dev))
+            result = torch.full((3, B), float("nan"), dtype=self.table.dtype, device=dev)
+            while result[0].isnan().any():
+                u = torch.rand(self.steps_per_call, 5, B, generator=rng, device=dev)
+                _, *state, log, _, _ = self._call(self.table, *state, u, limit, rates)
+                done = ~log[:, 0].isnan()  # [T, B]
+                new = done.any(0) & result[0].isnan()
+                at = done.float().argmax(0)
+                result[:, new] = log[at, :, torch.arange(B, device=dev)].T[:, new]
+            rows.append(result)
+        result = torch.cat(rows, -1)[:, :episodes]
+        return TensorDict(success=result[2].bool(), step_count=result[1].long(), episode_reward=result[0])

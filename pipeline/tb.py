@@ -10,9 +10,19 @@ from torchrl.record.loggers import TensorboardLogger
 TB_SUBDIR = "tb"
 
 
+class _QueuedTensorboardLogger(TensorboardLogger):
+    """TorchRL's logger with a longer event queue: with the default 10 events, logging every
+    episode blocks the learner on the writer thread (0.6 s of 3.5 s in the QMaze recipe)."""
+
+    def _create_experiment(self):
+        from torch.utils.tensorboard import SummaryWriter
+
+        return SummaryWriter(log_dir=str(Path(self.log_dir) / self.exp_name), max_queue=10_000)
+
+
 def open_logger(run_dir: str | Path) -> TensorboardLogger:
     """A TensorBoard logger writing to ``<run_dir>/tb`` (view: ``tensorboard --logdir <run_dir>``)."""
-    return TensorboardLogger(exp_name=TB_SUBDIR, log_dir=str(run_dir))
+    return _QueuedTensorboardLogger(exp_name=TB_SUBDIR, log_dir=str(run_dir))
 
 
 def log_metadata(logger: TensorboardLogger, record: dict, hparams: dict | None = None) -> None:

@@ -200,7 +200,7 @@ def train_fused(cfg: Config, maze: QMazeEnv, qmodule, logger, tag: str):
         log_episodes(logger, tag, returns, lengths, batch["episode_reward"].tolist(),
                      batch["step_count"].tolist(), cfg)
         logger.log_scalar(f"{tag}/td_error", batch["td_error"].item(), step=frames)
-    return returns, lengths, frames, compile_seconds, engine.compiled
+    return returns, lengths, frames, compile_seconds, engine
 
 
 @dataclass
@@ -257,19 +257,32 @@ def score_policy(model, starts: torch.Tensor, opt: Optimum, policy: torch.Tensor
             "greedy_expected_steps": finite_or_none(steps)}
 
 
-def greedy_success(cfg: Config, size: int | None, qmodule):
-    """Success rate of the greedy policy over ``cfg.eval_episodes`` episodes (one per env copy, seed + 1),
-    with the rollout, each copy's last step and the eval env."""
+def greedy_success(cfg: Config, size: int | None, qmodule) -> float:
+    """Success rate of the greedy policy over ``cfg.eval_episodes`` episodes through TorchRL
+    (one per env copy, seed + 1): reached the goal (FrozenLake: with a positive reward) before the cap."""
     eval_env, *_ = make_task(cfg, size, cfg.eval_episodes, cfg.seed + 1)
     with torch.no_grad():
         roll = eval_env.rollout(10**9, greedy_policy(qmodule), break_when_any_done=False, break_when_all_done=True)
+    eval_env.close(raise_if_closed=False)
     done = roll["next", "done"].squeeze(-1)
     first = done.float().argmax(-1)
     idx = torch.arange(done.shape[0])
     success = roll["next", "terminated"].squeeze(-1)[idx, first]
     if cfg.env_id is not None:
         success = success & (roll["next", "reward"].squeeze(-1)[idx, first] > 0)
-    return success.float().mean().item(), roll, first, eval_env
+    return success.float().mean().item()
+
+
+def greedy_episode(cfg: Config, size: int, qmodule) -> tuple[list[int], str]:
+    """One greedy episode in a single QMaze (seed + 1), at most ``4 * size**2`` steps: the cells
+    visited and the text rendering where it ended."""
+    layout = prim_maze(size, seed=cfg.maze_seed if cfg.maze_seed is not None else cfg.seed)
+    env = QMazeEnv(layout, slip=cfg.slip, max_steps=4 * size * size, seed=cfg.seed + 1)
+    with torch.no_grad():
+        roll = env.rollout(4 * size * size, greedy_policy(qmodule))
+    text = env.render_text()
+    env.close(raise_if_closed=False)
+    return [int(roll["observation"][0])] + roll["next", "observation"].tolist(), text
 
 
 def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
@@ -283,17 +296,21 @@ def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
     engine = engine_of(cfg)
     t0 = time.perf_counter()
     if engine == "fused":  # train_seconds leaves out the one-off compilation, reported beside it
-        returns, lengths, frames, compile_seconds, compiled = train_fused(cfg, env.base_env, qmodule, logger, tag)
-        engine = "fused" if compiled else "fused (eager)"
+        returns, lengths, frames, compile_seconds, fused = train_fused(cfg, env.base_env, qmodule, logger, tag)
+        engine = "fused" if fused.compiled else "fused (eager)"
     else:
         returns, lengths, frames = train_collector(cfg, env, qmodule, logger, tag)
         compile_seconds = 0.0
     train_seconds = time.perf_counter() - t0 - compile_seconds
 
-    # Greedy evaluation and the exact comparison with the optimum
+    # Greedy evaluation (the fused engine's own loop for the maze, TorchRL's rollout otherwise)
+    # and the exact comparison with the optimum
     Q = qmodule.module.values
     greedy = Q.argmax(-1)
-    success, roll, first, eval_env = greedy_success(cfg, size, qmodule)
+    if engine.startswith("fused"):
+        success = fused.evaluate_greedy(cfg.eval_episodes, seed=cfg.seed + 1)["success"].float().mean().item()
+    else:
+        success = greedy_success(cfg, size, qmodule)
     opt = solve_optimum(model, starts, cfg.gamma)
     entry = {
         "size": size, "env_id": cfg.env_id or "QMaze", "engine": engine, "episodes": len(returns), "frames": frames,
@@ -308,7 +325,8 @@ def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
     save_torch(out / "q_table.pt", qmodule.module.tables.detach())
     if layout is not None:
         save_layout(layout, out / "layout.txt")
-        write_text(out / "maze.txt", eval_env.base_env.render_text(0) + "\n")
+        path, text = greedy_episode(cfg, size, qmodule)
+        write_text(out / "maze.txt", text + "\n")
         values = Q.max(-1).values
         fig = draw_maze(layout, values=values, policy=greedy, entrances=starts, title=f"learned (size {size})")
         save_figure(fig, out / "learned_policy.png")
@@ -316,9 +334,8 @@ def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
         fig = draw_maze(layout, values=opt_values, policy=opt.fewest_policy, entrances=starts,
                         title=f"optimum: V* and fewest-steps policy (size {size})")
         save_figure(fig, out / "optimal_policy.png")
-        path = roll["observation"][0, : int(first[0]) + 1].tolist()
         save_figure(draw_maze(layout, path=path, title="a greedy episode"), out / "greedy_path.png")
-    env.close(raise_if_closed=False), eval_env.close(raise_if_closed=False)
+    env.close(raise_if_closed=False)
     return entry
 
 

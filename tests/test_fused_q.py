@@ -27,7 +27,8 @@ def one_step(engine, pos, entrance, u_slip=0.0):
     u[0, 2] = u_slip  # < slip: the intended move
     length = torch.zeros(B, dtype=torch.long)
     return engine._loop(engine.table, torch.tensor(pos), torch.tensor(entrance), length, torch.zeros(B),
-                        torch.zeros((), dtype=torch.long), u, engine._limit(None))
+                        torch.zeros((), dtype=torch.long), u, engine._limit(None),
+                        engine._rates(engine.alpha, engine.eps_init, engine.eps_end))
 
 
 def test_fused_update_is_the_loss_sgd_step_with_duplicates():
@@ -67,7 +68,7 @@ def test_fused_rewards_walls_entrance_and_episode_log():
     # truncation at max_steps ends the episode, logs return and length, resets the agent
     engine = engine_on(ROOM, torch.zeros(25, 4), 1, max_steps=1)
     Q, pos, entrance, length, ret, finished, log, err, live = one_step(engine, [12], [6])
-    assert int(finished) == 1 and log[0, :, 0].tolist() == [-1.0, 1.0]
+    assert int(finished) == 1 and log[0, :, 0].tolist() == [-1.0, 1.0, 0.0]  # return, length, not terminated
     assert length.tolist() == [0] and int(pos[0]) == int(entrance[0]) and int(pos[0]) in (6, 7, 8)
 
 
@@ -78,7 +79,8 @@ def test_fused_slip_frequency():
     u[0, 0] = 1.0
     start = torch.full((20000,), 12)
     _, pos, *_ = engine._loop(engine.table, start, torch.full((20000,), 6), torch.zeros(20000, dtype=torch.long),
-                              torch.zeros(20000), torch.zeros((), dtype=torch.long), u, engine._limit(None))
+                              torch.zeros(20000), torch.zeros((), dtype=torch.long), u, engine._limit(None),
+                              engine._rates(0.0, 0.0, 0.0))
     intended = (pos == 7).float().mean().item()  # greedy UP from 12 is 7
     assert abs(intended - 0.6) < 4 * (0.6 * 0.4 / 20000) ** 0.5
     assert set(pos.tolist()) == {7, 17, 11, 13}
@@ -139,3 +141,25 @@ def test_failed_compilation_falls_back_to_the_same_eager_loop():
             engine.run_call()
         tables.append(table)
     assert torch.equal(tables[0], tables[1]) and (tables[0] != 0).any()
+
+
+def test_greedy_evaluation_reuses_the_table_without_changing_it():
+    # a table that walks the room's agents to the exit: DOWN until row 3, then RIGHT
+    table = torch.zeros(25, 4)
+    for s in (6, 7, 8, 11, 12, 13):
+        table[s, 1] = 1.0
+    for s in (16, 17):
+        table[s, 3] = 1.0
+    engine = engine_on(ROOM, table, 8, steps_per_call=64, slip=1.0)
+    before = table.clone()
+    out = engine.evaluate_greedy(20, seed=3)
+    assert torch.equal(table, before) and engine.finished == 0
+    assert out["success"].shape == (20,) and out["success"].all()
+    # from 6, 7, 8: 2 steps down and 2, 1 or 0 steps right (8 is above the exit's column)
+    assert set(out["step_count"].tolist()) <= {2, 3, 4}
+    assert (out["episode_reward"] == -1.0 * (out["step_count"] - 1) + 25.0).all()
+    # a table that walks into the top wall never succeeds: every episode is truncated at max_steps
+    out = engine_on(ROOM, torch.zeros(25, 4), 8, steps_per_call=64, slip=1.0, max_steps=50).evaluate_greedy(8, seed=0)
+    assert not out["success"].any() and (out["step_count"] == 50).all()
+    again = engine.evaluate_greedy(20, seed=3)
+    assert torch.equal(again["step_count"], engine.evaluate_greedy(20, seed=3)["step_count"])  # same seed, same starts
