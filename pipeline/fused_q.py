@@ -38,8 +38,10 @@ from torch._higher_order_ops import scan
 from pipeline.envs.maze import ENTRANCE_REWARD, MazeModel
 from pipeline.errors import ConfigError
 
-# uniforms per agent and step: explore?, random action, slip?, slipped move, next entrance
-_U_EXPLORE, _U_ACTION, _U_SLIP, _U_OTHER, _U_ENTRANCE = range(5)
+# uniforms per agent and step: explore? (below epsilon; rescaled, the random action), slip? (at or
+# above slip; rescaled, which other move), next entrance
+_U_EXPLORE, _U_SLIP, _U_ENTRANCE = range(3)
+_NUM_U = 3
 
 
 class FusedQLearning:
@@ -117,10 +119,11 @@ class FusedQLearning:
             eps = torch.maximum(rates[1] * torch.exp(finished.to(torch.float64) * self.log_decay), rates[2])
             flat = Q.view(-1)
             greedy = Q[pos].argmax(-1)
-            action = torch.where(ut[_U_EXPLORE].to(torch.float64) < eps, (ut[_U_ACTION] * 4).long().clamp(max=3),
-                                 greedy)
-            other = (action + 1 + (ut[_U_OTHER] * 3).long().clamp(max=2)) % 4
-            move = torch.where(ut[_U_SLIP] >= self.slip, other, action)
+            u_explore, u_slip = ut[_U_EXPLORE].to(torch.float64), ut[_U_SLIP].to(torch.float64)
+            random_action = (u_explore / eps.clamp(min=1e-300) * 4).long().clamp(0, 3)
+            action = torch.where(u_explore < eps, random_action, greedy)
+            shift = ((u_slip - self.slip) / max(1.0 - self.slip, 1e-300) * 3).long().clamp(0, 2)
+            move = torch.where(u_slip >= self.slip, (action + 1 + shift) % 4, action)
             sm = pos * 4 + move
             nxt = self._next[sm]
             reward = torch.where((nxt == entrance) & ~self._hits_wall[sm], ENTRANCE_REWARD, self._reward[sm])
@@ -157,7 +160,7 @@ class FusedQLearning:
         if not self.compiled:
             return 0.0
         t0 = time.perf_counter()
-        u = torch.zeros(self.steps_per_call, 5, self.num_envs, device=self.table.device)
+        u = torch.zeros(self.steps_per_call, _NUM_U, self.num_envs, device=self.table.device)
         try:
             self._call(self.table.clone(), *(v.clone() for v in self.state.values()), u, self._limit(None),
                        self._rates(0.0, 0.0, 0.0))
@@ -177,7 +180,7 @@ class FusedQLearning:
 
         Returns the finished episodes in the order they finished (``episode_reward``,
         ``step_count``), ``td_error`` (mean absolute) and ``frames`` (env steps that learned)."""
-        u = torch.rand(self.steps_per_call, 5, self.num_envs, generator=self.rng, device=self.table.device)
+        u = torch.rand(self.steps_per_call, _NUM_U, self.num_envs, generator=self.rng, device=self.table.device)
         s = self.state
         Q, pos, entrance, length, ret, finished, log, err_sum, live_steps = self._call(
             self.table, s["pos"], s["entrance"], s["length"], s["ret"], s["finished"], u, self._limit(episodes),
@@ -206,7 +209,7 @@ class FusedQLearning:
                      torch.zeros(B, dtype=self.table.dtype, device=dev), torch.zeros((), dtype=torch.long, device=dev))
             result = torch.full((3, B), float("nan"), dtype=self.table.dtype, device=dev)
             while result[0].isnan().any():
-                u = torch.rand(self.steps_per_call, 5, B, generator=rng, device=dev)
+                u = torch.rand(self.steps_per_call, _NUM_U, B, generator=rng, device=dev)
                 _, *state, log, _, _ = self._call(self.table, *state, u, limit, rates)
                 done = ~log[:, 0].isnan()  # [T, B]
                 new = done.any(0) & result[0].isnan()

@@ -22,9 +22,9 @@ def engine_on(layout, table, num_envs, **kw):
 def one_step(engine, pos, entrance, u_slip=0.0):
     """One step from given positions, greedy and intended moves (explore and slip uniforms set)."""
     B = len(pos)
-    u = torch.zeros(1, 5, B)
+    u = torch.zeros(1, 3, B)
     u[0, 0] = 1.0  # no exploration
-    u[0, 2] = u_slip  # < slip: the intended move
+    u[0, 1] = u_slip  # < slip: the intended move
     length = torch.zeros(B, dtype=torch.long)
     return engine._loop(engine.table, torch.tensor(pos), torch.tensor(entrance), length, torch.zeros(B),
                         torch.zeros((), dtype=torch.long), u, engine._limit(None),
@@ -75,15 +75,24 @@ def test_fused_rewards_walls_entrance_and_episode_log():
 def test_fused_slip_frequency():
     # from the room's centre every move is free: count how often the move differs from the intended one
     engine = engine_on(ROOM, torch.zeros(25, 4), 20000, alpha=0.0)
-    u = torch.rand(1, 5, 20000, generator=torch.Generator().manual_seed(1))
+    u = torch.rand(1, 3, 20000, generator=torch.Generator().manual_seed(1))
     u[0, 0] = 1.0
     start = torch.full((20000,), 12)
     _, pos, *_ = engine._loop(engine.table, start, torch.full((20000,), 6), torch.zeros(20000, dtype=torch.long),
                               torch.zeros(20000), torch.zeros((), dtype=torch.long), u, engine._limit(None),
                               engine._rates(0.0, 0.0, 0.0))
-    intended = (pos == 7).float().mean().item()  # greedy UP from 12 is 7
-    assert abs(intended - 0.6) < 4 * (0.6 * 0.4 / 20000) ** 0.5
-    assert set(pos.tolist()) == {7, 17, 11, 13}
+    tol = lambda p: 4 * (p * (1 - p) / 20000) ** 0.5  # noqa: E731
+    assert abs((pos == 7).float().mean().item() - 0.6) < tol(0.6)  # greedy UP from 12 is 7
+    for cell in (17, 11, 13):  # each other move with (1 - slip) / 3
+        assert abs((pos == cell).float().mean().item() - 0.4 / 3) < tol(0.4 / 3)
+    # epsilon 1 without slip: the random action is uniform over the four
+    engine = engine_on(ROOM, torch.zeros(25, 4), 20000, alpha=0.0, slip=1.0)
+    u[0, 0] = torch.rand(20000, generator=torch.Generator().manual_seed(2))
+    _, pos, *_ = engine._loop(engine.table, start, torch.full((20000,), 6), torch.zeros(20000, dtype=torch.long),
+                              torch.zeros(20000), torch.zeros((), dtype=torch.long), u, engine._limit(None),
+                              engine._rates(0.0, 1.0, 1.0))
+    for cell in (7, 17, 11, 13):
+        assert abs((pos == cell).float().mean().item() - 0.25) < tol(0.25)
 
 
 def test_compiled_equals_eager_and_same_seed_same_numbers():
