@@ -64,7 +64,7 @@ def study(size: int, gamma: float, budgets: list[int], num_envs: int, seed: int,
         while engine.finished < budget:
             frames += int(engine.run_call(budget)["frames"])
         train_s += time.perf_counter() - t
-        success, *_ = recipe.greedy_success(cfg, size, qmodule)
+        success = engine.evaluate_greedy(cfg.eval_episodes, seed=seed + 1)["success"].float().mean().item()
         score = recipe.score_policy(model, maze.entrances, opt, qmodule.module.values.argmax(-1), gamma)
         steps = score["greedy_expected_steps"]
         ok = meets_aims(success, score["normalised_gap"], steps, opt.optimal_expected_steps)
