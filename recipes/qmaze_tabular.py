@@ -85,6 +85,9 @@ class Config(RunConfig):
     """Seed of the layout (default: --seed)."""
 
 
+ENGINES = ("auto", "fused", "collector")
+
+
 def validate(cfg: Config) -> None:
     if cfg.env_id is not None:
         check_env_id(cfg.env_id)
@@ -114,9 +117,6 @@ def validate(cfg: Config) -> None:
         raise ConfigError(f"--rule must be one of {RULES}, got {cfg.rule!r}")
     if not 0 <= cfg.slip <= 1:
         raise ConfigError(f"--slip must be in [0, 1], got {cfg.slip}")
-
-
-ENGINES = ("auto", "fused", "collector")
 
 
 def engine_of(cfg: Config) -> str:
