@@ -6,7 +6,8 @@ The aims (issue 5), for the greedy policy of the learned table: normalised value
 per (size, gamma) with the recipe's other defaults (B = 100, alpha 0.1, epsilon 1.0 x 0.999 per
 episode, slip 0.6, cap 10 * size**2); the table is scored exactly at every budget of the ladder,
 and the ladder stops at the first budget that meets all three. ``--seeds`` repeats it on other
-layouts (``prim_maze(size, seed)``), each trained from its own seed.
+layouts (``prim_maze(size, seed)``), each trained from its own seed. Learning stops at each rung
+while the agents keep walking, so a rung's figures depend on the rungs before it.
 
 Also printed per (size, gamma), from the exact solvers: the expected steps of ``V*``'s own greedy
 policy and the value gap of the fewest-steps policy — whether the three aims can hold together.
