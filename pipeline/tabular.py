@@ -160,7 +160,8 @@ def expected_steps(model: TabularModel, policy: torch.Tensor) -> torch.Tensor:
     """Expected number of steps to the end of the episode under ``policy``, from every state.
 
     Solves ``T = 1 + P_pi T`` exactly (sparse LU) on the states from which the episode ends
-    with probability 1; states that may never end get ``inf``.
+    with probability 1; states that may never end get ``inf``, and so do states whose time is
+    astronomically long (over 1e9, where the solve is ill-conditioned) or that can reach one.
     """
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
@@ -188,8 +189,13 @@ def expected_steps(model: TabularModel, policy: torch.Tensor) -> torch.Tensor:
         # report those as inf instead of round-off
         resid = np.abs(M @ sol - 1.0)
         bad = ~np.isfinite(sol) | (sol < 1.0) | (sol > 1e9) | (resid > 1e-6 * np.maximum(1.0, np.abs(sol)))
-        sol[bad] = np.inf
         T[idx] = sol
+        if bad.any():
+            # the solve is not to be trusted next to such a state either: every state that can reach
+            # one (with positive probability) gets inf too, not a round-off value below the truth
+            flagged = np.zeros(S, dtype=bool)
+            flagged[idx[bad]] = True
+            T[_reach(reverse, flagged)] = np.inf
     return torch.from_numpy(np.asarray(T, dtype=np.float64))
 
 

@@ -114,3 +114,17 @@ def test_slippery_maze_optimum_beats_random():
     e = env_model.entrances
     idx = torch.arange(len(e))
     assert (V[idx, e] > V_r[idx, e]).all()
+
+
+def test_expected_steps_marks_states_that_can_reach_an_astronomically_long_one():
+    from pipeline.tabular import TabularModel
+    # s0 -> s1 always; s1 ends with probability 1e-12 per step (expected 1e12 steps); s2 ends at once;
+    # s3 -> s2, or s1 with probability 1e-6 (exactly 1e6 + 1 expected steps, but computed next to an
+    # ill-conditioned state: in a maze such a neighbour came out ~100 steps below the minimum)
+    nxt = torch.tensor([[[1, 1]], [[1, 1]], [[2, 2]], [[2, 1]]])
+    prob = torch.tensor([[[1.0, 0.0]], [[1 - 1e-12, 1e-12]], [[1.0, 0.0]], [[1 - 1e-6, 1e-6]]], dtype=torch.float64)
+    done = torch.tensor([[[False, False]], [[False, True]], [[True, True]], [[False, False]]])
+    model = TabularModel(nxt, prob, torch.zeros(4, 1, 2, dtype=torch.float64), done)
+    T = expected_steps(model, torch.zeros(4, dtype=torch.long))
+    assert T[2].item() == 1.0
+    assert torch.isinf(T[[0, 1, 3]]).all()  # none gets a round-off value from the ill-conditioned solve
