@@ -92,7 +92,7 @@ def main() -> None:
     for engine, r in runs.items():
         print(f"{engine}: per {args.episodes} episodes {seconds / r['train_seconds']:.1f}x the plain loop, "
               f"per env step {r['steps_per_second'] / plain_sps:.1f}x; greedy success {r['greedy_success_rate']:.1%}, "
-              f"gap {r['normalised_gap']:.3f}, expected steps {r['greedy_expected_steps']} "
+              f"gap {r['normalised_gap']:.3f}, expected steps {qmaze_tabular.steps_text(r['greedy_expected_steps'])} "
               f"vs fewest {r['optimal_expected_steps']:.1f}")
 
 

@@ -77,7 +77,12 @@ class FusedQLearning:
         if num_envs < 1 or steps_per_call < 1 or max_steps < 1:
             raise ConfigError(f"num_envs, steps_per_call and max_steps must be >= 1, got {num_envs}, "
                               f"{steps_per_call}, {max_steps}")
-        self.model, self.table, self.num_envs, self.steps_per_call = model, table, num_envs, steps_per_call
+        if not (0 <= alpha <= 1 and 0 <= gamma < 1 and 0 <= slip <= 1 and 0 < decay <= 1
+                and 0 <= eps_end <= eps_init <= 1):
+            raise ConfigError(f"need 0 <= alpha <= 1, 0 <= gamma < 1, 0 <= slip <= 1, 0 < decay <= 1 and "
+                              f"0 <= eps_end <= eps_init <= 1, got alpha {alpha}, gamma {gamma}, slip {slip}, "
+                              f"decay {decay}, eps_end {eps_end}, eps_init {eps_init}")
+        self.table, self.num_envs, self.steps_per_call = table, num_envs, steps_per_call
         self.alpha, self.gamma, self.slip, self.max_steps = float(alpha), float(gamma), float(slip), int(max_steps)
         self.eps_init, self.eps_end, self.log_decay = float(eps_init), float(eps_end), math.log(decay)
         dev = table.device
@@ -100,10 +105,6 @@ class FusedQLearning:
     def finished(self) -> int:
         """Episodes finished so far, over all agents."""
         return int(self.state["finished"])
-
-    @property
-    def epsilon(self) -> float:
-        return max(self.eps_end, self.eps_init * math.exp(self.finished * self.log_decay))
 
     def _draw(self, u: torch.Tensor) -> torch.Tensor:
         return (u * len(self._entrances)).long().clamp(max=len(self._entrances) - 1)

@@ -273,13 +273,13 @@ def greedy_success(cfg: Config, size: int | None, qmodule) -> float:
     return success.float().mean().item()
 
 
-def greedy_episode(cfg: Config, size: int, qmodule) -> tuple[list[int], str]:
+def greedy_episode(cfg: Config, layout: torch.Tensor, qmodule) -> tuple[list[int], str]:
     """One greedy episode in a single QMaze (seed + 1), at most ``4 * size**2`` steps: the cells
     visited and the text rendering where it ended."""
-    layout = prim_maze(size, seed=cfg.maze_seed if cfg.maze_seed is not None else cfg.seed)
-    env = QMazeEnv(layout, slip=cfg.slip, max_steps=4 * size * size, seed=cfg.seed + 1)
+    cap = 4 * layout.shape[0] ** 2
+    env = QMazeEnv(layout, slip=cfg.slip, max_steps=cap, seed=cfg.seed + 1)
     with torch.no_grad():
-        roll = env.rollout(4 * size * size, greedy_policy(qmodule))
+        roll = env.rollout(cap, greedy_policy(qmodule))
     text = env.render_text()
     env.close(raise_if_closed=False)
     return [int(roll["observation"][0])] + roll["next", "observation"].tolist(), text
@@ -325,7 +325,7 @@ def run_one(cfg: Config, size: int | None, run, logger, tag: str) -> dict:
     save_torch(out / "q_table.pt", qmodule.module.tables.detach())
     if layout is not None:
         save_layout(layout, out / "layout.txt")
-        path, text = greedy_episode(cfg, size, qmodule)
+        path, text = greedy_episode(cfg, layout, qmodule)
         write_text(out / "maze.txt", text + "\n")
         values = Q.max(-1).values
         fig = draw_maze(layout, values=values, policy=greedy, entrances=starts, title=f"learned (size {size})")

@@ -117,6 +117,9 @@ def test_fused_refuses_bad_arguments():
         engine_on(ROOM, torch.zeros(24, 4), 2)
     with pytest.raises(ConfigError, match="num_envs"):
         engine_on(ROOM, torch.zeros(25, 4), 0)
+    for bad in ({"decay": 0.0}, {"slip": 1.5}, {"gamma": 1.0}, {"alpha": -0.1}, {"eps_init": 0.1, "eps_end": 0.5}):
+        with pytest.raises(ConfigError, match=next(iter(bad))):
+            engine_on(ROOM, torch.zeros(25, 4), 2, **bad)
 
 
 def test_learning_stops_at_the_episode_budget():

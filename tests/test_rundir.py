@@ -30,3 +30,30 @@ def test_seed_everything_and_device():
     assert select_device("cpu") == torch.device("cpu")
     assert select_device().type in ("cpu", "cuda", "mps")
     assert library_versions()["torch"].startswith("2.13.0")
+
+
+def test_cli_parse_errors_are_one_line_and_help_still_prints(capsys):
+    from dataclasses import dataclass
+
+    import pytest
+
+    from pipeline.cli import run_cli
+
+    @dataclass(frozen=True)
+    class Tiny:
+        n: int = 1
+        flag: bool = True
+
+    ran = []
+    for argv in (["--n", "abc"], ["--bogus", "1"], ["--flag", "maybe"]):
+        with pytest.raises(SystemExit) as exit_info:
+            run_cli(Tiny, ran.append, argv=argv)
+        err = capsys.readouterr().err
+        assert exit_info.value.code == 2 and err.startswith("error: ") and len(err.strip().splitlines()) == 1, err
+    assert "--n" in err or "abc" in err or "maybe" in err
+    assert not ran
+    with pytest.raises(SystemExit) as exit_info:
+        run_cli(Tiny, ran.append, argv=["--help"])
+    assert exit_info.value.code == 0 and "--n" in capsys.readouterr().out
+    run_cli(Tiny, ran.append, argv=["--n", "3", "--no-flag"])
+    assert ran == [Tiny(n=3, flag=False)]
