@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -21,11 +20,10 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "recipes"))
-import a2c_cartpole  # noqa: E402
+from pipeline.algos import a2c
 
 THRESHOLD, BUDGET, EVERY, EVAL_EPISODES = 475.0, 500_000, 5_000, 20
-EVAL_SEED, TEST_SEED = a2c_cartpole.EVAL_SEED, a2c_cartpole.TEST_SEED
+EVAL_SEED, TEST_SEED = a2c.EVAL_SEED, a2c.TEST_SEED
 
 
 def greedy_returns(model, episodes: int, seed: int) -> np.ndarray:
@@ -86,9 +84,9 @@ def run_sb3(seed: int) -> dict:
 
 
 def run_ours(seed: int, out: Path) -> dict:
-    cfg = a2c_cartpole.Config(seed=seed, frames=BUDGET, eval_every=EVERY, eval_episodes=EVAL_EPISODES,
+    cfg = a2c.Config(seed=seed, frames=BUDGET, eval_every=EVERY, eval_episodes=EVAL_EPISODES,
                               early_stop=0, out=out, overwrite=True, progress=False)
-    s = a2c_cartpole.main(cfg)
+    s = a2c.train(cfg).summary
     evals = [(e["frames"], e["seconds"], e["mean"]) for e in s["evaluations"]]
     return {"evals": evals, "train_seconds": s["train_seconds"], "test_mean": s["test"]["mean"],
             "fps": s["frames"] / s["train_seconds"]}

@@ -14,7 +14,7 @@ import torch
 from torchrl.collectors import Collector
 
 from pipeline.envs import make_env
-from pipeline.evaluation import evaluate
+from pipeline.analysis.evaluation import evaluate
 from pipeline.modules.policies import cartpole_policy
 
 

@@ -26,7 +26,7 @@ import qmaze_tabular  # noqa: E402
 
 from pipeline.envs.maze import MazeModel  # noqa: E402
 from pipeline.envs.maze_layout import prim_maze  # noqa: E402
-from pipeline.tabular import maze_model, policy_evaluation, value_iteration  # noqa: E402
+from pipeline.tabular.dp import maze_model, policy_evaluation, value_iteration  # noqa: E402
 
 
 def plain_loop(layout, episodes: int, alpha: float, gamma: float, decay: float, slip: float, seed: int):

@@ -29,9 +29,9 @@ import qmaze_tabular as recipe  # noqa: E402
 
 from pipeline.envs.maze import MazeModel  # noqa: E402
 from pipeline.envs.maze_layout import prim_maze  # noqa: E402
-from pipeline.fused_q import FusedQLearning  # noqa: E402
+from pipeline.tabular.engine import FusedQLearning  # noqa: E402
 from pipeline.modules.qtable import q_value_module  # noqa: E402
-from pipeline.tabular import maze_model  # noqa: E402
+from pipeline.tabular.dp import maze_model  # noqa: E402
 
 
 def meets_aims(success: float, gap: float, steps, fewest: float) -> bool:

@@ -1,6 +1,10 @@
-"""pipeline: classic RL experiments as a TorchRL modular pipeline."""
+"""pipeline: classic RL experiments as a TorchRL modular pipeline.
 
-from pipeline.errors import ConfigError
-from pipeline.runtime import library_versions, run_record, seed_everything, select_device
+Layers, bottom to top: ``run`` (plumbing), ``envs``, ``modules``, ``losses``, ``tabular``,
+``analysis``, ``algos`` (one ``train(cfg)`` per algorithm). See ``docs/design.md``.
+"""
+
+from pipeline.run.errors import ConfigError
+from pipeline.run.runtime import library_versions, run_record, seed_everything, select_device
 
 __all__ = ["ConfigError", "library_versions", "run_record", "seed_everything", "select_device"]

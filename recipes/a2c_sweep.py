@@ -1,6 +1,6 @@
 """Tasks 3's hyperparameter study, reproducibly: a grid of A2C configurations x seeds on Ray Tune.
 
-Every trial calls ``recipes/a2c_cartpole.py``'s ``main(cfg)``; its run directory (TensorBoard
+Every trial calls ``pipeline.algos.a2c.train(cfg)`` (what ``recipes/a2c_cartpole.py`` runs); its run directory (TensorBoard
 events, checkpoint, summary) lives under the sweep's. Local by default (one trial per core);
 ``--address`` runs the same sweep on an existing Ray cluster. Needs ``pip install -e ".[sweep]"``.
 
@@ -30,12 +30,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import torch
 
-import a2c_cartpole
-from pipeline.cli import run_cli
-from pipeline.errors import ConfigError
-from pipeline.recipe import RunConfig, start_run
-from pipeline.rundir import save_figure, write_json, write_text
-from pipeline.stats import iqm, summarize
+from pipeline.algos import a2c
+from pipeline.run.cli import run_cli
+from pipeline.run.errors import ConfigError
+from pipeline.run.config import RunConfig, start_run
+from pipeline.run.rundir import save_figure, write_json, write_text
+from pipeline.analysis.stats import iqm, summarize
 
 METRICS = ("test_mean", "mean_reward", "min_reward", "max_reward", "reward_variance", "mean_actor_loss",
            "mean_critic_loss", "mean_entropy_loss", "mean_overall_loss", "wall_time")
@@ -90,14 +90,14 @@ def resolve_grid(cfg: Config) -> dict:
     for combo in itertools.product(*grid.values()):  # refuse a bad value now, not inside a Ray worker
         params = dict(zip(grid, combo), seed=cfg.seed)
         try:
-            a2c_cartpole.validate(trial_config(params, Path("."), cfg.test_episodes, cfg.device))
+            a2c.validate(trial_config(params, Path("."), cfg.test_episodes, cfg.device))
         except (TypeError, ValueError) as err:
             raise ConfigError(f"--grid {params}: {err}") from None
     return grid
 
 
-def trial_config(params: dict, trial_dir: Path, test_episodes: int, device: str) -> a2c_cartpole.Config:
-    return a2c_cartpole.Config(num_envs=params["num_envs"], lr=params["lr"], hidden=(params["hidden"],),
+def trial_config(params: dict, trial_dir: Path, test_episodes: int, device: str) -> a2c.Config:
+    return a2c.Config(num_envs=params["num_envs"], lr=params["lr"], hidden=(params["hidden"],),
                                episodes=params["episodes"], frames=10**9, seed=params["seed"], early_stop=0,
                                eval_every=max(1000, params["num_envs"] * 5 * 50), test_episodes=test_episodes,
                                out=trial_dir, overwrite=True, progress=False, device=device)
@@ -111,7 +111,7 @@ def run_trial(params: dict) -> None:
     t0 = time.perf_counter()
     name = "_".join(f"{k}{params[k]}" for k in (*HYPERS, "seed"))
     trial_dir = Path(params["sweep_dir"]) / "trials" / name
-    s = a2c_cartpole.main(trial_config(params, trial_dir, params["test_episodes"], params["device"]))
+    s = a2c.train(trial_config(params, trial_dir, params["test_episodes"], params["device"])).summary
     row = {**{k: params[k] for k in (*HYPERS, "seed")}, "trial_dir": str(trial_dir), "frames": s["frames"],
            "test_mean": s["test"]["mean"], "test_std": s["test"]["std"], "test_min": s["test"]["min"],
            "test_max": s["test"]["max"], "solved_plays": s["test"]["solved_plays"],
@@ -147,9 +147,7 @@ def main(cfg: Config) -> dict:
     if cfg.address:
         ray.init(address=cfg.address, log_to_driver=False)
     else:
-        ray.init(num_cpus=cfg.cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False,
-                 runtime_env={"env_vars": {"PYTHONPATH": os.pathsep.join([str(Path(__file__).parent),
-                                                                         os.environ.get("PYTHONPATH", "")])}})
+        ray.init(num_cpus=cfg.cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False)
     try:
         trainable = tune.with_resources(run_trial, {"cpu": 1})
         tune_dir = sweep_dir / "tune"
@@ -245,7 +243,7 @@ def plot_best_curves(rows: list[dict], best: dict, sweep_dir: Path) -> None:
     trials = [r for r in rows if all(r[k] == best[k] for k in HYPERS)]
     curves = []
     for r in trials:
-        evals = a2c_cartpole.read_summary(Path(r["trial_dir"]))["evaluations"]
+        evals = a2c.read_summary(Path(r["trial_dir"]))["evaluations"]
         curves.append(([e["frames"] for e in evals], [e["mean"] for e in evals]))
     fig, ax = plt.subplots(figsize=(7, 4))
     n = min(len(c[0]) for c in curves)

@@ -15,14 +15,14 @@ from tensordict import TensorDict
 from torchrl.data import Categorical
 from torchrl.envs.utils import check_env_specs
 
-from pipeline.cli import run_cli
+from pipeline.run.cli import run_cli
 from pipeline.envs import make_env
-from pipeline.evaluation import evaluate
+from pipeline.analysis.evaluation import evaluate
 from pipeline.modules.exploration import epsilon_greedy
 from pipeline.modules.policies import cartpole_policy, random_policy
-from pipeline.recipe import RunConfig, start_run
-from pipeline.returns import discounted_returns
-from pipeline.rundir import write_json
+from pipeline.run.config import RunConfig, start_run
+from pipeline.analysis.returns import discounted_returns
+from pipeline.run.rundir import write_json
 
 
 @dataclass(frozen=True)

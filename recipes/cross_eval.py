@@ -23,18 +23,18 @@ import matplotlib.pyplot as plt
 import torch
 from torchrl.collectors import bootstrap_estimate
 
-import a2c_cartpole
-from pipeline.cli import run_cli
+from pipeline.algos import a2c
+from pipeline.run.cli import run_cli
 from pipeline.envs import time_limit
-from pipeline.errors import ConfigError
-from pipeline.evaluation import evaluate
-from pipeline.recipe import RunConfig, start_run
-from pipeline.rundir import save_figure, write_json
-from pipeline.stats import adjust, compare
-from pipeline.tb import log_metadata, open_logger
+from pipeline.run.errors import ConfigError
+from pipeline.analysis.evaluation import evaluate
+from pipeline.run.config import RunConfig, start_run
+from pipeline.run.rundir import save_figure, write_json
+from pipeline.analysis.stats import adjust, compare
+from pipeline.run.logger import log_metadata, open_logger
 
 ENVS = ("CartPole-v0", "CartPole-v1")
-TEST_SEED = a2c_cartpole.TEST_SEED
+TEST_SEED = a2c.TEST_SEED
 
 
 @dataclass(frozen=True)
@@ -72,9 +72,8 @@ def train_models(cfg: Config, run_dir: Path) -> dict[str, list[Path]]:
     for env_id in ENVS:
         for k in range(cfg.seeds):
             out = run_dir / "models" / f"{env_id}_seed{cfg.seed + k}"
-            a2c_cartpole.main(a2c_cartpole.Config(env_id=env_id, seed=cfg.seed + k, frames=cfg.frames,
-                                                  early_stop=cfg.early_stop, out=out, overwrite=cfg.overwrite,
-                                                  progress=False, device=cfg.device))
+            a2c.train(a2c.Config(env_id=env_id, seed=cfg.seed + k, frames=cfg.frames, early_stop=cfg.early_stop,
+                                 out=out, overwrite=cfg.overwrite, progress=False, device=cfg.device))
             runs[env_id].append(out)
     return runs
 
@@ -90,11 +89,11 @@ def main(cfg: Config) -> dict:
     converged = {}
     for trained_on, dirs in runs.items():
         for d in dirs:
-            converged[(trained_on, str(d))] = a2c_cartpole.read_summary(d)
+            converged[(trained_on, str(d))] = a2c.read_summary(d)
         for tested_on in ENVS:
             per_model = []
             for d in dirs:
-                actor, _ = a2c_cartpole.load_actor(d, "last", tested_on)
+                actor, _ = a2c.load_actor(d, "last", tested_on)
                 per_model.append(evaluate(tested_on, actor, cfg.plays, TEST_SEED, deterministic=True)["returns"])
             returns[(trained_on, tested_on)] = torch.stack(per_model)
 

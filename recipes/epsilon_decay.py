@@ -19,15 +19,15 @@ import torch
 from tensordict.nn import TensorDictSequential
 from torchrl.data import Categorical
 
-from pipeline.cli import run_cli
-from pipeline.errors import ConfigError
-from pipeline.evaluation import evaluate
+from pipeline.run.cli import run_cli
+from pipeline.run.errors import ConfigError
+from pipeline.analysis.evaluation import evaluate
 from pipeline.modules.exploration import ScheduledEpsilonGreedy, epsilon_schedule
 from pipeline.modules.policies import cartpole_policy
-from pipeline.recipe import RunConfig, config_dict, start_run
-from pipeline.rundir import save_figure, write_json
-from pipeline.stats import adjust, compare, summarize
-from pipeline.tb import log_metadata, open_logger
+from pipeline.run.config import RunConfig, config_dict, start_run
+from pipeline.run.rundir import save_figure, write_json
+from pipeline.analysis.stats import adjust, compare, summarize
+from pipeline.run.logger import log_metadata, open_logger
 
 
 @dataclass(frozen=True)

@@ -16,15 +16,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import torch
 
-from pipeline.cli import run_cli
+from pipeline.run.cli import run_cli
 from pipeline.envs import reward_threshold, time_limit
-from pipeline.errors import ConfigError
-from pipeline.evaluation import evaluate
-from pipeline.policy_set import EPSILONS, bases_for, policy_set
-from pipeline.recipe import RunConfig, config_dict, start_run
-from pipeline.rundir import save_figure, write_json
-from pipeline.stats import adjust, compare, episodes_needed, summarize
-from pipeline.tb import log_metadata, open_logger
+from pipeline.run.errors import ConfigError
+from pipeline.analysis.evaluation import evaluate
+from pipeline.modules.policy_set import EPSILONS, bases_for, policy_set
+from pipeline.run.config import RunConfig, config_dict, start_run
+from pipeline.run.rundir import save_figure, write_json
+from pipeline.analysis.stats import adjust, compare, episodes_needed, summarize
+from pipeline.run.logger import log_metadata, open_logger
 
 # the lecture's "Performance Benchmarks" (CartPole-v1): mean, its +-, success rate
 LECTURE = {"random": (22, 18, 0.0), "angle_velocity": (480, 45, 0.85),

@@ -4,7 +4,7 @@ Two engines run the same learner (B agents sharing one Q table, epsilon decayed 
 
 - ``collector``: the TorchRL chain, env (B copies) -> Collector -> TD loss -> SGD(lr=alpha) -> logger,
   one update per ``--steps`` steps of every env; any env with a discrete state (FrozenLake, ...).
-- ``fused`` (the maze's default with ``q_learning``): :class:`pipeline.fused_q.FusedQLearning`,
+- ``fused`` (the maze's default with ``q_learning``): :class:`pipeline.tabular.engine.FusedQLearning`,
   policy, maze step and the loss's SGD step fused into one compiled loop, an update at every
   step; ~14 µs per batched step against the chain's ~600 µs.
 
@@ -26,21 +26,21 @@ import torch
 from torchrl.collectors import Collector
 from torchrl.envs import RewardSum, StepCounter, TransformedEnv
 
-from pipeline.cli import run_cli
+from pipeline.run.cli import run_cli
 from pipeline.envs import check_env_id, make_env
 from pipeline.envs.maze import QMazeEnv
 from pipeline.envs.maze_layout import prim_maze, save_layout
 from pipeline.envs.maze_render import draw_maze
-from pipeline.errors import ConfigError
-from pipeline.fused_q import FusedQLearning
+from pipeline.run.errors import ConfigError
+from pipeline.tabular.engine import FusedQLearning
 from pipeline.losses.q_learning import RULES, TabularTDLoss
 from pipeline.modules.exploration import epsilon_at
 from pipeline.modules.qtable import explorative_policy, greedy_policy, q_value_module
-from pipeline.recipe import RunConfig, config_dict, start_run
-from pipeline.rundir import save_figure, save_torch, write_json, write_text
-from pipeline.tabular import (expected_steps, gym_model, maze_model, min_expected_steps, policy_evaluation,
+from pipeline.run.config import RunConfig, config_dict, start_run
+from pipeline.run.rundir import save_figure, save_torch, write_json, write_text
+from pipeline.tabular.dp import (expected_steps, gym_model, maze_model, min_expected_steps, policy_evaluation,
                               uniform_policy, value_iteration)
-from pipeline.tb import log_metadata, open_logger
+from pipeline.run.logger import log_metadata, open_logger
 
 
 @dataclass(frozen=True)

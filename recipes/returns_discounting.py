@@ -13,15 +13,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import torch
 
-from pipeline.cli import run_cli
+from pipeline.run.cli import run_cli
 from pipeline.envs import make_env, time_limit
-from pipeline.episodes import collect_episodes
-from pipeline.errors import ConfigError
+from pipeline.analysis.episodes import collect_episodes
+from pipeline.run.errors import ConfigError
 from pipeline.modules.policies import random_policy
-from pipeline.recipe import RunConfig, config_dict, start_run
-from pipeline.returns import discounted_returns
-from pipeline.rundir import save_figure, write_json
-from pipeline.tb import log_metadata, open_logger
+from pipeline.run.config import RunConfig, config_dict, start_run
+from pipeline.analysis.returns import discounted_returns
+from pipeline.run.rundir import save_figure, write_json
+from pipeline.run.logger import log_metadata, open_logger
 
 
 @dataclass(frozen=True)

@@ -12,14 +12,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from pipeline.cli import run_cli
-from pipeline.errors import ConfigError
-from pipeline.evaluation import evaluate
-from pipeline.policy_set import policy_set
-from pipeline.recipe import RunConfig, config_dict, start_run
-from pipeline.rundir import save_figure, write_json
-from pipeline.stats import compare, episodes_needed_from_pilot, power_of
-from pipeline.tb import log_metadata, open_logger
+from pipeline.run.cli import run_cli
+from pipeline.run.errors import ConfigError
+from pipeline.analysis.evaluation import evaluate
+from pipeline.modules.policy_set import policy_set
+from pipeline.run.config import RunConfig, config_dict, start_run
+from pipeline.run.rundir import save_figure, write_json
+from pipeline.analysis.stats import compare, episodes_needed_from_pilot, power_of
+from pipeline.run.logger import log_metadata, open_logger
 
 
 @dataclass(frozen=True)

@@ -14,13 +14,13 @@ from dataclasses import dataclass
 
 import torch
 
-from pipeline.cli import run_cli
-from pipeline.errors import ConfigError
-from pipeline.evaluation import evaluate
+from pipeline.run.cli import run_cli
+from pipeline.run.errors import ConfigError
+from pipeline.analysis.evaluation import evaluate
 from pipeline.modules.exploration import epsilon_greedy
 from pipeline.modules.policies import CARTPOLE_HEURISTICS, linear_policy
-from pipeline.recipe import RunConfig, start_run
-from pipeline.rundir import write_json
+from pipeline.run.config import RunConfig, start_run
+from pipeline.run.rundir import write_json
 from torchrl.data import Categorical
 
 

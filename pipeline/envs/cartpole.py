@@ -162,3 +162,13 @@ class CartPoleEnv(EnvBase):
     def set_state(self, state: torch.Tensor) -> None:
         """Overwrite the physical state (for tests and for starting from chosen states)."""
         self._state = torch.as_tensor(state, dtype=torch.float64, device=self.device).reshape(self.num_envs, 4).clone()
+
+    def env_state_dict(self) -> dict:
+        """What a resumed run needs: the physical state and every copy's reset RNG state."""
+        return {"state": self.state, "rngs": [g.bit_generator.state for g in self._rngs]}
+
+    def load_env_state_dict(self, state: dict) -> None:
+        """Restore :meth:`env_state_dict`'s output."""
+        self.set_state(state["state"])
+        for g, s in zip(self._rngs, state["rngs"]):
+            g.bit_generator.state = s

@@ -21,7 +21,7 @@ from torchrl.envs import (
 from torchrl.envs.transforms import FiniteTensorDictCheck
 
 from pipeline.envs.cartpole import TIME_LIMITS, CartPoleEnv
-from pipeline.errors import ConfigError
+from pipeline.run.errors import ConfigError
 
 BACKENDS = ("auto", "torch", "gym")
 

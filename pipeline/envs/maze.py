@@ -37,7 +37,7 @@ from torchrl.envs import EnvBase
 from pipeline.envs.specs import done_spec
 
 from pipeline.envs.maze_layout import ENTRANCE, EXIT, TREASURE, WALL, entrance_candidates, validate_layout
-from pipeline.errors import ConfigError
+from pipeline.run.errors import ConfigError
 
 UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
 MOVES = torch.tensor([[-1, 0], [1, 0], [0, -1], [0, 1]])

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pipeline.errors import ConfigError
+from pipeline.run.errors import ConfigError
 
 EMPTY, WALL, ENTRANCE, EXIT, TREASURE = 0, 1, 2, 3, 4
 CHARS = {EMPTY: ".", WALL: "#", EXIT: "O", TREASURE: "T"}
@@ -166,7 +166,7 @@ def layout_from_text(lines: list[str] | str) -> torch.Tensor:
 
 
 def save_layout(grid: torch.Tensor, path: str | Path) -> None:
-    from pipeline.rundir import write_text
+    from pipeline.run.rundir import write_text
 
     write_text(path, "\n".join(layout_to_text(grid)) + "\n")
 

@@ -14,6 +14,8 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.objectives import LossModule
 
+from pipeline.modules.dyna import VisitCounts, exploration_bonus
+
 RULES = ("q_learning", "sarsa", "double_q")
 
 
@@ -29,11 +31,22 @@ class TabularTDLoss(LossModule):
             ``"double_q"`` (two tables; a seeded coin per transition picks the one updated,
             evaluated by the other at its own argmax).
 
+        bonus: ``beta`` of the count-based exploration bonus ``beta / sqrt(n(s, a))`` added to every
+            reward, ``n`` read from ``visits`` (which the training loop updates with the real batch
+            before calling the loss; planned batches are not visits).
+        visits: a :class:`~pipeline.modules.dyna.VisitCounts` (needed when ``bonus > 0``).
+
     Returns (``forward``): ``loss_td`` plus detached ``td_error`` (mean absolute) and ``q_mean``.
     """
 
-    def __init__(self, qmodule, gamma: float, rule: str = "q_learning", seed: int = 0):
+    def __init__(self, qmodule, gamma: float, rule: str = "q_learning", seed: int = 0, bonus: float = 0.0,
+                 visits: VisitCounts | None = None):
         super().__init__()
+        if not 0.0 <= bonus < float("inf"):
+            raise ValueError(f"bonus must be finite and >= 0, got {bonus}")
+        if bonus > 0 and visits is None:
+            raise ValueError("a bonus > 0 needs visits (a VisitCounts module)")
+        self.bonus, self.visits = float(bonus), visits
         if rule not in RULES:
             raise ValueError(f"rule must be one of {RULES}, got {rule!r}")
         if not 0.0 <= gamma <= 1.0:
@@ -55,6 +68,9 @@ class TabularTDLoss(LossModule):
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
         tables = self.table.tables
         s, a, r, s2, terminated = self._gather(tensordict)
+        if self.bonus > 0:
+            flat = (s * tables.shape[-1] + a).flatten()
+            r = r + exploration_bonus(self.visits.counts, flat, self.bonus).reshape(r.shape).to(r.dtype)
         keep = 1.0 - terminated.float()
         if self.rule == "sarsa":
             s, a, r, s2, keep = s[..., :-1], a[..., :-1], r[..., :-1], s2[..., :-1], keep[..., :-1]

@@ -4,7 +4,7 @@ from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
 from pipeline.envs import make_env, reward_threshold, time_limit
-from pipeline.errors import ConfigError
+from pipeline.run.errors import ConfigError
 
 
 @pytest.mark.parametrize("env_id", ["CartPole-v0", "CartPole-v1", "MountainCar-v0", "Acrobot-v1"])

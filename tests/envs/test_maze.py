@@ -8,7 +8,7 @@ from pipeline.envs.maze import DOWN, LEFT, RIGHT, UP, MazeEnv, QMazeEnv
 from pipeline.envs.maze_layout import (EMPTY, EXIT, TREASURE, WALL, entrance_candidates, layout_from_text,
                                        layout_to_text, load_layout, prim_maze, reachable, save_layout)
 from pipeline.envs.maze_render import draw_maze
-from pipeline.errors import ConfigError
+from pipeline.run.errors import ConfigError
 
 TINY = ["#####",
         "#...#",
@@ -141,6 +141,6 @@ def test_rendering_png(tmp_path):
     grid = prim_maze(15, 0)
     fig = draw_maze(grid, values=torch.randn(225), policy=torch.randint(4, (225,)), path=[16, 17, 18],
                     entrances=entrance_candidates(grid))
-    from pipeline.rundir import save_figure
+    from pipeline.run.rundir import save_figure
     save_figure(fig, tmp_path / "m.png")
     assert (tmp_path / "m.png").read_bytes()[:4] == b"\x89PNG"

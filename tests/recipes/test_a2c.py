@@ -26,7 +26,7 @@ def test_short_run_writes_everything(tmp_path):
     assert s["test"]["ci_low"] <= s["test"]["mean"] <= s["test"]["ci_high"]
     for name in ("checkpoint.pt", "best_model.pt", "last_model.pt", "config.json"):
         assert (out / name).exists()
-    from pipeline.tb import read_events
+    from pipeline.run.logger import read_events
     scalars = read_events(out)["scalars"]
     for tag in ("loss/actor", "loss/critic", "loss/entropy", "loss/total", "train/advantage_mean",
                 "train/advantage_std", "train/grad_norm", "train/lr", "time/fps", "train/reward_variance",

@@ -1,6 +1,6 @@
 import pytest
 
-from pipeline.tb import read_events
+from pipeline.run.logger import read_events
 from tests.conftest import read_json, run_recipe
 
 NAMES = ["random", "angle", "angle_velocity", "full_state", "cart_velocity", "tuned",

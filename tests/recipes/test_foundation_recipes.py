@@ -24,7 +24,7 @@ def test_rl_basics(tmp_path):
     episodes = json.loads((out / "episodes.json").read_text())
     assert len(episodes) == 30 and episodes[0]["return"] == s["returns"][0]
     assert (out / "returns_hist.png").read_bytes()[:4] == b"\x89PNG"
-    from pipeline.tb import read_events
+    from pipeline.run.logger import read_events
     ev = read_events(out)
     assert [v for _, v in ev["scalars"]["EpisodeReturn/random"]] == s["returns"]
     # same seed, same numbers

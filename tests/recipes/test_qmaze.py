@@ -25,7 +25,7 @@ def test_qmaze_short_run(tmp_path):
     assert len(layout) == 9 and all(len(line) == 9 for line in layout) and set("".join(layout)) <= set("#.OT")
     for name in ("q_table.pt", "maze.txt", "learned_policy.png", "optimal_policy.png", "greedy_path.png"):
         assert (out / "size9" / name).exists()
-    from pipeline.tb import read_events
+    from pipeline.run.logger import read_events
     scalars = read_events(out)["scalars"]
     assert len(scalars["size9/return"]) == 400 and "size9/epsilon" in scalars and "size9/td_error" in scalars
 

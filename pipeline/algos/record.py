@@ -31,6 +31,7 @@ class TrainingRecord:
     episodes: int = 0
     train_seconds: float = 0.0
     episode_returns: list = field(default_factory=list)
+    episode_frames: list = field(default_factory=list)
     losses: dict = field(default_factory=lambda: {"actor": [], "critic": [], "entropy": [], "total": []})
     evals: list = field(default_factory=list)
     best_mean: float = float("-inf")
@@ -42,6 +43,7 @@ class TrainingRecord:
         self.updates += 1
         self.episodes += finished.numel()
         self.episode_returns.extend(finished.tolist())
+        self.episode_frames.extend([self.frames] * finished.numel())
         values = {
             "actor": losses["loss_objective"].item(), "critic": losses["loss_critic"].item(),
             "entropy": losses["loss_entropy"].item() if "loss_entropy" in losses.keys() else 0.0,
@@ -103,7 +105,7 @@ class TrainingRecord:
         }
 
     def summary(self) -> dict:
-        """The seed's figure-4 flat metrics plus counters and the evaluation history."""
+        """The coursework report's figure-4 flat metrics plus counters and the evaluation history."""
         returns = torch.tensor(self.episode_returns or [float("nan")])
         mean = lambda xs: sum(xs) / len(xs) if xs else float("nan")  # noqa: E731
         return {

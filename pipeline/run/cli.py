@@ -10,7 +10,7 @@ from typing import Any, TypeVar
 
 import tyro
 
-from pipeline.errors import ConfigError
+from pipeline.run.errors import ConfigError
 
 C = TypeVar("C")
 

@@ -2,7 +2,7 @@ import pytest
 import torch
 from torchrl.objectives.value.functional import reward2go
 
-from pipeline.returns import discounted_returns
+from pipeline.analysis.returns import discounted_returns
 
 
 def test_lecture_worked_numbers():

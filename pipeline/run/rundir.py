@@ -13,8 +13,8 @@ from typing import Any
 
 import torch
 
-from pipeline.errors import ConfigError
-from pipeline.runtime import run_record
+from pipeline.run.errors import ConfigError
+from pipeline.run.runtime import run_record
 
 _MARKERS = ("config.json", "summary.json")
 

@@ -25,7 +25,7 @@ def seed_everything(seed: int) -> None:
         True
     """
     if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        from pipeline.errors import ConfigError
+        from pipeline.run.errors import ConfigError
 
         raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
     random.seed(seed)
@@ -41,7 +41,7 @@ def select_device(prefer: str | None = None) -> torch.device:
     Args:
         prefer: ``"cpu"``, ``"cuda"``, ``"cuda:1"``, ``"mps"`` or ``None``/``"auto"``.
     """
-    from pipeline.errors import ConfigError
+    from pipeline.run.errors import ConfigError
 
     if prefer not in (None, "auto"):
         try:

@@ -4,8 +4,8 @@ from tensordict import TensorDict
 
 from pipeline.envs.maze import ENTRANCE_REWARD, WALL_REWARD, MazeModel
 from pipeline.envs.maze_layout import layout_from_text, prim_maze
-from pipeline.errors import ConfigError
-from pipeline.fused_q import FusedQLearning
+from pipeline.run.errors import ConfigError
+from pipeline.tabular.engine import FusedQLearning
 from pipeline.losses.q_learning import TabularTDLoss
 from pipeline.modules.qtable import q_value_module
 

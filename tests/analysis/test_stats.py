@@ -5,7 +5,7 @@ import pytest
 import torch
 from scipy import stats as sps
 
-from pipeline.stats import (adjust, cohens_d, compare, episodes_needed, episodes_needed_from_pilot, hedges_g,
+from pipeline.analysis.stats import (adjust, cohens_d, compare, episodes_needed, episodes_needed_from_pilot, hedges_g,
                             iqm, power_of, summarize)
 
 A = [12.0, 15.0, 11.0, 18.0, 14.0, 16.0, 13.0, 17.0]

@@ -101,8 +101,11 @@ def gym_model(env) -> TabularModel:
     return TabularModel(nxt, prob, reward, done)
 
 
-def value_iteration(model: TabularModel, gamma: float, tol: float = 1e-8, max_iter: int = 100_000):
+def value_iteration(model: TabularModel, gamma: float, tol: float = 1e-8, max_iter: int = 100_000,
+                    init: torch.Tensor | None = None):
     """``V*`` and ``Q*`` by value iteration, to within ``tol * max(1, max |V|)`` of the fixed point.
+
+    ``init``: the starting ``V`` (default 0); the value of a good policy there saves most sweeps.
 
     Returns:
         ``(V [..., S], Q [..., S, A], iterations)``.
@@ -111,6 +114,8 @@ def value_iteration(model: TabularModel, gamma: float, tol: float = 1e-8, max_it
         raise ValueError(f"value iteration needs gamma in [0, 1), got {gamma}")
     m = _double(model)
     V = torch.zeros(*_batch(m), m.num_states, dtype=torch.float64)
+    if init is not None:
+        V = V + init.double()
     # stop when the error bound gamma / (1 - gamma) * delta is below tol * scale
     factor = gamma / (1.0 - gamma) if gamma > 0 else 0.0
     for it in range(1, max_iter + 1):

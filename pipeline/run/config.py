@@ -8,8 +8,8 @@ from pathlib import Path
 
 import torch
 
-from pipeline.rundir import prepare_run_dir, write_config
-from pipeline.runtime import seed_everything, select_device
+from pipeline.run.rundir import prepare_run_dir, write_config
+from pipeline.run.runtime import seed_everything, select_device
 
 
 @dataclass(frozen=True)

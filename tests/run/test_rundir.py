@@ -1,9 +1,9 @@
 import pytest
 import torch
 
-from pipeline.errors import ConfigError
-from pipeline.rundir import prepare_run_dir, write_json
-from pipeline.runtime import library_versions, seed_everything, select_device
+from pipeline.run.errors import ConfigError
+from pipeline.run.rundir import prepare_run_dir, write_json
+from pipeline.run.runtime import library_versions, seed_everything, select_device
 
 
 def test_refuses_existing_run_unless_overwrite(tmp_path):
@@ -37,7 +37,7 @@ def test_cli_parse_errors_are_one_line_and_help_still_prints(capsys):
 
     import pytest
 
-    from pipeline.cli import run_cli
+    from pipeline.run.cli import run_cli
 
     @dataclass(frozen=True)
     class Tiny:

@@ -6,10 +6,9 @@ import signal
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 
-from pipeline.rundir import save_torch
+from pipeline.run.rundir import save_torch
 
 CHECKPOINT = "checkpoint.pt"
 
@@ -25,7 +24,7 @@ def load_checkpoint(run_dir: Path) -> dict[str, Any]:
     """Read ``<run_dir>/checkpoint.pt``; the caller restores torch's RNG with :func:`restore_rng`."""
     path = Path(run_dir) / CHECKPOINT
     if not path.exists():
-        from pipeline.errors import ConfigError
+        from pipeline.run.errors import ConfigError
 
         raise ConfigError(f"--resume {str(run_dir)!r} has no {CHECKPOINT}")
     return torch.load(path, weights_only=False)
@@ -72,18 +71,22 @@ class StopRequest:
 
 
 def env_state(env) -> dict | None:
-    """The physical state and reset RNGs of a torch CartPole base env (None for gymnasium ones)."""
+    """The state a resumed run needs of a torch CartPole base env (None for gymnasium ones, which
+    cannot be restored mid-episode)."""
     base = getattr(env, "base_env", env)
-    if not hasattr(base, "_rngs"):
-        return None
-    return {"state": base._state.clone(), "rngs": [g.bit_generator.state for g in base._rngs]}
+    return base.env_state_dict() if hasattr(base, "env_state_dict") else None
 
 
 def load_env_state(env, state: dict | None) -> None:
-    if state is None:
-        return
-    base = getattr(env, "base_env", env)
-    base._state = state["state"].clone().to(base.device)
-    base._rngs = [np.random.default_rng() for _ in state["rngs"]]
-    for g, s in zip(base._rngs, state["rngs"]):
-        g.bit_generator.state = s
+    if state is not None:
+        getattr(env, "base_env", env).load_env_state_dict(state)
+
+
+def collector_carrier(collector):
+    """The collector's current step (observation, step count, episode reward of every env copy).
+
+    TorchRL 0.15's ``Collector.state_dict()`` holds the policy, transforms and frame counters but
+    not this TensorDict, which the next batch starts from; without it a resumed run would start new
+    episodes and differ from one go. This is the one place that reads the private attribute.
+    """
+    return collector._carrier

@@ -1,0 +1,1 @@
+"""One module per learning algorithm: what a recipe does in one call, a notebook does too."""

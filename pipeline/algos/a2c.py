@@ -1,0 +1,416 @@
+"""A2C through TorchRL's pieces: env -> Collector -> GAE -> A2CLoss -> optimiser -> logger.
+
+What ``python recipes/a2c_cartpole.py`` does is one call here, so a notebook does the same:
+
+    >>> from pipeline.algos import a2c
+    >>> result = a2c.train(a2c.Config(frames=20_000, out=Path("runs/demo")))   # doctest: +SKIP
+    >>> result.summary["test"]["mean"], result.actor                             # doctest: +SKIP
+
+The pieces compose by hand too: :func:`build` returns them (env, actor, critic, GAE, loss,
+optimiser, collector, logger, record), :func:`update` is one gradient step on a batch.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import torch
+from torchrl.collectors import Collector
+from torchrl.objectives import A2CLoss
+from torchrl.objectives.value import GAE
+from tqdm import tqdm
+
+from pipeline.algos.record import TrainingRecord
+from pipeline.analysis.evaluation import evaluate, evaluate_env, plays_summary
+from pipeline.envs import make_env, reward_threshold, time_limit
+from pipeline.modules.actor_critic import ACTIVATIONS, make_actor_critic
+from pipeline.run.checkpoint import (StopRequest, collector_carrier, env_state, load_checkpoint, load_env_state,
+                                     restore_rng, save_checkpoint)
+from pipeline.run.config import Run, RunConfig, config_dict, start_run
+from pipeline.run.errors import ConfigError
+from pipeline.run.logger import log_metadata, open_logger
+from pipeline.run.rundir import save_figure, save_torch, write_json
+
+EVAL_SEED, TEST_SEED = 2_000_000, 1_000_000
+RECIPE = "a2c_cartpole"
+
+
+@dataclass(frozen=True)
+class Config(RunConfig):
+    """A2C on a discrete-action gymnasium env (CartPole-v1 by default)."""
+
+    env_id: str = "CartPole-v1"
+    """Gymnasium id (CartPole-v0, CartPole-v1, Acrobot-v1, ...)."""
+    backend: str = "auto"
+    """Env backend: auto (torch for CartPole), torch, gym."""
+    num_envs: int = 32
+    """Parallel env copies in the collector."""
+    steps: int = 5
+    """Rollout length per update (frames per batch = num_envs * steps)."""
+    frames: int = 500_000
+    """Budget in frames (env steps over all copies)."""
+    episodes: int | None = None
+    """Budget in completed training episodes instead of frames (the coursework report's unit)."""
+    gamma: float = 0.99
+    """Discount factor."""
+    gae_lambda: float = 1.0
+    """GAE lambda; 1.0 is the classic n-step A2C advantage."""
+    lr: float = 2e-3
+    """Learning rate."""
+    lr_schedule: str = "linear"
+    """constant, or linear: annealed to 0 at the end of the budget (in the budget's unit, frames or episodes)."""
+    optimizer: str = "rmsprop"
+    """adam or rmsprop."""
+    optim_eps: float = 1e-5
+    """Epsilon of Adam / RMSprop."""
+    max_grad_norm: float = 0.5
+    """Gradient clipping by global norm."""
+    entropy_coef: float = 0.0
+    """Entropy bonus coefficient (0, as rl-baselines3-zoo's CartPole A2C)."""
+    critic_coef: float = 0.5
+    """Critic loss coefficient."""
+    critic_loss: str = "l2"
+    """Critic loss: l2, l1 or smooth_l1."""
+    hidden: tuple[int, ...] = (64, 64)
+    """Hidden layer widths of actor and critic."""
+    activation: str = "tanh"
+    """tanh, relu or elu."""
+    shared: bool = False
+    """One trunk for actor and critic."""
+    eval_every: int = 10_000
+    """Greedy evaluation every this many frames (0: only at the end)."""
+    eval_episodes: int = 20
+    """Episodes per evaluation (separate env copies, fixed seeds)."""
+    early_stop: int = 3
+    """Stop after this many evaluations in a row at the env's reward threshold (0: never)."""
+    test_episodes: int = 100
+    """The final test: plays of the kept models."""
+    checkpoint_every: int = 500
+    """Checkpoint every this many updates (and at the end; 0: end only)."""
+    resume: Path | None = None
+    """Continue the run in this directory from its checkpoint (other fields are read from it)."""
+    progress: bool = True
+    """Show a progress bar (on a terminal only)."""
+
+
+def validate(cfg: Config) -> None:
+    """Refuse a bad config with a :class:`ConfigError` naming the value and the rule."""
+    positive = {"num_envs": cfg.num_envs, "steps": cfg.steps, "frames": cfg.frames,
+                "eval_episodes": cfg.eval_episodes, "test_episodes": cfg.test_episodes}
+    for name, value in positive.items():
+        if value < 1:
+            raise ConfigError(f"--{name.replace('_', '-')} must be >= 1, got {value}")
+    for name, value in (("eval_every", cfg.eval_every), ("early_stop", cfg.early_stop),
+                        ("checkpoint_every", cfg.checkpoint_every)):
+        if value < 0:
+            raise ConfigError(f"--{name.replace('_', '-')} must be >= 0, got {value}")
+    if not cfg.max_grad_norm > 0 or not cfg.optim_eps > 0:  # NaN fails both
+        raise ConfigError(f"--max-grad-norm and --optim-eps must be > 0, got {cfg.max_grad_norm}, {cfg.optim_eps}")
+    if not (0 <= cfg.entropy_coef < float("inf")) or not (0 <= cfg.critic_coef < float("inf")):
+        raise ConfigError(f"--entropy-coef and --critic-coef must be finite and >= 0, got {cfg.entropy_coef}, "
+                          f"{cfg.critic_coef}")
+    if cfg.episodes is not None and cfg.episodes < 1:
+        raise ConfigError(f"--episodes must be >= 1, got {cfg.episodes}")
+    if not 0 < cfg.lr < 1:
+        raise ConfigError(f"--lr must be in (0, 1), got {cfg.lr}")
+    if not 0 <= cfg.gamma <= 1 or not 0 <= cfg.gae_lambda <= 1:
+        raise ConfigError(f"--gamma and --gae-lambda must be in [0, 1], got {cfg.gamma}, {cfg.gae_lambda}")
+    for name, value, allowed in (("optimizer", cfg.optimizer, ("adam", "rmsprop")),
+                                 ("critic-loss", cfg.critic_loss, ("l2", "l1", "smooth_l1")),
+                                 ("lr-schedule", cfg.lr_schedule, ("constant", "linear")),
+                                 ("activation", cfg.activation, tuple(ACTIVATIONS))):
+        if value not in allowed:
+            raise ConfigError(f"--{name} must be one of {allowed}, got {value!r}")
+    if not cfg.hidden or min(cfg.hidden) < 1:
+        raise ConfigError(f"--hidden must be positive widths, got {list(cfg.hidden)}")
+    time_limit(cfg.env_id)  # unknown ids refused here, before any directory is made
+
+
+def resumed_config(run_dir: Path) -> Config:
+    """The config stored in a run directory, for ``--resume``."""
+    path = Path(run_dir) / "config.json"
+    if not path.exists():
+        raise ConfigError(f"--resume {str(run_dir)!r} has no config.json")
+    try:
+        stored = json.loads(path.read_text())["config"]
+    except (json.JSONDecodeError, KeyError, TypeError):
+        raise ConfigError(f"--resume {str(run_dir)!r}: config.json is not a run config") from None
+    fields = {f.name for f in dataclasses.fields(Config)}
+    stored = {k: v for k, v in stored.items() if k in fields}
+    stored["hidden"] = tuple(stored.get("hidden", (64, 64)))
+    stored["out"], stored["resume"] = Path(run_dir), Path(run_dir)
+    return Config(**stored)
+
+
+def lr_at(cfg: Config, record: TrainingRecord) -> float:
+    """The learning rate after ``record``'s progress: constant, or linear to 0 over the budget in its own
+    unit (episodes when the budget is ``--episodes``, frames otherwise)."""
+    if cfg.lr_schedule == "constant":
+        return cfg.lr
+    done = record.episodes / cfg.episodes if cfg.episodes else record.frames / cfg.frames
+    return cfg.lr * max(0.0, 1.0 - done)
+
+
+@dataclass
+class Parts:
+    """Everything one A2C run is built from."""
+
+    env: object
+    eval_env: object
+    actor: object
+    critic: object
+    advantage: GAE
+    loss_module: A2CLoss
+    optim: torch.optim.Optimizer
+    collector: Collector
+    record: TrainingRecord
+
+    @property
+    def params(self) -> list:
+        return list(self.loss_module.parameters())
+
+
+def build(cfg: Config, device: torch.device) -> Parts:
+    """Create env, models, advantage, loss, optimiser and collector for ``cfg``."""
+    # Create env
+    env = make_env(cfg.env_id, num_envs=cfg.num_envs, seed=cfg.seed, device=device, backend=cfg.backend)
+    eval_env = make_env(cfg.env_id, num_envs=cfg.eval_episodes, device=device, backend=cfg.backend)
+    # Create models
+    actor, critic = make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared, device=device)
+    # Create advantage and loss
+    advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic, average_gae=False)
+    loss_module = A2CLoss(actor, critic, entropy_coeff=cfg.entropy_coef, critic_coeff=cfg.critic_coef,
+                          loss_critic_type=cfg.critic_loss)
+    # Create optimiser
+    params = list(loss_module.parameters())
+    if cfg.optimizer == "adam":
+        optim = torch.optim.Adam(params, lr=cfg.lr, eps=cfg.optim_eps)
+    else:
+        optim = torch.optim.RMSprop(params, lr=cfg.lr, eps=cfg.optim_eps, alpha=0.99)
+    # Create collector
+    collector = Collector(env, actor, frames_per_batch=cfg.num_envs * cfg.steps, total_frames=-1,
+                          device=device, auto_register_policy_transforms=False)
+    record = TrainingRecord(threshold=reward_threshold(cfg.env_id), early_stop=cfg.early_stop)
+    return Parts(env, eval_env, actor, critic, advantage, loss_module, optim, collector, record)
+
+
+def update(parts: Parts, data, cfg: Config) -> dict:
+    """One A2C update on a collected batch: GAE, loss, clipped gradient step. Returns the metrics."""
+    with torch.no_grad():
+        parts.advantage(data)
+    losses = parts.loss_module(data)
+    total = sum(v for k, v in losses.items() if k.startswith("loss_"))
+    lr = lr_at(cfg, parts.record)
+    for group in parts.optim.param_groups:
+        group["lr"] = lr
+    parts.optim.zero_grad(set_to_none=True)
+    total.backward()
+    grad_norm = torch.nn.utils.clip_grad_norm_(parts.params, cfg.max_grad_norm)
+    parts.optim.step()
+    done = data["next", "done"].squeeze(-1)
+    finished = data["next", "episode_reward"].squeeze(-1)[done]
+    metrics = parts.record.add_update(data.numel(), finished, losses, total, data["advantage"], grad_norm)
+    metrics["train/lr"] = lr
+    metrics["_finished"] = len(finished)
+    return metrics
+
+
+def save_state(parts: Parts, run_dir: Path) -> None:
+    """Checkpoint everything a resumed run needs to finish equal to one go."""
+    save_checkpoint(run_dir, {
+        "loss_module": parts.loss_module.state_dict(), "optimizer": parts.optim.state_dict(),
+        "collector": parts.collector.state_dict(), "carrier": collector_carrier(parts.collector).clone(),
+        "env": env_state(parts.env), "record": parts.record.state(),
+    })
+
+
+def load_state(parts: Parts, run_dir: Path) -> None:
+    """Restore a checkpoint written by :func:`save_state` (and torch's RNG)."""
+    ckpt = load_checkpoint(run_dir)
+    parts.loss_module.load_state_dict(ckpt["loss_module"])
+    parts.optim.load_state_dict(ckpt["optimizer"])
+    parts.collector.load_state_dict(ckpt["collector"])
+    collector_carrier(parts.collector).update(ckpt["carrier"])
+    load_env_state(parts.env, ckpt["env"])
+    parts.record = TrainingRecord.from_state(ckpt["record"])
+    restore_rng(ckpt)
+
+
+def evaluate_now(parts: Parts, cfg: Config, logger) -> float:
+    """Greedy evaluation on the fixed evaluation seeds (off the training clock)."""
+    out = evaluate_env(parts.eval_env, parts.actor, time_limit(cfg.env_id), EVAL_SEED, deterministic=True)
+    mean = parts.record.add_eval(out["returns"], parts.loss_module)
+    logger.log_scalar("eval/mean_return", mean, step=parts.record.frames)
+    logger.log_scalar("eval/min_return", out["returns"].min().item(), step=parts.record.frames)
+    return mean
+
+
+@dataclass
+class Result:
+    """What :func:`train` returns: the summary (also in ``summary.json``), the trained actor (the
+    last model) and the run directory."""
+
+    summary: dict
+    actor: object
+    run_dir: Path
+
+
+def _out_of_budget(cfg: Config, record: TrainingRecord) -> bool:
+    return record.episodes >= cfg.episodes if cfg.episodes else record.frames >= cfg.frames
+
+
+def _progress_bar(cfg: Config, record: TrainingRecord) -> tqdm:
+    return tqdm(total=cfg.episodes or cfg.frames, initial=record.episodes if cfg.episodes else record.frames,
+                unit="ep" if cfg.episodes else "frames", file=sys.stderr, dynamic_ncols=True, mininterval=0.5,
+                disable=not cfg.progress or not sys.stderr.isatty())
+
+
+def _train_loop(parts: Parts, cfg: Config, run: Run, logger) -> None:
+    """Collect, update, log, evaluate and checkpoint until the budget or the early stop; on SIGINT/SIGTERM
+    save a checkpoint and exit 130/143."""
+    record = parts.record
+    bar = _progress_bar(cfg, record)
+    with StopRequest() as stop:
+        tick = time.perf_counter()
+        # a resumed run that had already ended goes straight to the end
+        for data in (parts.collector if not (_out_of_budget(cfg, record) or record.should_stop()) else ()):
+            metrics = update(parts, data, cfg)
+            record.train_seconds += time.perf_counter() - tick
+            bar.update(metrics.pop("_finished") if cfg.episodes else data.numel())
+            for name, value in metrics.items():
+                logger.log_scalar(name, value, step=record.frames)
+            bar.set_postfix(ret=f"{record.recent_mean():.0f}",
+                            fps=f"{record.frames / max(record.train_seconds, 1e-9):,.0f}")
+            if cfg.eval_every and record.frames >= record.next_eval(cfg.eval_every):
+                evaluate_now(parts, cfg, logger)
+            if record.should_stop() or _out_of_budget(cfg, record) or stop.requested:
+                break
+            if cfg.checkpoint_every and record.updates % cfg.checkpoint_every == 0:
+                save_state(parts, run.dir)
+            tick = time.perf_counter()
+        bar.close()
+        if stop.requested:
+            save_state(parts, run.dir)
+            parts.collector.shutdown()
+            logger.experiment.close()
+            name = "SIGINT" if stop.signum == 2 else "SIGTERM"
+            print(f"{name}: stopped after {record.frames:,} frames; checkpoint saved. Resume with:\n"
+                  f"  python recipes/a2c_cartpole.py --resume {run.dir}")
+            raise SystemExit(130 if stop.signum == 2 else 143)
+
+
+def success_level(env_id: str) -> float:
+    """A "solved play": CartPole reaches its time limit (the coursework report's plays reaching 500);
+    elsewhere (Acrobot, where the limit means failure) the return reaches the env's reward threshold."""
+    return time_limit(env_id) if env_id.startswith("CartPole") else reward_threshold(env_id)
+
+
+def test_plays(cfg: Config, actor, device) -> dict:
+    """The 100-play test: greedy plays on the test seeds, summarised."""
+    returns = evaluate(cfg.env_id, actor, cfg.test_episodes, TEST_SEED, backend=cfg.backend, deterministic=True,
+                       device=device)["returns"]
+    return plays_summary(returns, success_level(cfg.env_id))
+
+
+def train(cfg: Config) -> Result:
+    """Run A2C as configured (or resume it), test the last and the best model, write the run directory."""
+    resuming = cfg.resume is not None
+    if resuming:
+        cfg = resumed_config(cfg.resume)
+    validate(cfg)
+    run = start_run(dataclasses.replace(cfg, overwrite=cfg.overwrite or resuming), RECIPE)
+    if run.device.type == "cpu":
+        torch.set_num_threads(1)
+    parts = build(cfg, run.device)
+    logger = open_logger(run.dir)
+    if resuming:
+        load_state(parts, run.dir)
+    else:
+        log_metadata(logger, run.record, config_dict(cfg))
+    _train_loop(parts, cfg, run, logger)
+    record = parts.record
+
+    # The end: last evaluation, checkpoint, the 100-play test of the last and the best model
+    if not record.evals or record.evals[-1]["frames"] != record.frames:
+        evaluate_now(parts, cfg, logger)
+    save_state(parts, run.dir)
+    parts.collector.shutdown()
+    last_state = {k: v.clone() for k, v in parts.loss_module.state_dict().items()}
+    save_torch(run.dir / "last_model.pt", last_state)
+    save_torch(run.dir / "best_model.pt", record.best_state or last_state)
+    test_last = test_plays(cfg, parts.actor, run.device)
+    parts.loss_module.load_state_dict(record.best_state or last_state)
+    test_best = test_plays(cfg, parts.actor, run.device)
+    parts.loss_module.load_state_dict(last_state)
+    for name, value in (("test/mean_return", test_last["mean"]), ("test/best_model_mean_return", test_best["mean"])):
+        logger.log_scalar(name, value, step=record.frames)
+    logger.experiment.close()
+    parts.env.close(raise_if_closed=False), parts.eval_env.close(raise_if_closed=False)
+
+    budget = f"{cfg.episodes} episodes" if cfg.episodes else f"{cfg.frames:,} frames"
+    summary = {"env_id": cfg.env_id, "reward_threshold": record.threshold, "budget": budget,
+               **record.summary(), "test": test_last, "test_best": test_best}
+    write_json(run.dir / "summary.json", summary)
+    plot_curves(record, run.dir)
+    return Result(summary, parts.actor, run.dir)
+
+
+def plot_curves(record: TrainingRecord, run_dir: Path) -> None:
+    """``learning_curve.png`` (training episode returns and greedy evaluations against frames) and
+    ``loss_curves.png`` (actor, critic, entropy and total loss per update)."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    if record.episode_frames:
+        ax.plot(record.episode_frames, record.episode_returns, ".", ms=2, alpha=0.3, label="training episodes")
+    if record.evals:
+        ax.plot([e["frames"] for e in record.evals], [e["mean"] for e in record.evals], "o-", label="greedy evaluation")
+    if record.threshold is not None:
+        ax.axhline(record.threshold, color="gray", ls=":", label="reward threshold")
+    ax.set(xlabel="frames", ylabel="return", title="A2C learning curve")
+    ax.legend()
+    save_figure(fig, run_dir / "learning_curve.png")
+    fig, axes = plt.subplots(1, 4, figsize=(16, 3.5))
+    for ax, name in zip(axes, ("actor", "critic", "entropy", "total")):
+        ax.plot(record.losses[name], lw=0.6)
+        ax.set(xlabel="update", title=f"{name} loss")
+    save_figure(fig, run_dir / "loss_curves.png")
+
+
+def read_summary(run_dir: Path) -> dict:
+    """``summary.json`` of a finished run."""
+    return json.loads((Path(run_dir) / "summary.json").read_text())
+
+
+def load_actor(run_dir: Path, which: str = "last", env_id: str | None = None):
+    """The trained actor of a run directory (``which``: ``"last"`` or ``"best"``), for ``env_id``'s specs."""
+    cfg = resumed_config(run_dir)
+    path = Path(run_dir) / f"{which}_model.pt"
+    if not path.exists():
+        raise ConfigError(f"{str(run_dir)!r} has no {path.name}; is it a finished a2c_cartpole run?")
+    env = make_env(env_id or cfg.env_id)
+    actor, critic = make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared)
+    loss_module = A2CLoss(actor, critic)
+    loss_module.load_state_dict(torch.load(path, weights_only=False))
+    env.close()
+    return actor, cfg
+
+
+def report(s: dict, run_dir: Path) -> str:
+    """The printed report: training figures and the 100-play test table of the last and best model."""
+    solve = (f"first reached {s['reward_threshold']:.0f} after {s['frames_to_solve']:,} frames "
+             f"({s['seconds_to_solve']:.1f} s)" if s["frames_to_solve"] is not None else "never reached the threshold")
+    lines = [f"{s['env_id']}: {s['frames']:,} frames in {s['train_seconds']:.1f} s of training "
+             f"({s['frames'] / max(s['train_seconds'], 1e-9):,.0f} frames/s); evaluation {solve}",
+             f"{'model':<6} {'plays':>5} {'mean':>8} {'std':>7} {'min':>6} {'max':>6} {'var':>9} {'95% CI':>17} "
+             f"{'solved':>6}"]
+    for name, t in (("last", s["test"]), ("best", s["test_best"])):
+        lines.append(f"{name:<6} {t['episodes']:>5} {t['mean']:>8.1f} {t['std']:>7.1f} {t['min']:>6.0f} "
+                     f"{t['max']:>6.0f} {t['var']:>9.1f} [{t['ci_low']:>7.1f}, {t['ci_high']:>7.1f}] "
+                     f"{t['solved_plays']:>6}")
+    lines.append(f"run directory: {run_dir}")
+    return "\n".join(lines)

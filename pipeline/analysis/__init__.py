@@ -1,0 +1,1 @@
+"""Analysis of returns: episodes, discounted returns, evaluation on common seeds, statistics."""

@@ -1,0 +1,250 @@
+"""The fast tabular engine: B agents on any known finite MDP (:class:`~pipeline.tabular.mdp.FiniteMDP`)
+sharing one Q table, with the epsilon-greedy policy, the env step, the TD update and Dyna-Q's
+planning updates fused into one compiled loop.
+
+Why it exists: through TorchRL's ``Collector`` every batched step costs ~0.6 ms of TensorDict
+work whatever the batch, so the chain runs below a plain NumPy loop. Here one call runs
+``steps_per_call`` steps of B agents as one ``torch._higher_order_ops.scan`` compiled by
+``torch.compile`` (C++ wrapper), and every step updates the table, like the textbook algorithm.
+
+It is the Collector chain's learner, step for step (``tests/tabular/test_engine.py``):
+
+- the env: the MDP's outcome ``k`` drawn from ``prob[s, a]``; ``start_reward`` for stepping back
+  onto the episode's start; truncation after ``max_steps`` (bootstrapping from the last state);
+  a new start at every reset;
+- the policy: epsilon-greedy on ``argmax_a Q(s, a)`` (first maximum, as ``QValueModule``),
+  epsilon ``max(eps_end, eps_init * decay**k)`` after ``k`` finished episodes;
+- the update: one SGD step (``lr = alpha``) of :class:`~pipeline.losses.q_learning.TabularTDLoss`
+  (Q-learning) on the B transitions of the step, ``1 / count`` weight for a pair taken by several
+  agents, the count-based bonus ``beta / sqrt(n(s, a))`` on the reward
+  (:class:`~pipeline.modules.dyna.VisitCounts`);
+- Dyna-Q (``planning = n > 0``): the B transitions go into :class:`~pipeline.modules.dyna.DynaModel`
+  and ``n * B`` planned transitions from it get one more SGD step of the same loss.
+
+Optimistic initial values are the table's initial value (``QTable(init=...)``).
+The random numbers are drawn outside the compiled loop from the engine's own generator, so
+the compiled and the eager engine (``compile=False``) follow the same trajectory (tested).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+
+import torch
+from tensordict import TensorDict
+from torch._higher_order_ops import scan
+
+from pipeline.modules.dyna import count_visits, exploration_bonus, model_sample, model_write
+from pipeline.run.errors import ConfigError
+from pipeline.tabular.mdp import FiniteMDP
+
+# uniforms per agent and step: explore? (below epsilon; rescaled, the random action), outcome, next start;
+# then 2 per planning update (pair, slot)
+_U_EXPLORE, _U_OUTCOME, _U_START = range(3)
+_NUM_U = 3
+
+
+def td_update(Q, pair, reward, nxt, terminated, gamma, num_actions, alpha_live):
+    """One SGD step of the Q-learning TD loss on a batch of transitions (flat table ``Q [S * A]``):
+    ``Q[pair] += alpha * mean over duplicates of (target - Q[pair])``. Returns ``(Q, |err| summed)``."""
+    target = reward + gamma * (~terminated).to(Q.dtype) * Q.view(-1, num_actions)[nxt].amax(-1)
+    err = target - Q[pair]
+    count = torch.zeros_like(Q).index_add(0, pair, torch.ones_like(err))
+    return Q.index_add(0, pair, alpha_live * err / count[pair]), err.abs().sum()
+
+
+class TabularEngine:
+    """B agents on one finite MDP sharing one Q table, learning at every step.
+
+    Args:
+        mdp: the :class:`FiniteMDP`.
+        table: ``[num_states, num_actions]`` tensor updated in place (e.g. ``QTable.tables.data[0]``).
+        num_envs: agents B.
+        alpha, gamma: the TD step size and discount.
+        eps_init, eps_end, decay: epsilon ``max(eps_end, eps_init * decay**k)``.
+        bonus: ``beta`` of the count-based exploration bonus (0: none).
+        planning: Dyna-Q planning updates per real step and agent (0: plain Q-learning).
+        model_slots: outcomes the Dyna model keeps per pair.
+        seed: seed of the engine's generator.
+        steps_per_call: steps run by one compiled call.
+        compile: compile the loop with ``torch.compile`` (False: the same loop, eagerly).
+
+    Examples:
+        >>> from pipeline.envs.maze import MazeModel
+        >>> from pipeline.envs.maze_layout import prim_maze
+        >>> mdp = FiniteMDP.from_maze(MazeModel(prim_maze(9, seed=0)), slip=0.6, max_steps=800)
+        >>> engine = TabularEngine(mdp, torch.zeros(81, 4), num_envs=4, alpha=0.1, gamma=0.9, seed=0, compile=False)
+        >>> int(engine.run_call()["frames"])
+        64
+    """
+
+    def __init__(self, mdp: FiniteMDP, table: torch.Tensor, *, num_envs: int, alpha: float, gamma: float,
+                 eps_init: float = 1.0, eps_end: float = 0.0, decay: float = 0.999, bonus: float = 0.0,
+                 planning: int = 0, model_slots: int = 8, seed: int = 0, steps_per_call: int = 16,
+                 compile: bool = True):
+        S, A, K = mdp.next.shape
+        if table.shape != (S, A):
+            raise ConfigError(f"table must have shape ({S}, {A}), got {tuple(table.shape)}")
+        if num_envs < 1 or steps_per_call < 1 or planning < 0 or model_slots < 1:
+            raise ConfigError(f"need num_envs, steps_per_call, model_slots >= 1 and planning >= 0, got {num_envs}, "
+                              f"{steps_per_call}, {model_slots}, {planning}")
+        if not (0 <= alpha <= 1 and 0 <= gamma < 1 and 0 < decay <= 1 and 0 <= eps_end <= eps_init <= 1
+                and 0 <= bonus < math.inf):
+            raise ConfigError(f"need 0 <= alpha <= 1, 0 <= gamma < 1, 0 < decay <= 1, 0 <= eps_end <= eps_init <= 1 "
+                              f"and a finite bonus >= 0, got alpha {alpha}, gamma {gamma}, decay {decay}, "
+                              f"eps_end {eps_end}, eps_init {eps_init}, bonus {bonus}")
+        self.mdp, self.table, self.num_envs, self.steps_per_call = mdp, table, num_envs, steps_per_call
+        self.num_actions, self.K = A, K
+        self.alpha, self.gamma, self.bonus, self.planning = float(alpha), float(gamma), float(bonus), int(planning)
+        self.eps_init, self.eps_end, self.log_decay = float(eps_init), float(eps_end), math.log(decay)
+        dev, dt = table.device, table.dtype
+        self._next = mdp.next.reshape(-1).to(dev)
+        self._reward = mdp.reward.reshape(-1).to(dev, dt)
+        self._done = mdp.done.reshape(-1).to(dev)
+        self._success = mdp.success.reshape(-1).to(dev)
+        prob = mdp.prob.reshape(S * A, K).to(dev)
+        self._cum = prob.cumsum(-1)
+        self._last_outcome = (K - 1 - (prob > 0).flip(-1).long().argmax(-1))  # last outcome with p > 0
+        self._starts = mdp.starts.to(dev)
+        self._start_cum = mdp.start_prob.to(dev).cumsum(0)
+        self._start_reward = mdp.start_reward
+        self.max_steps = int(mdp.max_steps)
+        self.rng = torch.Generator(device=dev).manual_seed(int(seed))
+        P = S * A
+        first = self._draw_start(torch.rand(num_envs, generator=self.rng, device=dev))
+        self.state = {"pos": first, "start": first.clone(),
+                      "length": torch.zeros(num_envs, dtype=torch.long, device=dev),
+                      "ret": torch.zeros(num_envs, dtype=dt, device=dev),
+                      "finished": torch.zeros((), dtype=torch.long, device=dev),
+                      "visits": torch.zeros(P, dtype=torch.float64, device=dev),
+                      # Dyna-Q's sample model (see pipeline.modules.dyna.model_write)
+                      "m_next": torch.zeros(P * model_slots + 1, dtype=torch.long, device=dev),
+                      "m_reward": torch.zeros(P * model_slots + 1, dtype=torch.float64, device=dev),
+                      "m_term": torch.zeros(P * model_slots + 1, dtype=torch.bool, device=dev),
+                      "m_writes": torch.zeros(P, dtype=torch.long, device=dev),
+                      "m_visited": torch.zeros(P + 1, dtype=torch.long, device=dev),
+                      "m_num": torch.zeros((), dtype=torch.long, device=dev)}
+        self.compiled = compile
+        self._call = (torch.compile(self._loop, dynamic=False, fullgraph=True, options={"cpp_wrapper": True})
+                      if compile else self._loop)
+
+    @property
+    def finished(self) -> int:
+        """Episodes finished so far, over all agents."""
+        return int(self.state["finished"])
+
+    @property
+    def num_uniforms(self) -> int:
+        return _NUM_U + 2 * self.planning
+
+    def _draw_start(self, u: torch.Tensor) -> torch.Tensor:
+        idx = torch.searchsorted(self._start_cum, u.to(self._start_cum.dtype), right=True)
+        return self._starts[idx.clamp(max=len(self._starts) - 1)]
+
+    def _env_step(self, pos, action, start, u_outcome):
+        sa = pos * self.num_actions + action
+        k = (u_outcome.to(self._cum.dtype)[:, None] >= self._cum[sa]).sum(-1)
+        k = torch.minimum(k, self._last_outcome[sa])
+        sak = sa * self.K + k
+        nxt = self._next[sak]
+        reward = self._reward[sak]
+        if self._start_reward is not None:
+            reward = torch.where((nxt == start) & (nxt != pos), self._start_reward, reward)
+        return sa, nxt, reward, self._done[sak], self._success[sak]
+
+    def _loop(self, Q, *carry_and_inputs):
+        # rates = [alpha, eps_init, eps_end] as a tensor, so that greedy evaluation reuses the compiled loop;
+        # the Dyna model is carried only when planning (a carried tensor returned unchanged would alias)
+        *carry0, u, limit, rates = carry_and_inputs
+        B, A, n = self.num_envs, self.num_actions, self.planning
+        base0, model0 = carry0[:6], carry0[6:]
+
+        def step(carry, ut):
+            Q, pos, start, length, ret, finished, visits, err_sum, live_steps, *model = carry
+            live = finished < limit  # learning stops at the step that finishes the budget's last episode
+            alpha_live = (rates[0] * live).to(Q.dtype)
+            eps = torch.maximum(rates[1] * torch.exp(finished.to(torch.float64) * self.log_decay), rates[2])
+            u_explore = ut[_U_EXPLORE].to(torch.float64)
+            random_action = (u_explore / eps.clamp(min=1e-300) * A).long().clamp(0, A - 1)
+            action = torch.where(u_explore < eps, random_action, Q.view(-1, A)[pos].argmax(-1))
+            sa, nxt, reward, terminated, success = self._env_step(pos, action, start, ut[_U_OUTCOME])
+            # Real update (visits first: the bonus counts this visit)
+            visits = count_visits(visits, sa, live.to(visits.dtype))
+            r = reward + exploration_bonus(visits, sa, self.bonus).to(Q.dtype) if self.bonus > 0 else reward
+            Q, err = td_update(Q, sa, r, nxt, terminated, self.gamma, A, alpha_live)
+            # Dyna-Q: store the outcomes, then n * B planning updates of the same loss
+            if n > 0:
+                model = model_write(*model, sa, nxt, reward.double(), terminated, live)
+                up = ut[_NUM_U:].reshape(2, n * B)
+                p_sa, p_r, p_next, p_term, valid = model_sample(*model, up[0], up[1])
+                p_r = p_r.to(Q.dtype)
+                if self.bonus > 0:
+                    p_r = p_r + exploration_bonus(visits, p_sa, self.bonus).to(Q.dtype)
+                Q, _ = td_update(Q, p_sa, p_r, p_next, p_term, self.gamma, A, alpha_live * valid)
+            length, ret = length + 1, ret + reward
+            done = terminated | (length >= self.max_steps)
+            row = torch.stack([torch.where(done & live, ret, float("nan")), length.to(Q.dtype),
+                               (success & done).to(Q.dtype)])
+            finished = finished + (done & live).sum()
+            fresh = self._draw_start(ut[_U_START])
+            start = torch.where(done, fresh, start)
+            pos = torch.where(done, fresh, nxt)
+            length = torch.where(done, 0, length)
+            ret = torch.where(done, 0.0, ret)
+            return (Q, pos, start, length, ret, finished, visits, err_sum + live * err, live_steps + live,
+                    *model), row
+
+        zero = torch.zeros((), dtype=torch.long, device=Q.device)
+        init = (Q.clone().reshape(-1), *base0, torch.zeros((), dtype=Q.dtype, device=Q.device), zero,
+                *(model0 if n > 0 else ()))
+        carry, log = scan(step, init, u)
+        Q_new, *base, err_sum, live_steps = carry[:9]
+        model = carry[9:] if n > 0 else model0
+        return (Q_new.view_as(Q), *base, *model, log, err_sum, live_steps)
+
+    def _rates(self, alpha: float, eps_init: float, eps_end: float) -> torch.Tensor:
+        return torch.tensor([alpha, eps_init, eps_end], dtype=torch.float64, device=self.table.device)
+
+    def _limit(self, episodes: int | None) -> torch.Tensor:
+        return torch.tensor(2**62 if episodes is None else int(episodes), device=self.table.device)
+
+    def compile_now(self) -> float:
+        """Compile the loop (one call on throwaway copies, no random numbers drawn); returns its seconds.
+
+        Where compilation fails (no C++ compiler, say) the engine warns once and runs the same
+        loop eagerly: the same numbers, ~30x slower (``self.compiled`` then reads False)."""
+        if not self.compiled:
+            return 0.0
+        t0 = time.perf_counter()
+        u = torch.zeros(self.steps_per_call, self.num_uniforms, self.num_envs, device=self.table.device)
+        try:
+            self._call(self.table.clone(), *(v.clone() for v in self.state.values()), u, self._limit(None),
+                       self._rates(0.0, 0.0, 0.0))
+        except Exception as err:  # inductor raises many kinds; the eager loop is the same computation
+            first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
+            warnings.warn(f"torch.compile of the tabular engine failed ({type(err).__name__}: {first}); "
+                          "running it eagerly (same numbers, slower)", RuntimeWarning, stacklevel=2)
+            self.compiled, self._call = False, self._loop
+        return time.perf_counter() - t0
+
+    def run_call(self, episodes: int | None = None) -> TensorDict:
+        """Run ``steps_per_call`` steps, learning until ``episodes`` episodes have finished in all
+        (None: no limit; past it the agents still move, but nothing is learned or counted).
+
+        Returns the finished episodes in the order they finished (``episode_reward``,
+        ``step_count``, ``success``), ``td_error`` (mean absolute) and ``frames`` (env steps that learned)."""
+        u = torch.rand(self.steps_per_call, self.num_uniforms, self.num_envs, generator=self.rng,
+                       device=self.table.device)
+        out = self._call(self.table, *self.state.values(), u, self._limit(episodes),
+                         self._rates(self.alpha, self.eps_init, self.eps_end))
+        Q, *carry = out[:13]
+        log, err_sum, live_steps = out[13:]
+        self.table.copy_(Q)
+        self.state = dict(zip(self.state, carry))
+        done = ~log[:, 0].isnan()  # [T, B], time-major
+        frames = int(live_steps) * self.num_envs
+        return TensorDict(episode_reward=log[:, 0][done], step_count=log[:, 1][done].long(),
+                          success=log[:, 2][done].bool(), td_error=err_sum / max(frames, 1),
+                          frames=torch.tensor(frames))
