@@ -2,7 +2,7 @@
 
 Same size-40 layout, same hyperparameters (alpha 0.1, gamma 0.9, epsilon 1.0 decayed by 0.999
 per finished episode, slip 0.6, cap 10 * size**2 steps), 2,000 episodes each. The plain loop
-is the seed's shape: one env, one episode after another, a NumPy Q table, one update per step.
+is the coursework report's shape: one env, one episode after another, a NumPy Q table, one update per step.
 The recipe runs B = 100 envs (episodes / 20: every env finishes ~20 episodes), once with the
 fused engine (compiled; its one-off compile time is printed apart) and once through the TorchRL
 Collector chain. Work is compared per 2,000 completed episodes, and per env step.
@@ -13,7 +13,6 @@ Collector chain. Work is compared per 2,000 completed episodes, and per env step
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -21,12 +20,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "recipes"))
-import qmaze_tabular  # noqa: E402
-
-from pipeline.envs.maze import MazeModel  # noqa: E402
-from pipeline.envs.maze_layout import prim_maze  # noqa: E402
-from pipeline.tabular.dp import maze_model, policy_evaluation, value_iteration  # noqa: E402
+from pipeline.algos import tabular
+from pipeline.envs.maze import MazeModel
+from pipeline.envs.maze_layout import prim_maze
+from pipeline.tabular.dp import maze_model, policy_evaluation, value_iteration
 
 
 def plain_loop(layout, episodes: int, alpha: float, gamma: float, decay: float, slip: float, seed: int):
@@ -75,9 +72,11 @@ def main() -> None:
     runs = {}
     with tempfile.TemporaryDirectory() as tmp:
         for engine in ("fused", "collector"):
-            cfg = qmaze_tabular.Config(sizes=(args.size,), episodes=args.episodes, num_envs=args.num_envs,
-                                       engine=engine, out=Path(tmp) / engine, overwrite=True)
-            runs[engine] = qmaze_tabular.main(cfg)["runs"][0]
+            # the coursework report's setting: plain Q-learning, alpha 0.1, gamma 0.9, decay 0.999
+            cfg = tabular.Config(preset="coursework", sizes=(args.size,), episodes=args.episodes,
+                                 num_envs=args.num_envs, engine=engine, out=Path(tmp) / engine, overwrite=True,
+                                 progress=False)
+            runs[engine] = tabular.train(cfg)["runs"][0]
     plain_sps = steps.sum() / seconds
     print(f"\n## QMaze size {args.size}, {args.episodes} episodes (layout seed 0), B = {args.num_envs} envs")
     print("| run | wall s | steps/episode | env steps/s | greedy value from the start | V* |")
@@ -92,7 +91,7 @@ def main() -> None:
     for engine, r in runs.items():
         print(f"{engine}: per {args.episodes} episodes {seconds / r['train_seconds']:.1f}x the plain loop, "
               f"per env step {r['steps_per_second'] / plain_sps:.1f}x; greedy success {r['greedy_success_rate']:.1%}, "
-              f"gap {r['normalised_gap']:.3f}, expected steps {qmaze_tabular.steps_text(r['greedy_expected_steps'])} "
+              f"gap {r['normalised_gap']:.3f}, expected steps {tabular.steps_text(r['greedy_expected_steps'])} "
               f"vs fewest {r['optimal_expected_steps']:.1f}")
 
 

@@ -1,15 +1,19 @@
 """What a tabular learner remembers besides its Q table: visit counts (for the count-based
 exploration bonus) and Dyna-Q's learned model (for planning updates).
 
-Each is a module holding buffers, with its update written once as a pure function of tensors, so
-that the Collector chain (``module.update(batch)``) and the fused engine (which calls the same
-functions inside its compiled loop) do exactly the same thing.
+Each is a module holding buffers whose update is written once, as a function of tensors, so that
+the Collector chain (``module.update(batch)``) and the fused engine call the same code.
 
-The learned model is a *sample model* that respects stochastic transitions: for every visited
-``(s, a)`` it keeps the last ``slots`` outcomes ``(r, s', terminated)`` seen (a ring), and a
-planning update replays one of them, chosen uniformly, for a pair chosen uniformly among the
-visited ones (Sutton & Barto's Dyna-Q, section 8.2, with the model of a stochastic env kept
-as a sample of recent outcomes instead of the last one only).
+The learned model counts outcomes: for every tried ``(s, a)`` it keeps up to ``slots`` distinct next
+states ``s'`` seen, with how often each came (``count``), the sum of their rewards and whether they
+ended the episode. A planning update is an *expected* update on this empirical model,
+
+    Q(s, a) <- sum_j count_j * (mean reward_j + gamma * (1 - terminated_j) * max_a' Q(s'_j, a')) / sum_j count_j
+
+(plus the exploration bonus), for pairs drawn uniformly among the tried ones: Sutton & Barto's
+Dyna-Q (section 8.2) with the model of a stochastic env kept as counts, and the full backup of
+section 8.5 on it. Outcomes beyond ``slots`` distinct next states of one pair are not stored (the
+maze has at most 5, FrozenLake 3, Taxi and CliffWalking 1).
 """
 
 from __future__ import annotations
@@ -30,46 +34,6 @@ def exploration_bonus(counts: torch.Tensor, pair: torch.Tensor, beta: float) -> 
     return beta / counts[pair].clamp(min=1.0).sqrt()
 
 
-def model_write(nxt_buf, rew_buf, term_buf, writes, visited, num_visited, pair, nxt, rew, term, live):
-    """Write the outcomes of one batch of real transitions into the sample model (pure function).
-
-    Where several transitions share a pair, the first in the batch is written (one write per
-    pair and batch, deterministic). Buffers: ``*_buf [P * slots + 1]`` (the last entry takes
-    ignored writes), ``writes [P]``, ``visited [P + 1]`` (visited pairs in order of first visit),
-    ``num_visited`` (scalar). Returns the new buffers in the same order.
-    """
-    P = writes.shape[0]
-    slots = (nxt_buf.shape[0] - 1) // P
-    B = pair.shape[0]
-    idx = torch.arange(B, device=pair.device)
-    owner = torch.full((P,), B, dtype=torch.long, device=pair.device).scatter_reduce(0, pair, idx, "amin")
-    writer = (owner[pair] == idx) & live
-    new = writer & (writes[pair] == 0)
-    at = torch.where(new, num_visited + new.long().cumsum(0) - 1, P)
-    visited = visited.scatter(0, at, pair)
-    where = torch.where(writer, pair * slots + writes[pair] % slots, P * slots)
-    nxt_buf, rew_buf, term_buf = nxt_buf.scatter(0, where, nxt), rew_buf.scatter(0, where, rew), \
-        term_buf.scatter(0, where, term)
-    writes = writes.index_add(0, pair, writer.long())
-    return nxt_buf, rew_buf, term_buf, writes, visited, num_visited + new.sum()
-
-
-def model_sample(nxt_buf, rew_buf, term_buf, writes, visited, num_visited, u_pair, u_slot):
-    """Planned transitions from uniforms ``u_pair, u_slot [N]``: a visited pair uniformly, then one of
-    its stored outcomes uniformly. Returns ``(pair, reward, next_state, terminated, valid)``
-    (``valid`` is False while nothing has been visited)."""
-    P = writes.shape[0]
-    slots = (nxt_buf.shape[0] - 1) // P
-    n = num_visited.clamp(min=1)
-    pick = (u_pair.double() * n).long().clamp(max=n - 1)
-    pair = visited[pick].clamp(max=P - 1)
-    filled = writes[pair].clamp(min=1, max=slots)
-    slot = (u_slot.double() * filled).long().clamp(max=filled - 1)
-    where = pair * slots + slot
-    valid = (num_visited > 0) & (pick < num_visited)
-    return pair, rew_buf[where], nxt_buf[where], term_buf[where], valid
-
-
 class VisitCounts(nn.Module):
     """``n(s, a)``: how often each pair was tried (real transitions only)."""
 
@@ -84,21 +48,18 @@ class VisitCounts(nn.Module):
 
 
 class DynaModel(nn.Module):
-    """Dyna-Q's learned sample model (see the module docstring).
+    """Dyna-Q's learned outcome-count model (see the module docstring).
 
     Args:
         num_states, num_actions: the table's shape.
-        slots: outcomes kept per pair.
+        slots: distinct next states kept per pair.
 
     Examples:
         >>> model = DynaModel(4, 2, slots=2)
-        >>> batch = TensorDict(observation=torch.tensor([0]), action=torch.tensor([1]),
-        ...                    next=TensorDict(observation=torch.tensor([3]), reward=torch.tensor([[1.0]]),
-        ...                                    terminated=torch.tensor([[True]]), batch_size=[1]), batch_size=[1])
-        >>> model.update(batch)
-        >>> planned = model.sample(torch.tensor([0.3]), torch.tensor([0.9]))
-        >>> planned["action"].item(), planned["next", "observation"].item()
-        (1, 3)
+        >>> model.update_from(torch.tensor([1, 1, 1]), torch.tensor([3, 3, 2]), torch.tensor([1.0, 1.0, 0.0]),
+        ...                   torch.tensor([True, True, False]))
+        >>> model.count.view(8, 2)[1].tolist(), model.num_visited.item()
+        ([1.0, 2.0], 1)
     """
 
     def __init__(self, num_states: int, num_actions: int, slots: int = 8):
@@ -106,35 +67,78 @@ class DynaModel(nn.Module):
         if slots < 1:
             raise ValueError(f"slots must be >= 1, got {slots}")
         P = num_states * num_actions
-        self.num_actions, self.slots = num_actions, slots
-        self.register_buffer("next_state", torch.zeros(P * slots + 1, dtype=torch.long))
-        self.register_buffer("reward", torch.zeros(P * slots + 1, dtype=torch.float64))
-        self.register_buffer("terminated", torch.zeros(P * slots + 1, dtype=torch.bool))
-        self.register_buffer("writes", torch.zeros(P, dtype=torch.long))
-        self.register_buffer("visited", torch.zeros(P + 1, dtype=torch.long))
+        self.num_states, self.num_actions, self.slots = num_states, num_actions, slots
+        self.register_buffer("next_state", torch.full((P * slots,), -1, dtype=torch.long))
+        self.register_buffer("count", torch.zeros(P * slots, dtype=torch.float64))
+        self.register_buffer("reward_sum", torch.zeros(P * slots, dtype=torch.float64))
+        self.register_buffer("terminated", torch.zeros(P * slots, dtype=torch.bool))
+        self.register_buffer("used", torch.zeros(P, dtype=torch.long))
+        self.register_buffer("visited", torch.zeros(P, dtype=torch.long))
         self.register_buffer("num_visited", torch.zeros((), dtype=torch.long))
 
-    def buffers_tuple(self) -> tuple:
-        return (self.next_state, self.reward, self.terminated, self.writes, self.visited, self.num_visited)
+    def tensors(self) -> tuple:
+        """The buffers the planning update reads, in :func:`expected_targets`'s order."""
+        return self.next_state, self.count, self.reward_sum, self.terminated, self.visited, self.num_visited
 
-    def set_buffers(self, values) -> None:
-        for buf, v in zip(self.buffers_tuple(), values):
-            buf.copy_(v)
+    @torch.no_grad()
+    def update_from(self, pair: torch.Tensor, next_state: torch.Tensor, reward: torch.Tensor,
+                    terminated: torch.Tensor) -> None:
+        """Count a batch of real transitions (flat pair indices ``s * A + a``), in place."""
+        S, slots = self.num_states, self.slots
+        key = pair.long() * S + next_state.long()
+        ukey, inv = torch.unique(key, return_inverse=True)  # sorted: grouped by pair
+        upair, us2 = ukey // S, ukey % S
+        cnt = torch.bincount(inv, minlength=len(ukey)).double()
+        rsum = torch.zeros(len(ukey), dtype=torch.float64, device=key.device).index_add(0, inv, reward.double())
+        term = torch.zeros(len(ukey), dtype=torch.long, device=key.device).index_add(0, inv, terminated.long()) > 0
+        match = self.next_state.view(-1, slots)[upair] == us2[:, None]
+        found = match.any(-1)
+        new = ~found
+        # new outcomes of one pair take its next free slots, in order of next state
+        newc = new.long().cumsum(0)
+        _, counts = torch.unique_consecutive(upair, return_counts=True)
+        group_start = torch.repeat_interleave(torch.cumsum(counts, 0) - counts, counts)
+        before = torch.where(group_start > 0, newc[(group_start - 1).clamp(min=0)], 0)
+        slot = torch.where(found, match.long().argmax(-1), self.used[upair] + newc - before - 1)
+        ok = slot < slots
+        flat = (upair * slots + slot)[ok]
+        first_visit = (self.used[upair] == 0) & new & ok
+        self.next_state[flat] = us2[ok]
+        self.count.index_add_(0, flat, cnt[ok])
+        self.reward_sum.index_add_(0, flat, rsum[ok])
+        self.terminated[flat] |= term[ok]
+        self.used.index_add_(0, upair[new & ok], torch.ones_like(upair[new & ok]))
+        fresh = torch.unique(upair[first_visit])
+        n = int(self.num_visited)
+        self.visited[n:n + len(fresh)] = fresh
+        self.num_visited += len(fresh)
 
     def update(self, batch: TensorDictBase, state_key: str = "observation") -> None:
-        """Store the outcomes of a batch of real transitions (time order within each env, then env)."""
+        """Count the real transitions of a collected batch."""
         s, a = batch.get(state_key).flatten(), batch.get("action").flatten()
-        r = batch.get(("next", "reward")).flatten().double()
-        s2 = batch.get(("next", state_key)).flatten()
-        term = batch.get(("next", "terminated")).flatten()
-        live = torch.ones_like(term)
-        self.set_buffers(model_write(*self.buffers_tuple(), s * self.num_actions + a, s2, r, term, live))
+        self.update_from(s * self.num_actions + a, batch.get(("next", state_key)).flatten(),
+                         batch.get(("next", "reward")).flatten(), batch.get(("next", "terminated")).flatten())
 
-    def sample(self, u_pair: torch.Tensor, u_slot: torch.Tensor, state_key: str = "observation") -> TensorDict:
-        """Planned transitions as a TensorDict with TorchRL's keys (only valid ones)."""
-        pair, r, s2, term, valid = model_sample(*self.buffers_tuple(), u_pair, u_slot)
-        pair, r, s2, term = pair[valid], r[valid], s2[valid], term[valid]
-        n = pair.shape[0]
-        return TensorDict({state_key: pair // self.num_actions, "action": pair % self.num_actions,
-                           "next": TensorDict({state_key: s2, "reward": r[:, None].float(),
-                                               "terminated": term[:, None]}, batch_size=[n])}, batch_size=[n])
+    def sample_pairs(self, u: torch.Tensor, state_key: str = "observation") -> TensorDict:
+        """Pairs drawn uniformly among the tried ones from uniforms ``u [N]``, as a TensorDict of
+        ``state_key`` and ``action`` (empty while nothing was tried)."""
+        pair = sample_pairs(self.visited, self.num_visited, u)
+        pair = pair[: len(pair) if int(self.num_visited) > 0 else 0]
+        return TensorDict({state_key: pair // self.num_actions, "action": pair % self.num_actions},
+                          batch_size=[len(pair)])
+
+
+def sample_pairs(visited: torch.Tensor, num_visited: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
+    """Flat pair indices drawn uniformly among the first ``num_visited`` entries of ``visited``."""
+    n = num_visited.clamp(min=1)
+    return visited[(u.double() * n).long().clamp(max=n - 1)]
+
+
+def expected_targets(Q: torch.Tensor, pair: torch.Tensor, num_actions: int, gamma: float, next_state, count,
+                     reward_sum, terminated, slots: int) -> torch.Tensor:
+    """The expected TD target of each pair under the learned model (flat table ``Q [S * A]``)."""
+    idx = pair[:, None] * slots + torch.arange(slots, device=pair.device)
+    s2, c, rs, t = next_state[idx], count[idx], reward_sum[idx], terminated[idx]
+    v = Q.view(-1, num_actions)[s2.clamp(min=0)].amax(-1)
+    total = c.sum(-1).clamp(min=1.0)
+    return ((rs + gamma * c * (~t).to(c.dtype) * v.to(c.dtype)).sum(-1) / total).to(Q.dtype)

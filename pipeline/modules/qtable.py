@@ -38,9 +38,10 @@ class QTable(nn.Module):
 
 
 def q_value_module(num_states: int, num_actions: int, num_tables: int = 1,
-                   state_key: str = "observation") -> TensorDictModule:
-    """``state -> action_value`` (TorchRL's key names)."""
-    return TensorDictModule(QTable(num_states, num_actions, num_tables), in_keys=[state_key],
+                   state_key: str = "observation", init: float = 0.0) -> TensorDictModule:
+    """``state -> action_value`` (TorchRL's key names); ``init``: every entry's initial value
+    (above the optimum's values: optimistic initial values, which make a greedy learner explore)."""
+    return TensorDictModule(QTable(num_states, num_actions, num_tables, init), in_keys=[state_key],
                             out_keys=["action_value"])
 
 

@@ -18,8 +18,10 @@ It is the Collector chain's learner, step for step (``tests/tabular/test_engine.
   (Q-learning) on the B transitions of the step, ``1 / count`` weight for a pair taken by several
   agents, the count-based bonus ``beta / sqrt(n(s, a))`` on the reward
   (:class:`~pipeline.modules.dyna.VisitCounts`);
-- Dyna-Q (``planning = n > 0``): the B transitions go into :class:`~pipeline.modules.dyna.DynaModel`
-  and ``n * B`` planned transitions from it get one more SGD step of the same loss.
+- Dyna-Q (``planning = n > 0``): after every call of ``T`` steps its ``T * B`` transitions are counted
+  into :class:`~pipeline.modules.dyna.DynaModel`, then ``T`` rounds of ``n * B`` planning updates
+  (:class:`~pipeline.losses.dyna.DynaPlanningLoss`, SGD with ``lr = 1``: each drawn pair set to its
+  expected target on the model), ``n`` per real step and agent, as the chain does after each batch.
 
 Optimistic initial values are the table's initial value (``QTable(init=...)``).
 The random numbers are drawn outside the compiled loop from the engine's own generator, so
@@ -36,7 +38,7 @@ import torch
 from tensordict import TensorDict
 from torch._higher_order_ops import scan
 
-from pipeline.modules.dyna import count_visits, exploration_bonus, model_sample, model_write
+from pipeline.modules.dyna import DynaModel, count_visits, expected_targets, exploration_bonus, sample_pairs
 from pipeline.run.errors import ConfigError
 from pipeline.tabular.mdp import FiniteMDP
 
@@ -119,16 +121,13 @@ class TabularEngine:
                       "ret": torch.zeros(num_envs, dtype=dt, device=dev),
                       "finished": torch.zeros((), dtype=torch.long, device=dev),
                       "visits": torch.zeros(P, dtype=torch.float64, device=dev),
-                      # Dyna-Q's sample model (see pipeline.modules.dyna.model_write)
-                      "m_next": torch.zeros(P * model_slots + 1, dtype=torch.long, device=dev),
-                      "m_reward": torch.zeros(P * model_slots + 1, dtype=torch.float64, device=dev),
-                      "m_term": torch.zeros(P * model_slots + 1, dtype=torch.bool, device=dev),
-                      "m_writes": torch.zeros(P, dtype=torch.long, device=dev),
-                      "m_visited": torch.zeros(P + 1, dtype=torch.long, device=dev),
-                      "m_num": torch.zeros((), dtype=torch.long, device=dev)}
+                      }
+        self.model = DynaModel(S, A, model_slots).to(dev) if planning else None
         self.compiled = compile
-        self._call = (torch.compile(self._loop, dynamic=False, fullgraph=True, options={"cpp_wrapper": True})
-                      if compile else self._loop)
+        opts = {"cpp_wrapper": True}
+        self._call = torch.compile(self._loop, dynamic=False, fullgraph=True, options=opts) if compile else self._loop
+        self._plan = torch.compile(self._plan_loop, dynamic=False, fullgraph=True, options=opts) \
+            if compile and planning else self._plan_loop
 
     @property
     def finished(self) -> int:
@@ -154,15 +153,13 @@ class TabularEngine:
             reward = torch.where((nxt == start) & (nxt != pos), self._start_reward, reward)
         return sa, nxt, reward, self._done[sak], self._success[sak]
 
-    def _loop(self, Q, *carry_and_inputs):
-        # rates = [alpha, eps_init, eps_end] as a tensor, so that greedy evaluation reuses the compiled loop;
-        # the Dyna model is carried only when planning (a carried tensor returned unchanged would alias)
-        *carry0, u, limit, rates = carry_and_inputs
-        B, A, n = self.num_envs, self.num_actions, self.planning
-        base0, model0 = carry0[:6], carry0[6:]
+    def _loop(self, Q, pos, start, length, ret, finished, visits, u, limit, rates):
+        # rates = [alpha, eps_init, eps_end] as a tensor, so that a greedy run reuses the compiled loop
+        A = self.num_actions
 
         def step(carry, ut):
-            Q, pos, start, length, ret, finished, visits, err_sum, live_steps, *model = carry
+            Q, pos, start, length, ret, finished, err_sum, live_steps, *visits = carry
+            visits = visits[0] if visits else None
             live = finished < limit  # learning stops at the step that finishes the budget's last episode
             alpha_live = (rates[0] * live).to(Q.dtype)
             eps = torch.maximum(rates[1] * torch.exp(finished.to(torch.float64) * self.log_decay), rates[2])
@@ -170,39 +167,54 @@ class TabularEngine:
             random_action = (u_explore / eps.clamp(min=1e-300) * A).long().clamp(0, A - 1)
             action = torch.where(u_explore < eps, random_action, Q.view(-1, A)[pos].argmax(-1))
             sa, nxt, reward, terminated, success = self._env_step(pos, action, start, ut[_U_OUTCOME])
-            # Real update (visits first: the bonus counts this visit)
-            visits = count_visits(visits, sa, live.to(visits.dtype))
-            r = reward + exploration_bonus(visits, sa, self.bonus).to(Q.dtype) if self.bonus > 0 else reward
+            # the update (visits first: the bonus counts this visit; carried only for the bonus, as a carry
+            # returned unchanged would alias)
+            r = reward
+            if self.bonus > 0:
+                visits = count_visits(visits, sa, live.to(visits.dtype))
+                r = reward + exploration_bonus(visits, sa, self.bonus).to(Q.dtype)
             Q, err = td_update(Q, sa, r, nxt, terminated, self.gamma, A, alpha_live)
-            # Dyna-Q: store the outcomes, then n * B planning updates of the same loss
-            if n > 0:
-                model = model_write(*model, sa, nxt, reward.double(), terminated, live)
-                up = ut[_NUM_U:].reshape(2, n * B)
-                p_sa, p_r, p_next, p_term, valid = model_sample(*model, up[0], up[1])
-                p_r = p_r.to(Q.dtype)
-                if self.bonus > 0:
-                    p_r = p_r + exploration_bonus(visits, p_sa, self.bonus).to(Q.dtype)
-                Q, _ = td_update(Q, p_sa, p_r, p_next, p_term, self.gamma, A, alpha_live * valid)
             length, ret = length + 1, ret + reward
             done = terminated | (length >= self.max_steps)
             row = torch.stack([torch.where(done & live, ret, float("nan")), length.to(Q.dtype),
                                (success & done).to(Q.dtype)])
+            outputs = (row,)
+            if self.planning:  # the call's transitions, for the model (reward bits carried in an int64)
+                outputs += (torch.stack([torch.where(live, sa, -1), nxt, reward.to(torch.float64).view(torch.long),
+                                         terminated.long()]),)
             finished = finished + (done & live).sum()
             fresh = self._draw_start(ut[_U_START])
             start = torch.where(done, fresh, start)
             pos = torch.where(done, fresh, nxt)
             length = torch.where(done, 0, length)
             ret = torch.where(done, 0.0, ret)
-            return (Q, pos, start, length, ret, finished, visits, err_sum + live * err, live_steps + live,
-                    *model), row
+            return (Q, pos, start, length, ret, finished, err_sum + live * err, live_steps + live,
+                    *((visits,) if self.bonus > 0 else ())), outputs
 
         zero = torch.zeros((), dtype=torch.long, device=Q.device)
-        init = (Q.clone().reshape(-1), *base0, torch.zeros((), dtype=Q.dtype, device=Q.device), zero,
-                *(model0 if n > 0 else ()))
-        carry, log = scan(step, init, u)
-        Q_new, *base, err_sum, live_steps = carry[:9]
-        model = carry[9:] if n > 0 else model0
-        return (Q_new.view_as(Q), *base, *model, log, err_sum, live_steps)
+        init = (Q.clone().reshape(-1), pos, start, length, ret, finished,
+                torch.zeros((), dtype=Q.dtype, device=Q.device), zero, *((visits,) if self.bonus > 0 else ()))
+        carry, (log, *transitions) = scan(step, init, u)
+        transitions = transitions[0] if transitions else log
+        Q_new, pos, start, length, ret, finished, err_sum, live_steps, *new_visits = carry
+        visits = new_visits[0] if new_visits else visits
+        return Q_new.view_as(Q), pos, start, length, ret, finished, visits, err_sum, live_steps, log, transitions
+
+    def _plan_loop(self, Q, visits, next_state, count, reward_sum, terminated, visited, num_visited, u, live):
+        """``T`` rounds of ``n * B`` expected planning updates (step size 1) on the learned model."""
+        A, slots = self.num_actions, self.model.slots
+
+        def round_(Q, ut):
+            pair = sample_pairs(visited, num_visited, ut)
+            target = expected_targets(Q, pair, A, self.gamma, next_state, count, reward_sum, terminated, slots)
+            if self.bonus > 0:
+                target = target + exploration_bonus(visits, pair, self.bonus).to(Q.dtype)
+            # step size 1: every drawn pair is set to its target (a pair drawn twice gets the same target)
+            target = torch.where(live & (num_visited > 0), target, Q[pair])
+            return Q.index_put((pair,), target), torch.zeros((), device=Q.device)
+
+        Q_new, _ = scan(round_, Q.clone().reshape(-1), u)
+        return Q_new.view_as(Q)
 
     def _rates(self, alpha: float, eps_init: float, eps_end: float) -> torch.Tensor:
         return torch.tensor([alpha, eps_init, eps_end], dtype=torch.float64, device=self.table.device)
@@ -211,40 +223,53 @@ class TabularEngine:
         return torch.tensor(2**62 if episodes is None else int(episodes), device=self.table.device)
 
     def compile_now(self) -> float:
-        """Compile the loop (one call on throwaway copies, no random numbers drawn); returns its seconds.
+        """Compile the loops (one call on throwaway copies, no random numbers drawn); returns its seconds.
 
         Where compilation fails (no C++ compiler, say) the engine warns once and runs the same
-        loop eagerly: the same numbers, ~30x slower (``self.compiled`` then reads False)."""
+        loops eagerly: the same numbers, ~30x slower (``self.compiled`` then reads False)."""
         if not self.compiled:
             return 0.0
         t0 = time.perf_counter()
-        u = torch.zeros(self.steps_per_call, self.num_uniforms, self.num_envs, device=self.table.device)
+        dev = self.table.device
+        u = torch.zeros(self.steps_per_call, _NUM_U, self.num_envs, device=dev)
         try:
             self._call(self.table.clone(), *(v.clone() for v in self.state.values()), u, self._limit(None),
                        self._rates(0.0, 0.0, 0.0))
+            if self.planning:
+                up = torch.zeros(self.steps_per_call, self.planning * self.num_envs, device=dev)
+                self._plan(self.table.clone(), self.state["visits"], *(t.clone() for t in self.model.tensors()), up,
+                           torch.tensor(False, device=dev))
         except Exception as err:  # inductor raises many kinds; the eager loop is the same computation
             first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
             warnings.warn(f"torch.compile of the tabular engine failed ({type(err).__name__}: {first}); "
                           "running it eagerly (same numbers, slower)", RuntimeWarning, stacklevel=2)
-            self.compiled, self._call = False, self._loop
+            self.compiled, self._call, self._plan = False, self._loop, self._plan_loop
         return time.perf_counter() - t0
 
     def run_call(self, episodes: int | None = None) -> TensorDict:
         """Run ``steps_per_call`` steps, learning until ``episodes`` episodes have finished in all
-        (None: no limit; past it the agents still move, but nothing is learned or counted).
+        (None: no limit; past it the agents still move, but nothing is learned or counted); then, with
+        Dyna-Q, count the call's transitions into the model and run its planning updates.
 
         Returns the finished episodes in the order they finished (``episode_reward``,
         ``step_count``, ``success``), ``td_error`` (mean absolute) and ``frames`` (env steps that learned)."""
-        u = torch.rand(self.steps_per_call, self.num_uniforms, self.num_envs, generator=self.rng,
-                       device=self.table.device)
-        out = self._call(self.table, *self.state.values(), u, self._limit(episodes),
-                         self._rates(self.alpha, self.eps_init, self.eps_end))
-        Q, *carry = out[:13]
-        log, err_sum, live_steps = out[13:]
+        dev, T, B = self.table.device, self.steps_per_call, self.num_envs
+        u = torch.rand(T, _NUM_U, B, generator=self.rng, device=dev)
+        live_before = self.finished < (2**62 if episodes is None else episodes)
+        Q, *state, err_sum, live_steps, log, transitions = self._call(
+            self.table, *self.state.values(), u, self._limit(episodes),
+            self._rates(self.alpha, self.eps_init, self.eps_end))
         self.table.copy_(Q)
-        self.state = dict(zip(self.state, carry))
+        self.state = dict(zip(self.state, state))
+        if self.planning:
+            sa, nxt, reward, term = transitions.transpose(0, 1).reshape(4, -1)
+            keep = sa >= 0
+            self.model.update_from(sa[keep], nxt[keep], reward[keep].view(torch.float64), term[keep].bool())
+            up = torch.rand(T, self.planning * B, generator=self.rng, device=dev)
+            self.table.copy_(self._plan(self.table, self.state["visits"], *self.model.tensors(), up,
+                                        torch.tensor(live_before, device=dev)))
         done = ~log[:, 0].isnan()  # [T, B], time-major
-        frames = int(live_steps) * self.num_envs
+        frames = int(live_steps) * B
         return TensorDict(episode_reward=log[:, 0][done], step_count=log[:, 1][done].long(),
                           success=log[:, 2][done].bool(), td_error=err_sum / max(frames, 1),
                           frames=torch.tensor(frames))

@@ -36,9 +36,13 @@ def finite_or_none(x: float):
     return x if math.isfinite(x) else None
 
 
-def success_probability(mdp: FiniteMDP, policy: torch.Tensor, steps: int | None = None, tol: float = 1e-12) -> float:
-    """Probability that the deterministic ``policy [S]`` ends an episode at the goal within ``steps``
-    (default: the MDP's cap), from the start distribution: the absorbing chain iterated exactly."""
+def episode_statistics(mdp: FiniteMDP, policy: torch.Tensor, steps: int | None = None,
+                       tol: float = 1e-12) -> tuple[float, float]:
+    """``(success, expected_length)`` of the deterministic ``policy [S]``'s episodes from the start
+    distribution, under the episode cap ``steps`` (default: the MDP's own): the probability of ending
+    at the goal within the cap and ``E[min(T, cap)]``, both exact, by iterating the absorbing chain
+    (no ill-conditioned solve: a far corner that the policy leaves only by luck counts with its
+    probability, as in the env)."""
     steps = mdp.max_steps if steps is None else steps
     S, A, K = mdp.next.shape
     idx = torch.arange(S)
@@ -49,13 +53,15 @@ def success_probability(mdp: FiniteMDP, policy: torch.Tensor, steps: int | None 
     win = (prob * succ).sum(-1)
     p = np.zeros(S)
     np.add.at(p, mdp.starts.numpy(), mdp.start_prob.numpy())
-    total = 0.0
+    success = length = 0.0
     for _ in range(steps):
-        total += float(win @ p)
-        p = cont @ p
-        if p.sum() < tol:
+        alive = p.sum()
+        if alive < tol:
             break
-    return min(1.0, total)
+        length += alive
+        success += float(win @ p)
+        p = cont @ p
+    return min(1.0, success), length
 
 
 @dataclass
@@ -92,7 +98,7 @@ def solve_optimum(mdp: FiniteMDP, gamma: float) -> Optimum:
     vstar_greedy = (Q_star.mean(0) if Q_star.ndim == 3 else Q_star).argmax(-1)  # one policy for all starts
     return Optimum(V_star, optimal, random_v, fewest, _start_mean(steps_min, mdp),
                    _start_mean(expected_steps(model, vstar_greedy), mdp),
-                   normalised_gap(optimal, start_values(fewest_V, mdp), random_v), success_probability(mdp, vstar_greedy))
+                   normalised_gap(optimal, start_values(fewest_V, mdp), random_v), episode_statistics(mdp, vstar_greedy)[0])
 
 
 def _start_mean(x: torch.Tensor, mdp: FiniteMDP) -> float:
@@ -100,13 +106,16 @@ def _start_mean(x: torch.Tensor, mdp: FiniteMDP) -> float:
 
 
 def score_policy(mdp: FiniteMDP, opt: Optimum, policy: torch.Tensor, gamma: float) -> dict:
-    """Exact value from the start, normalised gap, expected steps and success within the cap of a
-    deterministic policy."""
+    """Exact figures of a deterministic policy: value from the start and its normalised gap, success and
+    expected episode length within the env's cap (and the length without a cap, inf where some
+    reachable state takes over 1e9 steps), the length's ratio to the fewest possible."""
     value = start_values(policy_evaluation(mdp.dp_model, policy, gamma), mdp)
-    steps = _start_mean(expected_steps(mdp.dp_model, policy), mdp)
+    success, length = episode_statistics(mdp, policy)
+    uncapped = _start_mean(expected_steps(mdp.dp_model, policy), mdp)
     return {"greedy_value": value, "normalised_gap": normalised_gap(opt.optimal_value, value, opt.random_value),
-            "greedy_expected_steps": finite_or_none(steps), "greedy_success_rate": success_probability(mdp, policy),
-            "steps_ratio": finite_or_none(steps / opt.optimal_expected_steps) if opt.optimal_expected_steps else None}
+            "greedy_success_rate": success, "greedy_expected_steps": length,
+            "greedy_expected_steps_uncapped": finite_or_none(uncapped),
+            "steps_ratio": length / opt.optimal_expected_steps if opt.optimal_expected_steps else None}
 
 
 def greedy_path(mdp: FiniteMDP, policy: torch.Tensor, cap: int, seed: int) -> list[int]:

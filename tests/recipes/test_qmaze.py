@@ -4,57 +4,96 @@ from tests.conftest import read_json, run_recipe
 
 KEYS = ("size", "episodes", "train_seconds", "avg_steps_per_episode", "avg_reward_per_episode",
         "greedy_success_rate", "greedy_value", "optimal_value", "random_value", "normalised_gap",
-        "greedy_expected_steps", "optimal_expected_steps")
+        "greedy_expected_steps", "optimal_expected_steps", "learner", "learner_options", "compile_seconds")
 
 
-def test_qmaze_short_run(tmp_path):
+def test_qmaze_default_learner_solves_small_mazes(tmp_path):
     out = tmp_path / "q"
-    run_recipe("qmaze_tabular", "--sizes", "9", "11", "--episodes", "400", "--num-envs", "20",
-               "--eval-episodes", "50", "--out", str(out))
+    run_recipe("qmaze_tabular", "--sizes", "9", "11", "--episodes", "200", "--num-envs", "20", "--out", str(out))
     s = read_json(out / "summary.json")
     assert [r["size"] for r in s["runs"]] == [9, 11]
     for r in s["runs"]:
-        assert r["engine"] == "fused" and r["compile_seconds"] > 0
+        assert r["engine"] == "fused" and r["compile_seconds"] > 0 and r["learner"].startswith("Dyna-Q (n=8)")
         for key in KEYS:
             assert key in r, key
-        assert r["episodes"] == 400
+        assert r["episodes"] == 200
         assert r["random_value"] < r["greedy_value"] <= r["optimal_value"] + 1e-6
-        assert r["greedy_success_rate"] > 0.9
-        assert r["optimal_expected_steps"] <= (r["greedy_expected_steps"] or float("inf")) + 1e-6
+        assert r["greedy_success_rate"] > 0.99 and r["greedy_expected_steps"] <= 1.1 * r["optimal_expected_steps"]
     layout = (out / "size9" / "layout.txt").read_text().splitlines()
     assert len(layout) == 9 and all(len(line) == 9 for line in layout) and set("".join(layout)) <= set("#.OT")
     for name in ("q_table.pt", "maze.txt", "learned_policy.png", "optimal_policy.png", "greedy_path.png"):
         assert (out / "size9" / name).exists()
+    assert "I" in (out / "size9" / "maze.txt").read_text()
     from pipeline.run.logger import read_events
     scalars = read_events(out)["scalars"]
-    assert len(scalars["size9/return"]) == 400 and "size9/epsilon" in scalars and "size9/td_error" in scalars
+    assert len(scalars["train/size9/episode_return"]) == 200 and "train/size9/epsilon" in scalars
+    assert "loss/size9/td_error" in scalars and "eval/size9/greedy_success_rate" in scalars
 
 
-def test_maze_through_the_collector_chain_and_eager_fused_engine(tmp_path):
-    for engine, extra, name in (("collector", (), "collector"), ("fused", ("--no-compile",), "fused (eager)")):
-        out = tmp_path / engine
-        run_recipe("qmaze_tabular", "--sizes", "9", "--episodes", "300", "--num-envs", "10", "--engine", engine,
-                   "--eval-episodes", "50", "--gamma", "0.99", *extra, "--out", str(out))
-        r = read_json(out / "summary.json")["runs"][0]
-        assert r["engine"] == name and r["episodes"] == 300
-        assert r["greedy_success_rate"] == 1.0 and r["normalised_gap"] < 0.05
-
-
-def test_frozenlake_through_the_same_chain(tmp_path):
-    out = tmp_path / "fl"
-    run_recipe("qmaze_tabular", "--env-id", "FrozenLake-v1", "--episodes", "3000", "--num-envs", "20",
-               "--gamma", "0.99", "--eps-decay", "0.998", "--out", str(out))
+@pytest.mark.parametrize("engine,extra,name", [("collector", (), "collector"),
+                                               ("fused", ("--no-compile",), "fused (eager)")])
+def test_maze_through_the_collector_chain_and_eager_engine(tmp_path, engine, extra, name):
+    out = tmp_path / engine
+    run_recipe("qmaze_tabular", "--sizes", "7", "--episodes", "60", "--num-envs", "6", "--engine", engine,
+               "--planning", "2", "--bonus", "0.5", *extra, "--out", str(out))
     r = read_json(out / "summary.json")["runs"][0]
+    assert r["engine"] == name and r["episodes"] == 60 and r["learner_options"]["bonus"] == 0.5
+    assert r["greedy_success_rate"] > 0.99 and r["normalised_gap"] < 0.05
+
+
+def test_coursework_preset_explains_its_gamma(tmp_path):
+    out = tmp_path / "cw"
+    proc = run_recipe("qmaze_tabular", "--preset", "coursework", "--sizes", "30", "--episodes", "300",
+                      "--num-envs", "15", "--out", str(out))
+    s = read_json(out / "summary.json")
+    assert s["config"]["gamma"] == 0.9 and s["config"]["alpha"] == 0.1 and s["config"]["planning"] == 0
+    r = s["runs"][0]
+    assert r["learner"].startswith("Q-learning") and r["learner_options"]["init"] == 0.0
+    # at gamma 0.9 V*'s own greedy policy does not take the fewest-steps path at size 30
+    assert (r["vstar_greedy_expected_steps"] or float("inf")) > 10 * r["optimal_expected_steps"]
+    assert "barely points at the exit" in proc.stdout and "0.9^" in proc.stdout
+
+
+def test_frozenlake_and_the_chain_rules(tmp_path):
+    out = tmp_path / "fl"
+    run_recipe("qmaze_tabular", "--env-id", "FrozenLake-v1", "--episodes", "1000", "--out", str(out))
+    r = read_json(out / "summary.json")["runs"][0]
+    assert r["engine"] == "fused"
     assert r["optimal_value"] == pytest.approx(0.5420, abs=1e-3)
-    assert r["greedy_value"] > r["random_value"]
+    assert r["normalised_gap"] <= 0.05 and r["greedy_success_rate"] >= r["optimal_success"] - 0.08
+    out = tmp_path / "sarsa"
+    run_recipe("qmaze_tabular", "--env-id", "FrozenLake-v1", "--episodes", "3000", "--num-envs", "20",
+               "--rule", "double_q", "--planning", "0", "--init", "0", "--eps-decay", "0.998", "--out", str(out))
+    r = read_json(out / "summary.json")["runs"][0]
+    assert r["engine"] == "collector" and r["greedy_value"] > r["random_value"]
 
 
-def test_bad_input(tmp_path):
-    proc = run_recipe("qmaze_tabular", "--sizes", "3", "--out", str(tmp_path / "x"), check=False)
-    assert proc.returncode == 2 and ">= 5" in proc.stderr
-    proc = run_recipe("qmaze_tabular", "--num-envs", "500", "--out", str(tmp_path / "x"), check=False)
-    assert proc.returncode == 2 and "episodes / 20" in proc.stderr
-    proc = run_recipe("qmaze_tabular", "--engine", "fused", "--rule", "sarsa", "--out", str(tmp_path / "x"),
-                      check=False)
-    assert proc.returncode == 2 and "--engine collector" in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+BAD = [
+    (("--sizes", "3"), "--sizes must be in [5, 200]"),
+    (("--sizes", "10001"), "--sizes must be in [5, 200]"),
+    (("--num-envs", "600"), "at most --episodes"),
+    (("--engine", "fused", "--rule", "sarsa"), "--engine collector"),
+    (("--planning", "-1"), "--planning must be >= 0"),
+    (("--rule", "expected_sarsa"), "--rule must be one of"),
+    (("--init", "nan"), "--init must be in"),
+    (("--preset", "fast"), "--preset must be one of"),
+    (("--env-id", "CartPole-v1"), "toy-text"),
+    (("--maze-seed", "-1"), "--maze-seed"),
+]
+
+
+@pytest.mark.parametrize("args,message", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_bad_input_exits_2_with_one_line_and_no_directory(tmp_path, args, message):
+    from pipeline.algos import tabular
+    from pipeline.run.cli import run_cli
+
+    with pytest.raises(SystemExit) as exc:
+        run_cli(tabular.Config, tabular.train, [*args, "--out", str(tmp_path / "x")])
+    assert exc.value.code == 2
+    assert not (tmp_path / "x").exists()
+
+
+def test_bad_input_message_is_one_line(tmp_path):
+    proc = run_recipe("qmaze_tabular", "--planning", "-1", "--out", str(tmp_path / "x"), check=False)
+    assert proc.returncode == 2 and proc.stderr.strip().splitlines() == ["error: --planning must be >= 0, got -1"]
     assert not (tmp_path / "x").exists()

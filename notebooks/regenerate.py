@@ -1,0 +1,32 @@
+"""Re-execute every notebook in this folder and save it with its outputs (figures included).
+
+    python notebooks/regenerate.py            # all notebooks
+    python notebooks/regenerate.py qmaze      # one
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+from pathlib import Path
+
+import nbformat
+from nbclient import NotebookClient
+
+HERE = Path(__file__).resolve().parent
+
+
+def regenerate(path: Path) -> None:
+    nb = nbformat.read(path, as_version=4)
+    with tempfile.TemporaryDirectory() as tmp:  # runs write their files here, not into the repository
+        NotebookClient(nb, timeout=900, kernel_name="python3", resources={"metadata": {"path": tmp}}).execute()
+    nbformat.write(nb, path)
+    figures = sum(1 for c in nb.cells for o in c.get("outputs", []) if "image/png" in o.get("data", {}))
+    print(f"{path.name}: {figures} figure(s)")
+
+
+if __name__ == "__main__":
+    names = sys.argv[1:]
+    for path in sorted(HERE.glob("*.ipynb")):
+        if not names or path.stem in names:
+            regenerate(path)
