@@ -1,7 +1,7 @@
 """A2C on CartPole-v1: this project's recipe against Stable-Baselines3's A2C, one protocol.
 
 Protocol (both): a 500k-frame budget, greedy evaluation of 20 episodes every 5,000 frames
-(evaluation time off the clock), then the seed's 100-play test of the model at the end.
+(evaluation time off the clock), then the coursework report's 100-play test of the model at the end.
 SB3 runs with the rl-baselines3-zoo CartPole-v1 hyperparameters (8 envs, RMSprop 7e-4,
 5 steps, the rest SB3's defaults). Needs `pip install -e ".[bench]"`.
 

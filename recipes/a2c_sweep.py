@@ -5,7 +5,7 @@ events, checkpoint, summary) lives under the sweep's. Local by default (one tria
 ``--address`` runs the same sweep on an existing Ray cluster. Needs ``pip install -e ".[sweep]"``.
 
     python recipes/a2c_sweep.py --quick                 # 3 tiny trials, a first try
-    python recipes/a2c_sweep.py --seeds 3               # the seed's 54-configuration grid, 3 seeds each
+    python recipes/a2c_sweep.py --seeds 3               # the coursework report's 54-configuration grid, 3 seeds each
     python recipes/a2c_sweep.py --resume runs/a2c_sweep/<stamp>   # finish an interrupted sweep
 
 Selection rule (results.md, best_config.json): highest IQM over seeds of the final 100-play
@@ -54,7 +54,7 @@ class Config(RunConfig):
     hidden: tuple[int, ...] = (32, 64, 128)
     """Grid: width of the one hidden layer."""
     episodes: tuple[int, ...] = (1000, 2000)
-    """Grid: training budgets in completed episodes (the seed's unit)."""
+    """Grid: training budgets in completed episodes (the coursework report's unit)."""
     seeds: int = 1
     """Repeats (training seeds) per configuration."""
     grid: str | None = None

@@ -33,6 +33,12 @@ class Config(RunConfig):
     """Env to check (CartPole-v0/v1 also check the torch backend against gymnasium)."""
 
 
+def require(condition, what) -> None:
+    """A check's condition (not an ``assert``, which ``python -O`` would skip)."""
+    if not condition:
+        raise AssertionError(str(what))
+
+
 def _rollout_obs(env_id, seed, backend, steps=50):
     env = make_env(env_id, seed=seed, backend=backend)
     td = env.rollout(steps, random_policy(int(env.action_spec.n), seed), break_when_any_done=False)
@@ -57,27 +63,27 @@ def checks(cfg: Config):
         env = make_env(env_id, seed=cfg.seed)
         obs_shape, n = tuple(env.observation_spec["observation"].shape), int(env.action_spec.n)
         env.close()
-        assert isinstance(env.action_spec, Categorical), env.action_spec
+        require(isinstance(env.action_spec, Categorical), env.action_spec)
         if cartpole:
-            assert obs_shape == (4,) and n == 2, (obs_shape, n)
+            require(obs_shape == (4,) and n == 2, (obs_shape, n))
         return f"observation {obs_shape}, {n} discrete actions"
 
     def reset_step():
         env = make_env(env_id, seed=cfg.seed)
         td = env.reset()
-        assert "observation" in td.keys()
+        require("observation" in td.keys(), '"observation" in td.keys()')
         td["action"] = env.action_spec.rand()
         out = env.step(td)["next"]
         for key in ("observation", "reward", "done", "terminated", "truncated", "step_count", "episode_reward"):
-            assert key in out.keys(), key
+            require(key in out.keys(), key)
         env.close()
         return "reset() gives observation; step() gives reward, done, terminated, truncated"
 
     def seeding():
         for b in backends:
             a, again, other = (_rollout_obs(env_id, s, b) for s in (cfg.seed, cfg.seed, cfg.seed + 1))
-            assert torch.equal(a, again), "same seed, different rollouts"
-            assert not torch.equal(a, other), "different seeds, same rollout"
+            require(torch.equal(a, again), "same seed, different rollouts")
+            require(not torch.equal(a, other), "different seeds, same rollout")
         return "same seed -> identical rollouts; another seed -> a different one"
 
     def backends_agree():
@@ -85,13 +91,13 @@ def checks(cfg: Config):
             return "skipped (torch backend is CartPole only)"
         policy = epsilon_greedy(cartpole_policy("angle_velocity"), Categorical(2), 0.2)
         res = {b: evaluate(env_id, policy, 20, cfg.seed, backend=b)["returns"] for b in backends}
-        assert torch.equal(res["torch"], res["gym"]), res
+        require(torch.equal(res["torch"], res["gym"]), res)
         return f"torch CartPole == gymnasium on 20 seeded epsilon-greedy episodes (mean {res['torch'].mean():.1f})"
 
     def returns():
         r, d = torch.ones(5), torch.tensor([0, 0, 0, 0, 1]).bool()
         g09, g099 = (discounted_returns(r, d, g)[0].item() for g in (0.9, 0.99))
-        assert math.isclose(g09, 4.0951, abs_tol=1e-4) and math.isclose(g099, 4.90099, abs_tol=1e-4)
+        require(math.isclose(g09, 4.0951, abs_tol=1e-4) and math.isclose(g099, 4.90099, abs_tol=1e-4), (g09, g099))
         return f"G_0 = {g09:.3f} (gamma 0.9), {g099:.3f} (gamma 0.99)"
 
     def policy_shapes():
@@ -100,7 +106,7 @@ def checks(cfg: Config):
         policy = cartpole_policy("angle_velocity")
         for shape in ((), (7,), (3, 5)):
             td = TensorDict(observation=torch.randn(*shape, 4), batch_size=shape)
-            assert policy(td)["action"].shape == shape
+            require(policy(td)["action"].shape == shape, 'policy(td)["action"].shape == shape')
         return "heuristic actions have the batch shape for [], [N], [N, T]"
 
     def exploration():
@@ -110,14 +116,14 @@ def checks(cfg: Config):
             return "skipped"
         td = TensorDict(observation=torch.tensor([0.0, 0.0, 1.0, 0.0]).expand(20000, 4), batch_size=[20000])
         rate = (explorer(td)["action"] == 0).float().mean().item()  # eps/2 flips to 0
-        assert abs(rate - 0.1) < 0.01, rate
+        require(abs(rate - 0.1) < 0.01, rate)
         return f"eps=0.2 changes the action {rate:.3f} of the time (expected 0.100)"
 
     def evaluation():
         policy = cartpole_policy("angle") if cartpole else random_policy(3, cfg.seed)
         a = evaluate(env_id, policy, 10, cfg.seed)
         b = evaluate(env_id, policy, 10, cfg.seed)
-        assert torch.equal(a["returns"], b["returns"])
+        require(torch.equal(a["returns"], b["returns"]), 'torch.equal(a["returns"], b["returns"])')
         return f"evaluate is paired and repeatable (mean {a['returns'].mean():.1f})"
 
     def finite_check():
@@ -132,7 +138,7 @@ def checks(cfg: Config):
         try:
             finite_check()
         except ValueError as err:
-            assert env_id in str(err) and "step" in str(err)
+            require(env_id in str(err) and "step" in str(err), 'env_id in str(err) and "step" in str(err)')
             return f"NaN observation refused: {str(err)[:60]}..."
         raise AssertionError("NaN observation was not refused")
 

@@ -1,7 +1,7 @@
 """Task 4: A2C trained on CartPole-v0 and on CartPole-v1, each tested on both envs.
 
 Trains (or loads) one model per env and training seed with the same configuration, tests every
-model with 100 plays on both envs (the same test seeds for every model), prints the seed's
+model with 100 plays on both envs (the same test seeds for every model), prints the coursework report's
 figure-9 table with 95% intervals over training seeds, the paired comparison of v0- against
 v1-trained models on each env, and says whether the coursework's surprise holds.
 
@@ -117,7 +117,7 @@ def main(cfg: Config) -> dict:
     logger = open_logger(run.dir)
     log_metadata(logger, run.record)
     for m in matrix:
-        logger.log_scalar(f"cross/{m['trained_on']}_on_{m['tested_on']}", m["mean"], step=0)
+        logger.log_scalar(f"test/{m['trained_on']}_on_{m['tested_on']}/mean_return", m["mean"], step=0)
     logger.experiment.close()
     plot(returns, run.dir / "test_rewards.png")
     summary = {"matrix": matrix, "comparisons": comparisons, "verdict": verdict, "per_seed": per_seed,

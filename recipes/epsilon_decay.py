@@ -85,8 +85,8 @@ def main(cfg: Config) -> dict:
     log_metadata(logger, run.record, config_dict(cfg))
     for name, r in results.items():
         for i, (value, eps) in enumerate(zip(r.tolist(), eps_curves[name].tolist())):
-            logger.log_scalar(f"EpisodeReturn/{name}", value, step=i)
-            logger.log_scalar(f"Epsilon/{name}", eps, step=i)
+            logger.log_scalar(f"train/{name}/episode_return", value, step=i)
+            logger.log_scalar(f"train/{name}/epsilon", eps, step=i)
     logger.experiment.close()
 
     fig, axes = plt.subplots(len(results), 1, figsize=(8, 2.6 * len(results)), sharex=True)

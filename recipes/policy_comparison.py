@@ -95,9 +95,9 @@ def main(cfg: Config) -> dict:
     log_metadata(logger, run.record, config_dict(cfg))
     for name, r in returns.items():
         for i, value in enumerate(r.tolist()):
-            logger.log_scalar(f"EpisodeReturn/{name}", value, step=i)
-        logger.log_scalar(f"MeanReturn/{name}", table[name]["mean"], step=0)
-        logger.log_histogram(f"ReturnDistribution/{name}", r, step=0, bins="auto")
+            logger.log_scalar(f"eval/{name}/episode_return", value, step=i)
+        logger.log_scalar(f"eval/{name}/mean_return", table[name]["mean"], step=0)
+        logger.log_histogram(f"eval/{name}/return_distribution", r, step=0, bins="auto")
     logger.experiment.close()
 
     plot_distributions(returns, run.dir / "return_distributions.png", cfg.env_id)

@@ -90,7 +90,7 @@ def main(cfg: Config) -> dict:
     log_metadata(logger, run.record, config_dict(cfg))
     for gamma, curve in curves.items():
         for t, value in enumerate(curve.tolist()):
-            logger.log_scalar(f"Return/gamma_{gamma}", value, step=t)
+            logger.log_scalar(f"eval/gamma_{gamma}/return", value, step=t)
     logger.experiment.close()
     fig, ax = plt.subplots(figsize=(7, 4))
     for gamma, curve in curves.items():

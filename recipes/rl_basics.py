@@ -71,9 +71,9 @@ def main(cfg: Config) -> dict:
     logger = open_logger(run.dir)
     log_metadata(logger, run.record, config_dict(cfg))
     for i, (r, n) in enumerate(zip(returns.tolist(), per_ep["lengths"].tolist())):
-        logger.log_scalar("EpisodeReturn/random", r, step=i)
-        logger.log_scalar("EpisodeLength/random", n, step=i)
-    logger.log_histogram("ReturnDistribution/random", returns, step=0, bins="auto")
+        logger.log_scalar("eval/random/episode_return", r, step=i)
+        logger.log_scalar("eval/random/episode_length", n, step=i)
+    logger.log_histogram("eval/random/return_distribution", returns, step=0, bins="auto")
     logger.experiment.close()
 
     fig, ax = plt.subplots(figsize=(6, 4))

@@ -79,7 +79,7 @@ def main(cfg: Config) -> dict:
     logger = open_logger(run.dir)
     log_metadata(logger, run.record, config_dict(cfg))
     for k, p in curve:
-        logger.log_scalar("Power/by_episodes", p, step=k)
+        logger.log_scalar("eval/power_by_episodes", p, step=k)
     logger.experiment.close()
 
     summary = {"env_id": cfg.env_id, "a": cfg.a, "b": cfg.b, **plan, "power_curve": curve,

@@ -130,6 +130,10 @@ def validate(cfg: Config) -> None:
     if not cfg.hidden or min(cfg.hidden) < 1:
         raise ConfigError(f"--hidden must be positive widths, got {list(cfg.hidden)}")
     time_limit(cfg.env_id)  # unknown ids refused here, before any directory is made
+    if cfg.backend not in ("auto", "torch", "gym"):
+        raise ConfigError(f"--backend must be one of ('auto', 'torch', 'gym'), got {cfg.backend!r}")
+    if cfg.backend == "torch" and not cfg.env_id.startswith("CartPole"):
+        raise ConfigError(f"--backend torch runs CartPole only, got --env-id {cfg.env_id!r}; use auto or gym")
 
 
 def resumed_config(run_dir: Path) -> Config:
@@ -230,9 +234,22 @@ def save_state(parts: Parts, run_dir: Path) -> None:
     })
 
 
-def load_state(parts: Parts, run_dir: Path) -> None:
+def read_state(run_dir: Path) -> dict:
+    """The checkpoint of ``run_dir``, refused with one line if it is missing, half-written or foreign."""
+    try:
+        ckpt = load_checkpoint(run_dir)
+    except ConfigError:
+        raise
+    except Exception as err:  # a truncated or foreign file: torch raises many kinds
+        raise ConfigError(f"--resume {str(run_dir)!r}: checkpoint.pt is unreadable ({type(err).__name__})") from None
+    needed = {"loss_module", "optimizer", "collector", "carrier", "record", "torch_rng"}
+    if not isinstance(ckpt, dict) or needed - set(ckpt):
+        raise ConfigError(f"--resume {str(run_dir)!r}: checkpoint.pt is not an A2C checkpoint")
+    return ckpt
+
+
+def load_state(parts: Parts, ckpt: dict) -> None:
     """Restore a checkpoint written by :func:`save_state` (and torch's RNG)."""
-    ckpt = load_checkpoint(run_dir)
     parts.loss_module.load_state_dict(ckpt["loss_module"])
     parts.optim.load_state_dict(ckpt["optimizer"])
     parts.collector.load_state_dict(ckpt["collector"])
@@ -321,18 +338,23 @@ def test_plays(cfg: Config, actor, device) -> dict:
 def train(cfg: Config) -> Result:
     """Run A2C as configured (or resume it), test the last and the best model, write the run directory."""
     resuming = cfg.resume is not None
-    if resuming:
+    ckpt = None
+    if resuming:  # read everything before writing anything
         cfg = resumed_config(cfg.resume)
+        validate(cfg)
+        ckpt = read_state(cfg.resume)
     validate(cfg)
     run = start_run(dataclasses.replace(cfg, overwrite=cfg.overwrite or resuming), RECIPE)
     if run.device.type == "cpu":
         torch.set_num_threads(1)
     parts = build(cfg, run.device)
-    logger = open_logger(run.dir)
     if resuming:
-        load_state(parts, run.dir)
+        load_state(parts, ckpt)
+        logger = open_logger(run.dir, purge_step=parts.record.frames + 1)
     else:
+        logger = open_logger(run.dir)
         log_metadata(logger, run.record, config_dict(cfg))
+        save_state(parts, run.dir)  # a checkpoint from the first moment: a kill at any time can resume
     _train_loop(parts, cfg, run, logger)
     record = parts.record
 
@@ -356,8 +378,8 @@ def train(cfg: Config) -> Result:
     budget = f"{cfg.episodes} episodes" if cfg.episodes else f"{cfg.frames:,} frames"
     summary = {"env_id": cfg.env_id, "reward_threshold": record.threshold, "budget": budget,
                **record.summary(), "test": test_last, "test_best": test_best}
-    write_json(run.dir / "summary.json", summary)
     plot_curves(record, run.dir)
+    write_json(run.dir / "summary.json", summary)  # last: a run with summary.json is a finished run
     return Result(summary, parts.actor, run.dir)
 
 

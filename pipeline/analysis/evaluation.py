@@ -77,7 +77,7 @@ def _run(env: EnvBase, policy, n: int, max_steps: int, seed: int, exploration) -
 
 
 def plays_summary(returns: torch.Tensor, success_at: float | None, seed: int = 0) -> dict:
-    """The seed's "100 plays" figures: episodes, mean, std, min, max, var, 95% CI, solved plays.
+    """The coursework report's "100 plays" figures: episodes, mean, std, min, max, var, 95% CI, solved plays.
 
     The interval is a percentile bootstrap of the mean (``torchrl.collectors.bootstrap_estimate``,
     seeded); ``solved_plays`` counts plays whose return reaches ``success_at`` (CartPole: its time limit).

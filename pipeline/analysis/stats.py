@@ -36,11 +36,8 @@ def _generator(seed: int) -> torch.Generator:
 
 
 def iqm(values) -> float:
-    """Interquartile mean: the mean of the middle 50% (TorchRL's definition, 25% cut each side)."""
-    x = _as_tensor(values)
-    n = x.numel()
-    cut = int(0.25 * n)
-    return x.sort().values[cut: n - cut].mean().item()
+    """Interquartile mean: the mean of the middle 50% (``scipy.stats.trim_mean(x, 0.25)``, rliable's IQM)."""
+    return float(sps.trim_mean(_as_tensor(values).double().numpy(), 0.25))
 
 
 def summarize(values, success_at: float | None = None, seed: int = 0, confidence: float = 0.95,
@@ -105,9 +102,9 @@ def compare(a, b, seed: int = 0, paired: bool | None = None) -> dict:
     else:
         welch_t, welch_p = sps.ttest_ind(na, nb, equal_var=False)
     if np.unique(np.concatenate([na, nb])).size == 1:
-        mw_p = 1.0  # all values identical: no evidence of a difference
+        mw_u, mw_p = 0.5 * na.size * nb.size, 1.0  # all values identical: no evidence of a difference
     else:
-        mw_p = sps.mannwhitneyu(na, nb, alternative="two-sided").pvalue
+        mw_u, mw_p = sps.mannwhitneyu(na, nb, alternative="two-sided")
     out = {"welch_t": float(welch_t), "welch_p": float(welch_p), "mannwhitney_p": float(mw_p),
            "cohens_d": d, "pooled_sd": pooled, "hedges_g": hedges_g(na, nb),
            "mean_difference": float(na.mean() - nb.mean())}
@@ -118,7 +115,7 @@ def compare(a, b, seed: int = 0, paired: bool | None = None) -> dict:
                    paired_ci_high=pc["ci_high"].item(), prob_improvement=pc["probability_of_improvement"].item())
     else:
         out.update(paired_difference=None, paired_ci_low=None, paired_ci_high=None,
-                   prob_improvement=float((na[:, None] > nb[None]).mean() + 0.5 * (na[:, None] == nb[None]).mean()))
+                   prob_improvement=float(mw_u) / (na.size * nb.size))  # U / (n_a n_b), as rliable
     return out
 
 
@@ -144,16 +141,10 @@ def episodes_needed(effect_size: float, alpha: float = 0.05, power: float = 0.8)
         return None
     if math.isinf(d):
         return MIN_EPISODES_FOR_TESTS
-    # the smallest n whose power (statsmodels' non-central t) reaches the target: doubling, then bisection
-    lo, hi = MIN_EPISODES_FOR_TESTS - 1, MIN_EPISODES_FOR_TESTS
-    while power_of(hi, d, alpha) < power:
-        lo, hi = hi, hi * 2
-        if hi > 10**9:
-            return None
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        lo, hi = (mid, hi) if power_of(mid, d, alpha) < power else (lo, mid)
-    return hi
+    n = TTestIndPower().solve_power(effect_size=d, alpha=alpha, power=power, ratio=1.0, alternative="two-sided")
+    if n is None or not math.isfinite(n) or n > 10**9:
+        return None
+    return max(MIN_EPISODES_FOR_TESTS, math.ceil(n - 1e-9))
 
 
 def power_of(n: int, effect_size: float, alpha: float = 0.05) -> float:

@@ -35,6 +35,7 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from pipeline.run.errors import ConfigError
 from pipeline.envs.specs import done_spec
 
 GRAVITY = 9.8
@@ -94,7 +95,7 @@ class CartPoleEnv(EnvBase):
 
     def __init__(self, num_envs: int = 1, *, device=None, seed: int | None = None):
         if not isinstance(num_envs, int) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+            raise ConfigError(f"num_envs must be a positive integer, got {num_envs!r}")
         batch_size = torch.Size([]) if num_envs == 1 else torch.Size([num_envs])
         super().__init__(device=device or "cpu", batch_size=batch_size)
         self.num_envs = num_envs

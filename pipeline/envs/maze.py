@@ -1,4 +1,4 @@
-"""The seed's Maze and its slippery QMaze as batched TorchRL envs.
+"""The coursework report's Maze and its slippery QMaze as batched TorchRL envs.
 
 Description:
     An agent walks a Prim's maze (:mod:`pipeline.envs.maze_layout`) from an entrance in the
@@ -13,14 +13,14 @@ Observation Space:
     ``neighbours`` (int64 ``[3, 3]`` cell types around the agent, this episode's entrance as 2).
     ``QMazeEnv``: ``observation``, the state index ``row * size + col`` (int64).
 
-Reward (the seed's figure 1):
+Reward (the coursework report's figure 1):
     -1 for a step onto an empty cell, -5 for walking into a wall (no movement), -5 for
     stepping back onto this episode's entrance, ``size**2`` for reaching the exit,
     ``treasure_reward`` for a treasure cell.
 
 Episode End:
     Terminated at the exit. Optional truncation after ``max_steps`` (off by default, as in
-    the seed).
+    the coursework report).
 
 Arguments:
     ``slip`` (QMaze): probability of the intended move (0.6); otherwise one of the three
@@ -91,13 +91,13 @@ class MazeModel:
 
 
 class MazeEnv(EnvBase):
-    """The seed's Maze, batched (see the module docstring).
+    """The coursework report's Maze, batched (see the module docstring).
 
     Args:
         layout: ``[size, size]`` cell types (e.g. :func:`~pipeline.envs.maze_layout.prim_maze`).
         batch_size: number of agents ``B`` (0 for an unbatched env).
         slip: probability of the intended move (1.0: deterministic Maze).
-        max_steps: truncate episodes after this many steps (None: never, as the seed).
+        max_steps: truncate episodes after this many steps (None: never, as in the coursework report).
         treasure_reward: reward of a treasure cell.
         seed: seed of the env's generator (entrances and slips).
 

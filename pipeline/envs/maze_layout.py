@@ -1,13 +1,12 @@
 """Maze layouts: randomized Prim's algorithm on a square grid, text load/save, solvability.
 
-Cell types are the seed's: EMPTY 0, WALL 1, ENTRANCE 2, EXIT 3, TREASURE 4. A layout stores
+Cell types are the coursework report's: EMPTY 0, WALL 1, ENTRANCE 2, EXIT 3, TREASURE 4. A layout stores
 walls, empty cells, the exit and treasures; the entrance is drawn at every reset from the
 free cells of the second row (``entrance_candidates``).
 """
 
 from __future__ import annotations
 
-from collections import deque
 from pathlib import Path
 
 import numpy as np
@@ -103,22 +102,13 @@ def entrance_candidates(grid: torch.Tensor) -> torch.Tensor:
 
 
 def reachable(grid: torch.Tensor, start: int) -> torch.Tensor:
-    """Boolean ``[size * size]``: cells reachable from flat index ``start`` (BFS, 4-neighbours)."""
-    n_rows, n_cols = grid.shape
-    free = (grid != WALL).flatten().tolist()
-    seen = [False] * (n_rows * n_cols)
-    seen[start] = True
-    queue = deque([start])
-    while queue:
-        s = queue.popleft()
-        r, c = divmod(s, n_cols)
-        for nr, nc in ((r - 1, c), (r + 1, c), (r, c - 1), (r, c + 1)):
-            if 0 <= nr < n_rows and 0 <= nc < n_cols:
-                t = nr * n_cols + nc
-                if free[t] and not seen[t]:
-                    seen[t] = True
-                    queue.append(t)
-    return torch.tensor(seen)
+    """Boolean ``[size * size]``: cells reachable from flat index ``start`` (4-neighbours): the connected
+    component of free cells that holds it (``scipy.ndimage.label``)."""
+    from scipy import ndimage
+
+    labels, _ = ndimage.label((grid != WALL).numpy())  # 4-connectivity by default
+    flat = torch.from_numpy(labels.reshape(-1))
+    return (flat == flat[start]) & (flat > 0)
 
 
 def validate_layout(grid: torch.Tensor) -> torch.Tensor:

@@ -24,7 +24,7 @@ def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activati
 
     Args:
         env: reads ``observation_spec["observation"]`` and the ``Categorical`` ``action_spec``.
-        hidden: hidden layer widths (the seed's sweep: one layer of 32, 64 or 128; its best (128, 128)).
+        hidden: hidden layer widths (the coursework report's sweep: one layer of 32, 64 or 128; its best (128, 128)).
         activation: ``"tanh"``, ``"relu"`` or ``"elu"``.
         shared: one trunk for both heads (``ActorValueOperator``) instead of two networks.
 

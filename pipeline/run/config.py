@@ -8,7 +8,7 @@ from pathlib import Path
 
 import torch
 
-from pipeline.run.rundir import prepare_run_dir, write_config
+from pipeline.run.rundir import acquire_lock, prepare_run_dir, write_config
 from pipeline.run.runtime import seed_everything, select_device
 
 
@@ -43,6 +43,7 @@ def start_run(cfg: RunConfig, recipe: str, device: str | None = None) -> Run:
     seed_everything(cfg.seed)
     dev = select_device(device or cfg.device)  # both refuse bad input before any directory is made
     run_dir = prepare_run_dir(cfg.out, recipe, cfg.overwrite)
+    acquire_lock(run_dir)
     record = write_config(run_dir, cfg, cfg.seed, dev)
     return Run(run_dir, dev, record)
 

@@ -11,18 +11,27 @@ TB_SUBDIR = "tb"
 
 
 class _QueuedTensorboardLogger(TensorboardLogger):
-    """TorchRL's logger with a longer event queue: with the default 10 events, logging every
-    episode blocks the learner on the writer thread (0.6 s of 3.5 s in the QMaze recipe)."""
+    """TorchRL's logger, its writer made through the subclass hook ``_create_experiment`` (TorchRL 0.15's
+    ``TensorboardLogger`` takes no writer options) with a longer event queue (with the default 10,
+    logging every episode blocks the learner on the writer thread: 0.6 s of 3.5 s in the QMaze recipe)
+    and, for a resumed run, ``purge_step``: events at or after it, written after the last checkpoint
+    by the run that was killed, are dropped, so each step is in TensorBoard once."""
+
+    def __init__(self, exp_name: str, log_dir: str, purge_step: int | None = None):
+        self._purge_step = purge_step
+        super().__init__(exp_name=exp_name, log_dir=log_dir)
 
     def _create_experiment(self):
         from torch.utils.tensorboard import SummaryWriter
 
-        return SummaryWriter(log_dir=str(Path(self.log_dir) / self.exp_name), max_queue=10_000)
+        return SummaryWriter(log_dir=str(Path(self.log_dir) / self.exp_name), max_queue=10_000,
+                             purge_step=self._purge_step)
 
 
-def open_logger(run_dir: str | Path) -> TensorboardLogger:
-    """A TensorBoard logger writing to ``<run_dir>/tb`` (view: ``tensorboard --logdir <run_dir>``)."""
-    return _QueuedTensorboardLogger(exp_name=TB_SUBDIR, log_dir=str(run_dir))
+def open_logger(run_dir: str | Path, purge_step: int | None = None) -> TensorboardLogger:
+    """A TensorBoard logger writing to ``<run_dir>/tb`` (view: ``tensorboard --logdir <run_dir>``);
+    ``purge_step``: resuming, drop the earlier events logged at this step or later."""
+    return _QueuedTensorboardLogger(exp_name=TB_SUBDIR, log_dir=str(run_dir), purge_step=purge_step)
 
 
 def log_metadata(logger: TensorboardLogger, record: dict, hparams: dict | None = None) -> None:

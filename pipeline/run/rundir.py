@@ -41,8 +41,63 @@ def prepare_run_dir(out: str | Path | None, recipe: str, overwrite: bool = False
             f"--out {str(path)!r} already holds a run (config.json or summary.json); "
             "choose another directory or pass --overwrite"
         )
-    path.mkdir(parents=True, exist_ok=True)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ConfigError(f"--out {str(path)!r} cannot be created: {err.strerror or err}") from None
+    if not os.access(path, os.W_OK):
+        raise ConfigError(f"--out {str(path)!r} is not writable")
     return path
+
+
+LOCK = ".writer.lock"
+
+
+def acquire_lock(run_dir: Path) -> Path:
+    """Take ``<run_dir>/.writer.lock`` for this process: one writer per run directory.
+
+    A lock held by a live process is refused with one line naming its pid; a stale one (its pid
+    dead) is taken over. :func:`release_lock` (also called at exit) removes it."""
+    import atexit
+
+    lock = Path(run_dir) / LOCK
+    for _ in range(2):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            try:
+                pid = int(lock.read_text().strip() or 0)
+            except (OSError, ValueError):
+                pid = 0
+            if pid and pid != os.getpid() and _alive(pid):
+                raise ConfigError(f"{str(run_dir)!r} is in use by process {pid} (a run is writing there); "
+                                  "wait for it or choose another --out") from None
+            lock.unlink(missing_ok=True)  # stale: its writer is gone
+            continue
+        with os.fdopen(fd, "w") as f:
+            f.write(f"{os.getpid()}\n")
+        atexit.register(release_lock, run_dir)
+        return lock
+    raise ConfigError(f"could not take the lock {str(lock)!r}")
+
+
+def release_lock(run_dir: Path) -> None:
+    lock = Path(run_dir) / LOCK
+    try:
+        if int(lock.read_text().strip() or 0) == os.getpid():
+            lock.unlink()
+    except (OSError, ValueError):
+        pass
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _jsonable(obj: Any) -> Any:
@@ -69,6 +124,7 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; a run file gets the user's usual mode
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
@@ -77,6 +133,12 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def write_json(path: str | Path, obj: Any) -> None:

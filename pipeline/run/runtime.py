@@ -24,10 +24,10 @@ def seed_everything(seed: int) -> None:
         >>> seed_everything(0); bool(torch.rand(1) == a)
         True
     """
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**63:
         from pipeline.run.errors import ConfigError
 
-        raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
+        raise ConfigError(f"seed must be an integer in [0, 2**63), got {seed!r}")
     random.seed(seed)
     np.random.seed(seed % 2**32)
     torch.manual_seed(seed)

@@ -26,9 +26,9 @@ def test_policy_comparison_and_tensorboard_readback(tmp_path):
     # the TensorBoard events hold exactly the numbers of summary.json
     ev = read_events(out)
     for name, p in s["policies"].items():
-        assert [v for _, v in ev["scalars"][f"EpisodeReturn/{name}"]] == pytest.approx(p["returns"])
-        assert ev["scalars"][f"MeanReturn/{name}"][0][1] == pytest.approx(p["mean"], rel=1e-6)
-        step, count, total = ev["histograms"][f"ReturnDistribution/{name}"][0]
+        assert [v for _, v in ev["scalars"][f"eval/{name}/episode_return"]] == pytest.approx(p["returns"])
+        assert ev["scalars"][f"eval/{name}/mean_return"][0][1] == pytest.approx(p["mean"], rel=1e-6)
+        step, count, total = ev["histograms"][f"eval/{name}/return_distribution"][0]
         assert count == 12 and total == pytest.approx(sum(p["returns"]), rel=1e-5)
     assert any('"seed": 0' in t for texts in ev["texts"].values() for t in texts)
     for png in ("return_distributions.png", "return_vs_epsilon.png"):

@@ -13,7 +13,10 @@ def test_cross_eval_short(tmp_path):
         assert len(m["seeds"]) == 2 and m["min"] <= m["mean"] <= m["max"]
         if m["tested_on"] == "CartPole-v0":
             assert m["max"] <= 200
-    assert isinstance(s["verdict"], str) and s["verdict"].count(".") >= 1 and "surprise" in s["verdict"]
+    # the verdict follows from the per-seed comparison it reports
+    wins = sum(p["v0_wins"] for p in s["per_seed"])
+    assert ("does not hold" in s["verdict"]) == (wins == 0)
+    assert (f"holds for {wins} of 2" in s["verdict"]) == (wins > 0)
     assert len(s["comparisons"]) == 2 and all("p_holm" in c for c in s["comparisons"])
     assert (out / "test_rewards.png").exists()
     # the same models, loaded instead of trained, give the same matrix

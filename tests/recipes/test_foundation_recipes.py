@@ -26,7 +26,7 @@ def test_rl_basics(tmp_path):
     assert (out / "returns_hist.png").read_bytes()[:4] == b"\x89PNG"
     from pipeline.run.logger import read_events
     ev = read_events(out)
-    assert [v for _, v in ev["scalars"]["EpisodeReturn/random"]] == s["returns"]
+    assert [v for _, v in ev["scalars"]["eval/random/episode_return"]] == s["returns"]
     # same seed, same numbers
     run_recipe("rl_basics", "--episodes", "30", "--seed", "3", "--out", str(tmp_path / "again"))
     assert read_json(tmp_path / "again" / "summary.json")["returns"] == s["returns"]

@@ -4,10 +4,11 @@ import signal
 import subprocess
 import sys
 import time
+import uuid
 
 import pytest
 
-from tests.conftest import ROOT, read_json, run_recipe
+from tests.conftest import ROOT, processes_with_token, read_json, run_recipe
 
 pytest.importorskip("ray", reason='the sweep needs pip install -e ".[sweep]"')
 
@@ -17,15 +18,11 @@ def rows(path):
         return list(csv.DictReader(f))
 
 
-def ray_processes() -> set[int]:
-    out = subprocess.run(["pgrep", "-f", "raylet|gcs_server|ray::"], capture_output=True, text=True).stdout
-    return {int(p) for p in out.split()}
-
-
 def test_quick_sweep_on_local_ray(tmp_path):
-    before = ray_processes()
+    token = uuid.uuid4().hex
     out = tmp_path / "sweep"
-    run_recipe("a2c_sweep", "--quick", "--test-episodes", "10", "--out", str(out))
+    run_recipe("a2c_sweep", "--quick", "--test-episodes", "10", "--out", str(out),
+               env_extra={"PIPELINE_TEST_TOKEN": token})
     results = rows(out / "results.csv")
     assert len(results) == 3 and {r["lr"] for r in results} == {"0.002", "0.003", "0.004"}
     for r in results:
@@ -37,16 +34,16 @@ def test_quick_sweep_on_local_ray(tmp_path):
     assert "selection rule" in (out / "results.md").read_text()
     assert (out / "metrics_vs_lr.png").exists() and (out / "best_learning_curves.png").exists()
     time.sleep(1)
-    assert ray_processes() - before == set(), "Ray processes left behind"
+    assert processes_with_token(token) == set(), "Ray processes left behind"
 
 
 def test_interrupted_sweep_resumes_without_rerunning(tmp_path):
-    before = ray_processes()
+    token = uuid.uuid4().hex
     out = tmp_path / "sweep"
     args = [sys.executable, str(ROOT / "recipes" / "a2c_sweep.py"), "--quick", "--test-episodes", "10",
             "--cpus", "1", "--out", str(out)]
     proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ, PYTHONWARNINGS="ignore"))
+                            env=dict(os.environ, PYTHONWARNINGS="ignore", PIPELINE_TEST_TOKEN=token))
     deadline = time.time() + 300
     done = lambda: list((out / "trials").glob("*/summary.json")) if (out / "trials").exists() else []  # noqa: E731
     while not done() and time.time() < deadline and proc.poll() is None:
@@ -56,12 +53,12 @@ def test_interrupted_sweep_resumes_without_rerunning(tmp_path):
     proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=120)
     stamp = {p: p.stat().st_mtime for p in first}
-    run_recipe("a2c_sweep", "--resume", str(out))
+    run_recipe("a2c_sweep", "--resume", str(out), env_extra={"PIPELINE_TEST_TOKEN": token})
     results = rows(out / "results.csv")
     assert sorted(r["lr"] for r in results) == ["0.002", "0.003", "0.004"]  # every trial, once
     assert all(p.stat().st_mtime == m for p, m in stamp.items()), "a finished trial was run again"
     time.sleep(1)
-    for pid in ray_processes() - before:  # never leave Ray behind, even if the interrupt did
+    for pid in processes_with_token(token):  # never leave this test's Ray behind, even if the interrupt did
         os.kill(pid, signal.SIGKILL)
 
 

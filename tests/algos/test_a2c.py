@@ -1,0 +1,33 @@
+from pathlib import Path
+
+import pytest
+
+from pipeline.algos import a2c
+from pipeline.algos.record import TrainingRecord
+from pipeline.run.logger import read_events
+
+
+@pytest.mark.parametrize("unit", ["frames", "episodes"])
+def test_linear_lr_anneals_over_the_budget_in_its_own_unit(unit):
+    cfg = a2c.Config(lr=0.01, frames=1000, episodes=50 if unit == "episodes" else None)
+    record = TrainingRecord()
+    assert a2c.lr_at(cfg, record) == pytest.approx(0.01)
+    if unit == "episodes":
+        record.frames, record.episodes = 10**6, 25  # frames far past --frames: only episodes count
+    else:
+        record.frames, record.episodes = 500, 10**6
+    assert a2c.lr_at(cfg, record) == pytest.approx(0.005)
+    record.frames, record.episodes = 2000, 100
+    assert a2c.lr_at(cfg, record) == 0.0
+    assert a2c.lr_at(a2c.Config(lr=0.01, lr_schedule="constant"), record) == 0.01
+
+
+def test_an_episode_budget_logs_an_lr_that_ends_near_zero(tmp_path):
+    cfg = a2c.Config(episodes=60, num_envs=4, hidden=(8,), eval_every=0, eval_episodes=2, test_episodes=2,
+                     out=Path(tmp_path) / "run", progress=False)
+    result = a2c.train(cfg)
+    lr = [v for _, v in read_events(result.run_dir)["scalars"]["train/lr"]]
+    assert lr[0] == pytest.approx(cfg.lr) and lr[-1] < 0.1 * cfg.lr and all(a >= b for a, b in zip(lr, lr[1:]))
+    assert result.summary["episodes"] >= 60
+    for name in ("learning_curve.png", "loss_curves.png", "summary.json", "checkpoint.pt"):
+        assert (result.run_dir / name).exists()
