@@ -16,7 +16,7 @@ from torchrl.data import Categorical
 from torchrl.envs.utils import check_env_specs
 
 from pipeline.run.cli import run_cli
-from pipeline.envs import make_env
+from pipeline.envs import check_env_id, make_env
 from pipeline.analysis.evaluation import evaluate
 from pipeline.modules.exploration import epsilon_greedy
 from pipeline.modules.policies import cartpole_policy, random_policy
@@ -150,6 +150,7 @@ def checks(cfg: Config):
 
 
 def main(cfg: Config) -> dict:
+    check_env_id(cfg.env_id)  # an unknown id is bad input, not a failed check
     run = start_run(cfg, "check_setup")
     print("System configuration")
     for key, value in run.record["versions"].items():

@@ -56,8 +56,9 @@ class Config(RunConfig):
 
 
 def validate(cfg: Config) -> None:
-    if cfg.seeds < 1 or cfg.plays < 2:
-        raise ConfigError(f"--seeds must be >= 1 and --plays >= 2, got {cfg.seeds}, {cfg.plays}")
+    if cfg.seeds < 1 or cfg.plays < 2 or cfg.frames < 1 or cfg.early_stop < 0:
+        raise ConfigError(f"--seeds and --frames must be >= 1, --plays >= 2 and --early-stop >= 0, got {cfg.seeds}, "
+                          f"{cfg.frames}, {cfg.plays}, {cfg.early_stop}")
     if bool(cfg.v0_runs) != bool(cfg.v1_runs) or len(cfg.v0_runs) != len(cfg.v1_runs):
         raise ConfigError("give --v0-runs and --v1-runs together, the same number of each")
     for path in (*cfg.v0_runs, *cfg.v1_runs):

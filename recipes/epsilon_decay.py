@@ -23,7 +23,7 @@ from pipeline.run.cli import run_cli
 from pipeline.run.errors import ConfigError
 from pipeline.analysis.evaluation import evaluate
 from pipeline.modules.exploration import ScheduledEpsilonGreedy, epsilon_schedule
-from pipeline.modules.policies import cartpole_policy
+from pipeline.modules.policies import CARTPOLE_HEURISTICS, cartpole_policy
 from pipeline.run.config import RunConfig, config_dict, start_run
 from pipeline.run.rundir import save_figure, write_json
 from pipeline.analysis.stats import adjust, compare, summarize
@@ -53,6 +53,10 @@ class Config(RunConfig):
 def validate(cfg: Config) -> None:
     if not cfg.env_id.startswith("CartPole"):
         raise ConfigError(f"--env-id must be CartPole-v0 or CartPole-v1, got {cfg.env_id!r}")
+    if cfg.base not in CARTPOLE_HEURISTICS:
+        raise ConfigError(f"--base must be one of {tuple(CARTPOLE_HEURISTICS)}, got {cfg.base!r}")
+    if not 0 <= cfg.eval_seed < 2**31:
+        raise ConfigError(f"--eval-seed must be in [0, 2**31), got {cfg.eval_seed}")
     if cfg.episodes < 4:
         raise ConfigError(f"--episodes must be >= 4, got {cfg.episodes}")
     if not 0 <= cfg.eps_end <= cfg.eps_init <= 1 or not 0 < cfg.exp_decay <= 1:

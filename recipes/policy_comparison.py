@@ -56,6 +56,8 @@ def validate(cfg: Config) -> None:
         raise ConfigError(f"--episodes must be >= 2 for the tests, got {cfg.episodes}")
     if not 0 < cfg.alpha < 1 or not 0 < cfg.power < 1:
         raise ConfigError(f"--alpha and --power must be in (0, 1), got {cfg.alpha}, {cfg.power}")
+    if not 0 <= cfg.eval_seed < 2**31:
+        raise ConfigError(f"--eval-seed must be in [0, 2**31), got {cfg.eval_seed}")
 
 
 def success_rule(env_id: str) -> tuple[float, str]:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import torch
 
+from pipeline.envs import check_env_id
 from pipeline.run.cli import run_cli
 from pipeline.run.errors import ConfigError
 from pipeline.analysis.evaluation import evaluate
@@ -50,6 +51,10 @@ def score(cfg: Config, weights: torch.Tensor, seed: int) -> float:
 
 
 def main(cfg: Config) -> dict:
+    check_env_id(cfg.env_id)
+    if not cfg.env_id.startswith("CartPole"):
+        raise ConfigError(f"--env-id must be CartPole-v0 or CartPole-v1 (the heuristic is CartPole's), got "
+                          f"{cfg.env_id!r}")
     if cfg.generations < 1 or cfg.episodes < 1:
         raise ConfigError(f"--generations and --episodes must be >= 1, got {cfg.generations}, {cfg.episodes}")
     if not 0 <= cfg.noise_eps <= 1:

@@ -84,7 +84,9 @@ def plays_summary(returns: torch.Tensor, success_at: float | None, seed: int = 0
     """
     from torchrl.collectors import bootstrap_estimate
 
-    returns = returns.float()
+    returns = torch.as_tensor(returns).float()
+    if returns.numel() == 0 or not torch.isfinite(returns).all():
+        raise ValueError(f"returns must be a non-empty tensor of finite values, got {returns.tolist()[:5]}...")
     ci = bootstrap_estimate(returns, statistic="mean", generator=torch.Generator().manual_seed(seed))
     n = returns.numel()
     return {

@@ -25,9 +25,10 @@ def _as_tensor(values, name: str = "returns") -> torch.Tensor:
     x = torch.as_tensor(values, dtype=torch.float64).flatten()
     if x.numel() == 0:
         raise ValueError(f"{name} is empty; need at least one episode")
-    nan = int(torch.isnan(x).sum())
-    if nan:
-        raise ValueError(f"{name} holds {nan} NaN value(s) out of {x.numel()}; refusing to summarise")
+    bad = int((~torch.isfinite(x)).sum())
+    if bad:
+        raise ValueError(f"{name} holds {bad} non-finite value(s) (NaN or inf) out of {x.numel()}; returns must be "
+                         "finite")
     return x
 
 
@@ -126,6 +127,8 @@ def adjust(pvalues, method: str) -> list[float]:
     p = np.asarray(pvalues, dtype=float)
     if p.size == 0:
         return []
+    if not np.all((p >= 0) & (p <= 1)):
+        raise ValueError(f"p-values must be in [0, 1], got {p[~((p >= 0) & (p <= 1))].tolist()}")
     return multipletests(p, alpha=0.05, method=method)[1].tolist()
 
 
@@ -149,6 +152,10 @@ def episodes_needed(effect_size: float, alpha: float = 0.05, power: float = 0.8)
 
 def power_of(n: int, effect_size: float, alpha: float = 0.05) -> float:
     """Power of a two-sided two-sample t-test with ``n`` episodes per policy at ``effect_size``."""
+    if not 0 < alpha < 1:
+        raise ValueError(f"alpha must be in (0, 1), got {alpha}")
+    if math.isnan(effect_size):
+        raise ValueError("effect_size must be a number, got NaN")
     d = abs(effect_size)
     if math.isinf(d):
         return 1.0

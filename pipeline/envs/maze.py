@@ -115,6 +115,8 @@ class MazeEnv(EnvBase):
                  device=None):
         if not 0.0 <= slip <= 1.0:
             raise ConfigError(f"slip (probability of the intended move) must be in [0, 1], got {slip}")
+        if not isinstance(batch_size, int) or batch_size < 0:
+            raise ConfigError(f"batch_size must be an integer >= 0 (0: unbatched), got {batch_size!r}")
         if max_steps is not None and max_steps < 1:
             raise ConfigError(f"max_steps must be >= 1 or None, got {max_steps}")
         shape = torch.Size([batch_size]) if batch_size else torch.Size([])

@@ -26,6 +26,8 @@ def epsilon_at(step: int, schedule: str, eps_init: float, eps_end: float, decay:
         return eps_init
     if schedule == "linear":
         return max(eps_end, eps_init - (eps_init - eps_end) * step / decay)
+    if schedule != "exponential":
+        raise ValueError(f"schedule must be 'constant', 'linear' or 'exponential', got {schedule!r}")
     return max(eps_end, eps_init * math.exp(step * math.log(decay)))
 
 

@@ -63,7 +63,7 @@ def test_degenerate_data():
     assert diff["welch_p"] == 0.0 and diff["cohens_d"] == math.inf
     one = summarize([42.0])
     assert one["std"] == 0.0 and one["ci_low"] == one["ci_high"] == 42.0
-    with pytest.raises(ValueError, match="1 NaN"):
+    with pytest.raises(ValueError, match="1 non-finite"):
         summarize([1.0, float("nan"), 3.0])
     with pytest.raises(ValueError, match="at least 2 episodes"):
         compare([1.0], [2.0, 3.0])

@@ -72,7 +72,7 @@ def test_tune_heuristic_tiny(tmp_path):
 
 def test_bad_device_and_seed_exit_2_without_a_directory(tmp_path):
     for args, words in ((["--device", "cuda:7"], "not available"), (["--device", "tpu"], "device must be"),
-                        (["--seed", "-3"], "non-negative")):
+                        (["--seed", "-3"], "seed must be an integer in")):
         proc = run_recipe("rl_basics", *args, "--out", str(tmp_path / "d"), check=False)
         assert proc.returncode == 2 and words in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
         assert not (tmp_path / "d").exists()

@@ -1,0 +1,96 @@
+"""Bad command lines, every recipe: exit status 2, one line on stderr, nothing written.
+
+In-process through each recipe's command-line entry point (``run_cli(Config, main, argv)``), so the
+matrix costs no subprocess imports. The recipe scripts are loaded by path (they are scripts, not modules).
+"""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+from pipeline.run.cli import run_cli
+
+RECIPES = Path(__file__).resolve().parents[2] / "recipes"
+CASES = [
+    # the main job
+    ("a2c_cartpole", ["--lr", "3"]), ("a2c_cartpole", ["--lr", "nan"]), ("a2c_cartpole", ["--optimizer", "sgd"]),
+    ("a2c_cartpole", ["--max-grad-norm", "nan"]), ("a2c_cartpole", ["--entropy-coef", "nan"]),
+    ("a2c_cartpole", ["--optim-eps", "nan"]), ("a2c_cartpole", ["--critic-coef", "-1"]),
+    ("a2c_cartpole", ["--seed", "99999999999999999999999"]), ("a2c_cartpole", ["--seed", "-1"]),
+    ("a2c_cartpole", ["--backend", "bogus"]), ("a2c_cartpole", ["--backend", "torch", "--env-id", "Acrobot-v1"]),
+    ("a2c_cartpole", ["--env-id", "Bogus-v0"]), ("a2c_cartpole", ["--num-envs", "0"]),
+    ("a2c_cartpole", ["--gamma", "1.5"]), ("a2c_cartpole", ["--hidden", "0"]), ("a2c_cartpole", ["--episodes", "0"]),
+    ("a2c_cartpole", ["--device", "tpu"]), ("a2c_cartpole", ["--frames", "ten"]), ("a2c_cartpole", ["--bogus-flag"]),
+    # the maze
+    ("qmaze_tabular", ["--sizes", "3"]), ("qmaze_tabular", ["--sizes", "10001"]), ("qmaze_tabular", ["--planning", "-1"]),
+    ("qmaze_tabular", ["--rule", "td_lambda"]), ("qmaze_tabular", ["--init", "nan"]), ("qmaze_tabular", ["--bonus", "-1"]),
+    ("qmaze_tabular", ["--alpha", "0"]), ("qmaze_tabular", ["--gamma", "1"]), ("qmaze_tabular", ["--slip", "2"]),
+    ("qmaze_tabular", ["--env-id", "CartPole-v1"]), ("qmaze_tabular", ["--maze-seed", "-1"]),
+    ("qmaze_tabular", ["--preset", "fast"]), ("qmaze_tabular", ["--eps-decay", "0"]),
+    # the lecture's experiments
+    ("rl_basics", ["--episodes", "0"]), ("rl_basics", ["--env-id", "CartPole-v7"]),
+    ("returns_discounting", ["--gammas", "0.5", "1.5"]), ("returns_discounting", ["--episodes", "0"]),
+    ("policy_comparison", ["--episodes", "1"]), ("policy_comparison", ["--alpha", "1.5"]),
+    ("policy_comparison", ["--reference", "nope"]), ("policy_comparison", ["--eval-seed", "-1"]),
+    ("epsilon_decay", ["--base", "bogus"]), ("epsilon_decay", ["--eval-seed", "-5"]),
+    ("epsilon_decay", ["--exp-decay", "1.5"]), ("sample_size", ["--a", "nope"]), ("sample_size", ["--power", "1.5"]),
+    ("tune_heuristic", ["--env-id", "Acrobot-v1"]), ("tune_heuristic", ["--env-id", "Bogus-v0"]),
+    ("tune_heuristic", ["--elite", "0"]), ("cross_eval", ["--frames", "0"]), ("cross_eval", ["--seeds", "0"]),
+    ("check_setup", ["--env-id", "Bogus-v0"]),
+]
+
+
+def recipe(name: str):
+    key = f"_recipe_{name}"  # a script loaded by path (its __main__ block does not run)
+    if key not in sys.modules:
+        spec = importlib.util.spec_from_file_location(key, RECIPES / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[key] = module  # dataclass and tyro resolve the script's annotations through it
+        spec.loader.exec_module(module)
+    return sys.modules[key].Config, sys.modules[key].main
+
+
+@pytest.mark.parametrize("name,argv", CASES, ids=[f"{n} {' '.join(a)}" for n, a in CASES])
+def test_bad_command_line_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, name, argv):
+    config, main = recipe(name)
+    out = tmp_path / "run"
+    with pytest.raises(SystemExit) as exc:
+        run_cli(config, main, [*argv, "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2
+    assert len(err) == 1 and err[0].startswith("error: "), err
+    assert not out.exists()
+
+
+def _api_cases():
+    import torch
+
+    from pipeline.analysis import stats
+    from pipeline.analysis.evaluation import plays_summary
+    from pipeline.envs.maze import QMazeEnv
+    from pipeline.envs.maze_layout import prim_maze
+    from pipeline.modules.exploration import epsilon_at
+    from pipeline.tabular.mdp import FiniteMDP
+
+    return [
+        ("holm with p > 1", lambda: stats.adjust([1.5, -0.2], "holm"), "p-values must be in"),
+        ("unknown correction", lambda: stats.adjust([0.1], "fdr"), "method must be"),
+        ("summary of inf", lambda: stats.summarize([float("inf"), 1.0]), "non-finite"),
+        ("compare with NaN", lambda: stats.compare([1.0, float("nan")], [1.0, 2.0]), "non-finite"),
+        ("power at alpha 1.5", lambda: stats.power_of(10, 0.5, alpha=1.5), "alpha must be"),
+        ("episodes at power 2", lambda: stats.episodes_needed(0.5, power=2.0), "power must be"),
+        ("plays of NaN", lambda: plays_summary(torch.tensor([float("nan"), 1.0]), 500), "finite"),
+        ("unknown schedule", lambda: epsilon_at(3, "cosine", 1.0, 0.0, 0.9), "schedule must be"),
+        ("negative batch", lambda: QMazeEnv(prim_maze(7, seed=0), batch_size=-1), "batch_size"),
+        ("maze size 4", lambda: prim_maze(4, seed=0), "size"),
+        ("not toy-text", lambda: FiniteMDP.from_gym("CartPole-v1"), "transition table"),
+    ]
+
+
+@pytest.mark.parametrize("index", range(11))
+def test_bad_api_call_raises_value_error_naming_the_rule(index):
+    name, call, words = _api_cases()[index]
+    with pytest.raises(ValueError, match=words):
+        call()
