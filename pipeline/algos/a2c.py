@@ -288,38 +288,37 @@ def _progress_bar(cfg: Config, record: TrainingRecord) -> tqdm:
                 disable=not cfg.progress or not sys.stderr.isatty())
 
 
-def _train_loop(parts: Parts, cfg: Config, run: Run, logger) -> None:
+def _train_loop(parts: Parts, cfg: Config, run: Run, logger, stop: StopRequest) -> None:
     """Collect, update, log, evaluate and checkpoint until the budget or the early stop; on SIGINT/SIGTERM
-    save a checkpoint and exit 130/143."""
+    (``stop``, also while the pieces were being built) save a checkpoint and exit 130/143."""
     record = parts.record
     bar = _progress_bar(cfg, record)
-    with StopRequest() as stop:
-        tick = time.perf_counter()
-        # a resumed run that had already ended goes straight to the end
-        for data in (parts.collector if not (_out_of_budget(cfg, record) or record.should_stop()) else ()):
-            metrics = update(parts, data, cfg)
-            record.train_seconds += time.perf_counter() - tick
-            bar.update(metrics.pop("_finished") if cfg.episodes else data.numel())
-            for name, value in metrics.items():
-                logger.log_scalar(name, value, step=record.frames)
-            bar.set_postfix(ret=f"{record.recent_mean():.0f}",
-                            fps=f"{record.frames / max(record.train_seconds, 1e-9):,.0f}")
-            if cfg.eval_every and record.frames >= record.next_eval(cfg.eval_every):
-                evaluate_now(parts, cfg, logger)
-            if record.should_stop() or _out_of_budget(cfg, record) or stop.requested:
-                break
-            if cfg.checkpoint_every and record.updates % cfg.checkpoint_every == 0:
-                save_state(parts, run.dir)
-            tick = time.perf_counter()
-        bar.close()
-        if stop.requested:
+    tick = time.perf_counter()
+    # a resumed run that had already ended goes straight to the end
+    for data in (parts.collector if not (_out_of_budget(cfg, record) or record.should_stop()) else ()):
+        metrics = update(parts, data, cfg)
+        record.train_seconds += time.perf_counter() - tick
+        bar.update(metrics.pop("_finished") if cfg.episodes else data.numel())
+        for name, value in metrics.items():
+            logger.log_scalar(name, value, step=record.frames)
+        bar.set_postfix(ret=f"{record.recent_mean():.0f}",
+                        fps=f"{record.frames / max(record.train_seconds, 1e-9):,.0f}")
+        if cfg.eval_every and record.frames >= record.next_eval(cfg.eval_every):
+            evaluate_now(parts, cfg, logger)
+        if record.should_stop() or _out_of_budget(cfg, record) or stop.requested:
+            break
+        if cfg.checkpoint_every and record.updates % cfg.checkpoint_every == 0:
             save_state(parts, run.dir)
-            parts.collector.shutdown()
-            logger.experiment.close()
-            name = "SIGINT" if stop.signum == 2 else "SIGTERM"
-            print(f"{name}: stopped after {record.frames:,} frames; checkpoint saved. Resume with:\n"
-                  f"  python recipes/a2c_cartpole.py --resume {run.dir}")
-            raise SystemExit(130 if stop.signum == 2 else 143)
+        tick = time.perf_counter()
+    bar.close()
+    if stop.requested:
+        save_state(parts, run.dir)
+        parts.collector.shutdown()
+        logger.experiment.close()
+        name = "SIGINT" if stop.signum == 2 else "SIGTERM"
+        print(f"{name}: stopped after {record.frames:,} frames; checkpoint saved. Resume with:\n"
+              f"  python recipes/a2c_cartpole.py --resume {run.dir}")
+        raise SystemExit(130 if stop.signum == 2 else 143)
 
 
 def success_level(env_id: str) -> float:
@@ -344,18 +343,19 @@ def train(cfg: Config) -> Result:
         validate(cfg)
         ckpt = read_state(cfg.resume)
     validate(cfg)
-    run = start_run(dataclasses.replace(cfg, overwrite=cfg.overwrite or resuming), RECIPE)
-    if run.device.type == "cpu":
-        torch.set_num_threads(1)
-    parts = build(cfg, run.device)
-    if resuming:
-        load_state(parts, ckpt)
-        logger = open_logger(run.dir, purge_step=parts.record.frames + 1)
-    else:
-        logger = open_logger(run.dir)
-        log_metadata(logger, run.record, config_dict(cfg))
-        save_state(parts, run.dir)  # a checkpoint from the first moment: a kill at any time can resume
-    _train_loop(parts, cfg, run, logger)
+    with StopRequest() as stop:  # from the moment the directory exists, Ctrl-C ends with a checkpoint
+        run = start_run(dataclasses.replace(cfg, overwrite=cfg.overwrite or resuming), RECIPE)
+        if run.device.type == "cpu":
+            torch.set_num_threads(1)
+        parts = build(cfg, run.device)
+        if resuming:
+            load_state(parts, ckpt)
+            logger = open_logger(run.dir, purge_step=parts.record.frames + 1)
+        else:
+            logger = open_logger(run.dir)
+            log_metadata(logger, run.record, config_dict(cfg))
+            save_state(parts, run.dir)  # a checkpoint from the first moment: a kill at any time can resume
+        _train_loop(parts, cfg, run, logger, stop)
     record = parts.record
 
     # The end: last evaluation, checkpoint, the 100-play test of the last and the best model

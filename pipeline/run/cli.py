@@ -41,6 +41,9 @@ def run_cli(config_cls: type[C], main: Callable[[C], Any], argv: list[str] | Non
     except ConfigError as err:
         print(f"error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
+    except KeyboardInterrupt:  # Ctrl-C outside a recipe's own checkpointing loop: one line, not a traceback
+        print("interrupted", file=sys.stderr)
+        raise SystemExit(130) from None
 
 
 def _first_line(text: str) -> str:

@@ -40,37 +40,79 @@ def test_short_run_writes_everything(tmp_path):
     assert s2["test"]["returns"] == s["test"]["returns"] and s2["mean_overall_loss"] == s["mean_overall_loss"]
 
 
-def test_sigint_leaves_checkpoint_and_resume_matches_one_go(tmp_path):
-    whole = tmp_path / "whole"
-    run_recipe("a2c_cartpole", *TINY, "--out", str(whole))
-    cut = tmp_path / "cut"
+def _start(out, *extra):
     env = dict(os.environ, PYTHONWARNINGS="ignore")
-    proc = subprocess.Popen([sys.executable, str(ROOT / "recipes" / "a2c_cartpole.py"), *TINY, "--out", str(cut)],
+    return subprocess.Popen([sys.executable, str(ROOT / "recipes" / "a2c_cartpole.py"), *TINY, *extra, "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env)
+
+
+def _wait_for_checkpoint(out, proc, min_frames):
     deadline = time.time() + 120
-    while not (cut / "checkpoint.pt").exists() and time.time() < deadline and proc.poll() is None:
+    while time.time() < deadline and proc.poll() is None:
+        try:
+            if torch.load(out / "checkpoint.pt", weights_only=False)["record"]["frames"] >= min_frames:
+                return
+        except (FileNotFoundError, EOFError, RuntimeError, KeyError):
+            pass
         time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
-    stdout, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 130, stderr[-2000:]
-    assert "--resume" in stdout and "Traceback" not in stderr
-    ckpt = torch.load(cut / "checkpoint.pt", weights_only=False)
-    assert ckpt["record"]["frames"] < 6000 and "loss_module" in ckpt
-    run_recipe("a2c_cartpole", "--resume", str(cut))
-    a, b = read_json(whole / "summary.json"), read_json(cut / "summary.json")
+
+
+def _same_result(a, b):
     assert [e["mean"] for e in a["evaluations"]] == [e["mean"] for e in b["evaluations"]]
     for key in ("frames", "episodes", "mean_reward", "mean_overall_loss", "mean_critic_loss"):
         assert a[key] == b[key], key
     assert a["test"]["returns"] == b["test"]["returns"]
 
 
-def test_bad_input_exits_2(tmp_path):
-    proc = run_recipe("a2c_cartpole", "--lr", "3", "--out", str(tmp_path / "x"), check=False)
-    assert proc.returncode == 2 and "--lr must be in (0, 1), got 3.0" in proc.stderr
-    proc = run_recipe("a2c_cartpole", "--optimizer", "sgd", "--out", str(tmp_path / "x"), check=False)
-    assert proc.returncode == 2 and "rmsprop" in proc.stderr and not (tmp_path / "x").exists()
-    proc = run_recipe("a2c_cartpole", "--resume", str(tmp_path / "nothing"), check=False)
-    assert proc.returncode == 2 and "config.json" in proc.stderr
+def test_sigint_and_kill_9_resume_to_the_same_result_as_one_go(tmp_path):
+    whole = tmp_path / "whole"
+    run_recipe("a2c_cartpole", *TINY, "--out", str(whole))
+    one_go = read_json(whole / "summary.json")
+    # SIGINT: a checkpoint, exit 130, resume equals one go
+    cut = tmp_path / "cut"
+    proc = _start(cut)
+    _wait_for_checkpoint(cut, proc, 0)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr[-2000:]
+    assert "--resume" in stdout and "Traceback" not in stderr
+    assert torch.load(cut / "checkpoint.pt", weights_only=False)["record"]["frames"] < 6000
+    run_recipe("a2c_cartpole", "--resume", str(cut))
+    _same_result(one_go, read_json(cut / "summary.json"))
+    # kill -9 after a periodic checkpoint: the stale lock is taken over, TensorBoard holds each step once
+    killed = tmp_path / "killed"
+    proc = _start(killed)
+    _wait_for_checkpoint(killed, proc, 1000)
+    time.sleep(0.3)  # a few more updates logged after the checkpoint, then lost with the process
+    proc.kill()
+    proc.communicate(timeout=60)
+    assert (killed / ".writer.lock").exists() and not (killed / "summary.json").exists()
+    run_recipe("a2c_cartpole", "--resume", str(killed))
+    _same_result(one_go, read_json(killed / "summary.json"))
+    from pipeline.run.logger import read_events
+    steps = [step for step, _ in read_events(killed)["scalars"]["loss/total"]]
+    assert len(steps) == len(set(steps)) == one_go["updates"]
+    assert not (killed / ".writer.lock").exists()
+
+
+def test_a_run_in_use_is_refused_naming_its_writer(tmp_path):
+    import pytest as _pytest
+
+    from pipeline.run.errors import ConfigError
+    from pipeline.run.rundir import acquire_lock
+
+    busy = tmp_path / "busy"
+    busy.mkdir()
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (busy / ".writer.lock").write_text(f"{sleeper.pid}\n")
+        with _pytest.raises(ConfigError, match=f"in use by process {sleeper.pid}"):
+            acquire_lock(busy)
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    acquire_lock(busy)  # its writer is gone: the stale lock is taken over
+    assert (busy / ".writer.lock").read_text().strip() == str(os.getpid())
 
 
 def test_learns_cartpole_v0_short(tmp_path):

@@ -38,7 +38,10 @@ CASES = [
     ("epsilon_decay", ["--exp-decay", "1.5"]), ("sample_size", ["--a", "nope"]), ("sample_size", ["--power", "1.5"]),
     ("tune_heuristic", ["--env-id", "Acrobot-v1"]), ("tune_heuristic", ["--env-id", "Bogus-v0"]),
     ("tune_heuristic", ["--elite", "0"]), ("cross_eval", ["--frames", "0"]), ("cross_eval", ["--seeds", "0"]),
-    ("check_setup", ["--env-id", "Bogus-v0"]),
+    ("check_setup", ["--env-id", "Bogus-v0"]), ("rl_basics", ["--device", "cuda:7"]), ("rl_basics", ["--seed", "-3"]),
+    ("a2c_cartpole", ["--resume", "/nonexistent/run"]),
+    ("a2c_sweep", ["--resume", "/nonexistent/sweep"]), ("a2c_sweep", ["--grid", '{"lr": [5.0]}']),
+    ("a2c_sweep", ["--grid", '{"depth": [2]}']), ("a2c_sweep", ["--grid", "{lr"]), ("a2c_sweep", ["--seeds", "0"]),
 ]
 
 
@@ -94,3 +97,22 @@ def test_bad_api_call_raises_value_error_naming_the_rule(index):
     name, call, words = _api_cases()[index]
     with pytest.raises(ValueError, match=words):
         call()
+
+
+@pytest.mark.parametrize("broken", ["checkpoint", "config"])
+def test_resume_of_a_corrupt_run_is_refused_and_leaves_it_as_it_was(tmp_path, capsys, broken):
+    import json
+
+    from pipeline.algos import a2c
+
+    run = tmp_path / "run"
+    run.mkdir()
+    config = {"config": {"env_id": "CartPole-v1", "frames": 6000, "hidden": [16]}}
+    (run / "config.json").write_text("{not json" if broken == "config" else json.dumps(config))
+    (run / "checkpoint.pt").write_bytes(b"PK\x03\x04 half a zip")
+    before = {p.name: p.read_bytes() for p in run.iterdir()}
+    with pytest.raises(SystemExit) as exc:
+        run_cli(a2c.Config, a2c.train, ["--resume", str(run)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1 and str(run) in err[0]
+    assert {p.name: p.read_bytes() for p in run.iterdir()} == before

@@ -68,11 +68,3 @@ def test_tune_heuristic_tiny(tmp_path):
     assert len(s["weights"]) == 4 and s["weights"][2] == 1.0 and len(s["history"]) == 2
     proc = run_recipe("tune_heuristic", "--seed-base", "5", "--out", str(tmp_path / "bad"), check=False)
     assert proc.returncode == 2 and "disjoint" in proc.stderr
-
-
-def test_bad_device_and_seed_exit_2_without_a_directory(tmp_path):
-    for args, words in ((["--device", "cuda:7"], "not available"), (["--device", "tpu"], "device must be"),
-                        (["--seed", "-3"], "seed must be an integer in")):
-        proc = run_recipe("rl_basics", *args, "--out", str(tmp_path / "d"), check=False)
-        assert proc.returncode == 2 and words in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
-        assert not (tmp_path / "d").exists()

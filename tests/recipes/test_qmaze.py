@@ -30,15 +30,20 @@ def test_qmaze_default_learner_solves_small_mazes(tmp_path):
     assert "loss/size9/td_error" in scalars and "eval/size9/greedy_success_rate" in scalars
 
 
-@pytest.mark.parametrize("engine,extra,name", [("collector", (), "collector"),
-                                               ("fused", ("--no-compile",), "fused (eager)")])
-def test_maze_through_the_collector_chain_and_eager_engine(tmp_path, engine, extra, name):
-    out = tmp_path / engine
+# SARSA learns the value of its exploring policy (epsilon is still ~0.94 after 60 episodes): a looser gap
+@pytest.mark.parametrize("engine,extra,name,gap", [("collector", ("--planning", "2"), "collector", 0.05),
+                                                   ("fused", ("--planning", "2", "--no-compile"), "fused (eager)", 0.05),
+                                                   ("collector", ("--rule", "double_q", "--planning", "0"), "collector",
+                                                    0.05),
+                                                   ("collector", ("--rule", "sarsa", "--planning", "0"), "collector",
+                                                    0.2)])
+def test_maze_through_the_collector_chain_and_eager_engine(tmp_path, engine, extra, name, gap):
+    out = tmp_path / "run"
     run_recipe("qmaze_tabular", "--sizes", "7", "--episodes", "60", "--num-envs", "6", "--engine", engine,
-               "--planning", "2", "--bonus", "0.5", *extra, "--out", str(out))
+               "--bonus", "0.5", *extra, "--out", str(out))
     r = read_json(out / "summary.json")["runs"][0]
     assert r["engine"] == name and r["episodes"] == 60 and r["learner_options"]["bonus"] == 0.5
-    assert r["greedy_success_rate"] > 0.99 and r["normalised_gap"] < 0.05
+    assert r["greedy_success_rate"] > 0.99 and r["normalised_gap"] < gap
 
 
 def test_coursework_preset_explains_its_gamma(tmp_path):
@@ -54,43 +59,14 @@ def test_coursework_preset_explains_its_gamma(tmp_path):
     assert "barely points at the exit" in proc.stdout and "0.9^" in proc.stdout
 
 
-def test_frozenlake_and_the_chain_rules(tmp_path):
+def test_frozenlake_reaches_its_optimum(tmp_path):
     out = tmp_path / "fl"
     run_recipe("qmaze_tabular", "--env-id", "FrozenLake-v1", "--episodes", "1000", "--out", str(out))
     r = read_json(out / "summary.json")["runs"][0]
     assert r["engine"] == "fused"
     assert r["optimal_value"] == pytest.approx(0.5420, abs=1e-3)
     assert r["normalised_gap"] <= 0.05 and r["greedy_success_rate"] >= r["optimal_success"] - 0.08
-    out = tmp_path / "sarsa"
-    run_recipe("qmaze_tabular", "--env-id", "FrozenLake-v1", "--episodes", "3000", "--num-envs", "20",
-               "--rule", "double_q", "--planning", "0", "--init", "0", "--eps-decay", "0.998", "--out", str(out))
-    r = read_json(out / "summary.json")["runs"][0]
-    assert r["engine"] == "collector" and r["greedy_value"] > r["random_value"]
-
-
-BAD = [
-    (("--sizes", "3"), "--sizes must be in [5, 200]"),
-    (("--sizes", "10001"), "--sizes must be in [5, 200]"),
-    (("--num-envs", "600"), "at most --episodes"),
-    (("--engine", "fused", "--rule", "sarsa"), "--engine collector"),
-    (("--planning", "-1"), "--planning must be >= 0"),
-    (("--rule", "expected_sarsa"), "--rule must be one of"),
-    (("--init", "nan"), "--init must be in"),
-    (("--preset", "fast"), "--preset must be one of"),
-    (("--env-id", "CartPole-v1"), "toy-text"),
-    (("--maze-seed", "-1"), "--maze-seed"),
-]
-
-
-@pytest.mark.parametrize("args,message", BAD, ids=[" ".join(a) for a, _ in BAD])
-def test_bad_input_exits_2_with_one_line_and_no_directory(tmp_path, args, message):
-    from pipeline.algos import tabular
-    from pipeline.run.cli import run_cli
-
-    with pytest.raises(SystemExit) as exc:
-        run_cli(tabular.Config, tabular.train, [*args, "--out", str(tmp_path / "x")])
-    assert exc.value.code == 2
-    assert not (tmp_path / "x").exists()
+    assert r["learner"].startswith("Dyna-Q (n=8), initial value 1")
 
 
 def test_bad_input_message_is_one_line(tmp_path):

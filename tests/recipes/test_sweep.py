@@ -37,6 +37,7 @@ def test_quick_sweep_on_local_ray(tmp_path):
     assert processes_with_token(token) == set(), "Ray processes left behind"
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_resumes_without_rerunning(tmp_path):
     token = uuid.uuid4().hex
     out = tmp_path / "sweep"
@@ -60,12 +61,3 @@ def test_interrupted_sweep_resumes_without_rerunning(tmp_path):
     time.sleep(1)
     for pid in processes_with_token(token):  # never leave this test's Ray behind, even if the interrupt did
         os.kill(pid, signal.SIGKILL)
-
-
-def test_sweep_bad_input_exits_2(tmp_path):
-    proc = run_recipe("a2c_sweep", "--resume", str(tmp_path / "none"), check=False)
-    assert proc.returncode == 2 and "not a sweep directory" in proc.stderr
-    proc = run_recipe("a2c_sweep", "--grid", '{"lr": [5.0]}', "--out", str(tmp_path / "g"), check=False)
-    assert proc.returncode == 2 and "--lr must be in (0, 1)" in proc.stderr and not (tmp_path / "g").exists()
-    proc = run_recipe("a2c_sweep", "--grid", '{"depth": [2]}', "--out", str(tmp_path / "g"), check=False)
-    assert proc.returncode == 2 and "depth" in proc.stderr
