@@ -6,5 +6,8 @@ Layers, bottom to top: ``run`` (plumbing), ``envs``, ``modules``, ``losses``, ``
 
 from pipeline.run.errors import ConfigError
 from pipeline.run.runtime import library_versions, run_record, seed_everything, select_device
+from pipeline.envs.gym_maze import register_envs
+
+register_envs()
 
 __all__ = ["ConfigError", "library_versions", "run_record", "seed_everything", "select_device"]

@@ -24,10 +24,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import torch
 
 from pipeline.algos import a2c
@@ -35,6 +31,7 @@ from pipeline.run.cli import run_cli
 from pipeline.run.errors import ConfigError
 from pipeline.run.config import RunConfig, start_run
 from pipeline.run.rundir import save_figure, write_json, write_text
+from pipeline.analysis.plots import band_plot, scatter_panels
 from pipeline.analysis.stats import iqm, summarize
 
 METRICS = ("test_mean", "mean_reward", "min_reward", "max_reward", "reward_variance", "mean_actor_loss",
@@ -229,31 +226,16 @@ def report(cfg: Config, grid: dict, rows: list[dict], sweep_dir: Path, timing: d
 
 
 def plot_metrics(rows: list[dict], grid: dict, sweep_dir: Path) -> None:
-    for h in HYPERS:
-        if len(grid[h]) < 2:
-            continue
-        fig, axes = plt.subplots(2, 5, figsize=(18, 6))
-        for ax, m in zip(axes.flatten(), METRICS):
-            ax.scatter([r[h] for r in rows], [r[m] for r in rows], s=12)
-            ax.set(xlabel=h, title=m)
-        save_figure(fig, sweep_dir / f"metrics_vs_{h}.png")
+    for h in (h for h in HYPERS if len(grid[h]) >= 2):
+        save_figure(scatter_panels(rows, h, METRICS), sweep_dir / f"metrics_vs_{h}.png")
 
 
 def plot_best_curves(rows: list[dict], best: dict, sweep_dir: Path) -> None:
     trials = [r for r in rows if all(r[k] == best[k] for k in HYPERS)]
-    curves = []
-    for r in trials:
-        evals = a2c.read_summary(Path(r["trial_dir"]))["evaluations"]
-        curves.append(([e["frames"] for e in evals], [e["mean"] for e in evals]))
-    fig, ax = plt.subplots(figsize=(7, 4))
-    n = min(len(c[0]) for c in curves)
-    x = torch.tensor(curves[0][0][:n], dtype=torch.float64)
-    y = torch.tensor([c[1][:n] for c in curves], dtype=torch.float64)
-    ax.plot(x, y.mean(0), label=f"mean over {len(curves)} seeds")
-    ax.fill_between(x, y.min(0).values, y.max(0).values, alpha=0.3, label="min-max over seeds")
-    ax.set(xlabel="frames", ylabel="greedy evaluation return",
-           title=" ".join(f"{k}={best[k]}" for k in HYPERS))
-    ax.legend()
+    evals = [a2c.read_summary(Path(r["trial_dir"]))["evaluations"] for r in trials]
+    curves = [([e["frames"] for e in ev], [e["mean"] for e in ev]) for ev in evals]
+    fig = band_plot(curves, xlabel="frames", ylabel="greedy evaluation return",
+                    title=" ".join(f"{k}={best[k]}" for k in HYPERS))
     save_figure(fig, sweep_dir / "best_learning_curves.png")
 
 

@@ -25,6 +25,7 @@ from torchrl.collectors import bootstrap_estimate
 
 from pipeline.algos import a2c
 from pipeline.run.cli import run_cli
+from pipeline.run.progress import progress
 from pipeline.envs import time_limit
 from pipeline.run.errors import ConfigError
 from pipeline.analysis.evaluation import evaluate
@@ -70,12 +71,12 @@ def train_models(cfg: Config, run_dir: Path) -> dict[str, list[Path]]:
     runs = {env: [] for env in ENVS}
     if cfg.v0_runs:
         return {"CartPole-v0": list(cfg.v0_runs), "CartPole-v1": list(cfg.v1_runs)}
-    for env_id in ENVS:
-        for k in range(cfg.seeds):
-            out = run_dir / "models" / f"{env_id}_seed{cfg.seed + k}"
-            a2c.train(a2c.Config(env_id=env_id, seed=cfg.seed + k, frames=cfg.frames, early_stop=cfg.early_stop,
-                                 out=out, overwrite=cfg.overwrite, progress=False, device=cfg.device))
-            runs[env_id].append(out)
+    jobs = [(env_id, k) for env_id in ENVS for k in range(cfg.seeds)]
+    for env_id, k in progress(jobs, desc="training", unit="model"):
+        out = run_dir / "models" / f"{env_id}_seed{cfg.seed + k}"
+        a2c.train(a2c.Config(env_id=env_id, seed=cfg.seed + k, frames=cfg.frames, early_stop=cfg.early_stop,
+                             out=out, overwrite=cfg.overwrite, progress=False, device=cfg.device))
+        runs[env_id].append(out)
     return runs
 
 

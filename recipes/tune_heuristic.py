@@ -16,6 +16,7 @@ import torch
 
 from pipeline.envs import check_env_id
 from pipeline.run.cli import run_cli
+from pipeline.run.progress import progress
 from pipeline.run.errors import ConfigError
 from pipeline.analysis.evaluation import evaluate
 from pipeline.modules.exploration import epsilon_greedy
@@ -68,7 +69,7 @@ def main(cfg: Config) -> dict:
     mean = torch.tensor(CARTPOLE_HEURISTICS["angle_velocity"])
     std = torch.tensor([0.5, 0.5, 0.5, 0.5])
     history = []
-    for g in range(cfg.generations):
+    for g in progress(range(cfg.generations), desc="CEM", unit="generation"):
         candidates = mean + std * torch.randn(cfg.population, 4, generator=gen)
         candidates[0] = mean
         seed = cfg.seed_base + g * cfg.episodes

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,7 +23,6 @@ import torch
 from torchrl.collectors import Collector
 from torchrl.objectives import A2CLoss
 from torchrl.objectives.value import GAE
-from tqdm import tqdm
 
 from pipeline.algos.record import TrainingRecord
 from pipeline.analysis.evaluation import evaluate, evaluate_env, plays_summary
@@ -35,6 +33,7 @@ from pipeline.run.checkpoint import (StopRequest, collector_carrier, env_state, 
 from pipeline.run.config import Run, RunConfig, config_dict, start_run
 from pipeline.run.errors import ConfigError
 from pipeline.run.logger import log_metadata, open_logger
+from pipeline.run.progress import progress
 from pipeline.run.rundir import save_figure, save_torch, write_json
 
 EVAL_SEED, TEST_SEED = 2_000_000, 1_000_000
@@ -282,10 +281,9 @@ def _out_of_budget(cfg: Config, record: TrainingRecord) -> bool:
     return record.episodes >= cfg.episodes if cfg.episodes else record.frames >= cfg.frames
 
 
-def _progress_bar(cfg: Config, record: TrainingRecord) -> tqdm:
-    return tqdm(total=cfg.episodes or cfg.frames, initial=record.episodes if cfg.episodes else record.frames,
-                unit="ep" if cfg.episodes else "frames", file=sys.stderr, dynamic_ncols=True, mininterval=0.5,
-                disable=not cfg.progress or not sys.stderr.isatty())
+def _progress_bar(cfg: Config, record: TrainingRecord):
+    return progress(total=cfg.episodes or cfg.frames, initial=record.episodes if cfg.episodes else record.frames,
+                    unit="ep" if cfg.episodes else "frames", enabled=cfg.progress)
 
 
 def _train_loop(parts: Parts, cfg: Config, run: Run, logger, stop: StopRequest) -> None:

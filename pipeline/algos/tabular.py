@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,7 +28,6 @@ from pathlib import Path
 import torch
 from torchrl.collectors import Collector
 from torchrl.envs import RewardSum, StepCounter, TransformedEnv
-from tqdm import tqdm
 
 from pipeline.envs import check_env_id, make_env
 from pipeline.envs.maze import MazeModel, QMazeEnv
@@ -43,6 +41,7 @@ from pipeline.modules.qtable import explorative_policy, q_value_module
 from pipeline.run.config import RunConfig, config_dict, start_run
 from pipeline.run.errors import ConfigError
 from pipeline.run.logger import log_metadata, open_logger
+from pipeline.run.progress import progress
 from pipeline.run.rundir import save_figure, save_torch, write_json, write_text
 from pipeline.tabular.engine import TabularEngine
 from pipeline.tabular.mdp import TOY_TEXT, FiniteMDP
@@ -216,7 +215,7 @@ def make_task(cfg: Config, size: int | None) -> Task:
 class EpisodeLog:
     """Finished training episodes (up to the budget), logged one by one to TensorBoard."""
 
-    def __init__(self, cfg: Config, logger, tag: str, bar: tqdm):
+    def __init__(self, cfg: Config, logger, tag: str, bar):
         self.cfg, self.logger, self.tag, self.bar = cfg, logger, tag, bar
         self.returns, self.lengths = [], []
 
@@ -306,8 +305,7 @@ def run_one(cfg: Config, task: Task, opt: Optimum, run_dir: Path, logger) -> dic
     qmodule = q_value_module(task.mdp.num_states, task.mdp.num_actions, num_tables=2 if cfg.rule == "double_q" else 1,
                              init=init)
     engine = engine_of(cfg)
-    bar = tqdm(total=cfg.episodes, desc=tag, unit="ep", file=sys.stderr, dynamic_ncols=True, mininterval=0.5,
-               disable=not cfg.progress or not sys.stderr.isatty())
+    bar = progress(total=cfg.episodes, desc=tag, unit="ep", enabled=cfg.progress)
     log = EpisodeLog(cfg, logger, tag, bar)
     t0 = time.perf_counter()
     if engine == "fused":  # train_seconds leaves out the one-off compilation, reported beside it

@@ -1,16 +1,20 @@
-"""Environments: the gymnasium factory, the batched torch CartPole, and the maze."""
+"""Environments: the gymnasium factory, the batched torch CartPole, and the maze.
 
-from pipeline.envs.cartpole import CartPoleEnv, cartpole_step
-from pipeline.envs.factory import (
-    FiniteObservationCheck,
-    check_env_id,
-    make_env,
-    reward_threshold,
-    seed_env,
-    time_limit,
-)
+The names below load on first use (PEP 562), so ``import pipeline`` (which registers the maze with
+gymnasium) does not import TorchRL.
+"""
 
-__all__ = [
-    "CartPoleEnv", "FiniteObservationCheck", "cartpole_step", "check_env_id", "make_env",
-    "reward_threshold", "seed_env", "time_limit",
-]
+import importlib
+
+_NAMES = {
+    "CartPoleEnv": "cartpole", "cartpole_step": "cartpole", "FiniteObservationCheck": "factory",
+    "check_env_id": "factory", "make_env": "factory", "reward_threshold": "factory", "seed_env": "factory",
+    "time_limit": "factory",
+}
+__all__ = sorted(_NAMES)
+
+
+def __getattr__(name: str):
+    if name in _NAMES:
+        return getattr(importlib.import_module(f"pipeline.envs.{_NAMES[name]}"), name)
+    raise AttributeError(f"module 'pipeline.envs' has no attribute {name!r}")
