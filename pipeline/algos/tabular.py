@@ -20,6 +20,7 @@ planning loss; every rule).
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import time
 from dataclasses import dataclass
@@ -107,6 +108,24 @@ class Config(RunConfig):
     """Seed of the layout (default: --seed)."""
     progress: bool = True
     """Show a progress bar (on a terminal only)."""
+    resume: Path | None = None
+    """Continue the run in this directory: the sizes it finished are kept, the rest run (other fields read from it)."""
+
+
+PROGRESS = "runs_done.json"  # the finished sizes' entries, written after each size
+
+
+def resumed(run_dir: Path) -> tuple[Config, list]:
+    """The stored config and the finished sizes of a run directory; read before anything is written."""
+    try:
+        stored = json.loads((Path(run_dir) / "config.json").read_text())["config"]
+        done = json.loads((Path(run_dir) / PROGRESS).read_text()) if (Path(run_dir) / PROGRESS).exists() else []
+        fields = {f.name for f in dataclasses.fields(Config)}
+        stored = {k: (tuple(v) if isinstance(v, list) else v) for k, v in stored.items() if k in fields}
+        cfg = Config(**{**stored, "out": Path(run_dir), "resume": Path(run_dir), "overwrite": True})
+    except (OSError, ValueError, KeyError, TypeError):
+        raise ConfigError(f"--resume {str(run_dir)!r} is not a readable qmaze_tabular run (config.json)") from None
+    return cfg, done
 
 
 def resolve(cfg: Config) -> Config:
@@ -382,6 +401,9 @@ def why_gamma(r: dict, gamma: float) -> str:
 
 def train(cfg: Config) -> dict:
     """Run every size (or the gymnasium env) as configured; returns the summary (also ``summary.json``)."""
+    done = []
+    if cfg.resume is not None:
+        cfg, done = resumed(cfg.resume)
     cfg = resolve(cfg)
     validate(cfg)
     run = start_run(cfg, RECIPE)
@@ -389,12 +411,14 @@ def train(cfg: Config) -> dict:
     # one compiled engine per size: keep dynamo from falling back to eager after its default 8
     torch._dynamo.config.cache_size_limit = max(torch._dynamo.config.cache_size_limit, 4 * len(cfg.sizes) + 8)
     logger = open_logger(run.dir)
-    log_metadata(logger, run.record, config_dict(cfg))
-    runs = []
-    for size in ([None] if cfg.env_id is not None else list(cfg.sizes)):
+    if not done:
+        log_metadata(logger, run.record, config_dict(cfg))
+    runs = list(done)
+    for size in ([None] if cfg.env_id is not None else list(cfg.sizes))[len(done):]:
         task = make_task(cfg, size)
         opt = solve_optimum(task.mdp, cfg.gamma)
         runs.append(run_one(cfg, task, opt, run.dir, logger))
+        write_json(run.dir / PROGRESS, runs)  # a killed run resumes at the next size
     logger.experiment.close()
     summary = {"config": config_dict(cfg), "runs": runs,
                "why_gamma": [s for s in (why_gamma(r, cfg.gamma) for r in runs) if s]}

@@ -73,3 +73,26 @@ def test_bad_input_message_is_one_line(tmp_path):
     proc = run_recipe("qmaze_tabular", "--planning", "-1", "--out", str(tmp_path / "x"), check=False)
     assert proc.returncode == 2 and proc.stderr.strip().splitlines() == ["error: --planning must be >= 0, got -1"]
     assert not (tmp_path / "x").exists()
+
+
+def test_a_run_over_sizes_resumes_at_the_size_it_had_reached(tmp_path):
+    import json
+
+    from pipeline.algos import tabular
+
+    args = dict(sizes=(7, 9), episodes=40, num_envs=5, compile=False, fused_steps=64, progress=False)
+    whole = tabular.train(tabular.Config(**args, out=tmp_path / "whole"))
+    cut = tmp_path / "cut"
+    tabular.train(tabular.Config(**{**args, "sizes": (7,)}, out=cut))
+    # as if killed after the first size: the stored config asks for both sizes
+    stored = json.loads((cut / "config.json").read_text())
+    stored["config"]["sizes"] = [7, 9]
+    (cut / "config.json").write_text(json.dumps(stored))
+    (cut / "summary.json").unlink()
+    first = (cut / "runs_done.json").read_text()
+    resumed = tabular.train(tabular.Config(resume=cut))
+    assert [r["size"] for r in resumed["runs"]] == [7, 9]
+    assert json.loads(first)[0] == resumed["runs"][0]  # the finished size is kept as it was
+    keys = ("greedy_value", "normalised_gap", "greedy_success_rate", "avg_steps_per_episode")
+    for a, b in zip(whole["runs"], resumed["runs"]):
+        assert all(a[k] == b[k] for k in keys)
