@@ -39,8 +39,13 @@ def log_metadata(logger: TensorboardLogger, record: dict, hparams: dict | None =
     text = "```\n" + json.dumps(record, indent=2, default=str) + "\n```"
     logger.experiment.add_text("metadata", text, 0)
     if hparams:
+        # into this run's own event file: SummaryWriter.add_hparams (which TorchRL's log_hparams calls) writes
+        # a nested run, so every experiment would show as two runs in TensorBoard's list
+        from torch.utils.tensorboard.summary import hparams as hparams_summaries
+
         flat = {k: (v if isinstance(v, (int, float, str, bool)) else str(v)) for k, v in hparams.items()}
-        logger.log_hparams(flat)
+        for summary in hparams_summaries(flat, {}):
+            logger.experiment.file_writer.add_summary(summary)
 
 
 def read_events(run_dir: str | Path) -> dict:

@@ -31,3 +31,6 @@ def test_an_episode_budget_logs_an_lr_that_ends_near_zero(tmp_path):
     assert result.summary["episodes"] >= 60
     for name in ("learning_curve.png", "loss_curves.png", "summary.json", "checkpoint.pt"):
         assert (result.run_dir / name).exists()
+    # one TensorBoard run per experiment: the hparams entry is in the run's own event file, no nested run
+    tb = result.run_dir / "tb"
+    assert [p for p in tb.iterdir() if p.is_dir()] == [] and len(list(tb.glob("events.out.tfevents.*"))) == 1
