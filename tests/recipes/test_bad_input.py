@@ -41,7 +41,7 @@ CASES = [
     ("check_setup", ["--env-id", "Bogus-v0"]), ("rl_basics", ["--device", "cuda:7"]), ("rl_basics", ["--seed", "-3"]),
     ("a2c_cartpole", ["--resume", "/nonexistent/run"]),
     ("a2c_sweep", ["--resume", "/nonexistent/sweep"]), ("a2c_sweep", ["--grid", '{"lr": [5.0]}']),
-    ("a2c_sweep", ["--grid", '{"depth": [2]}']), ("a2c_sweep", ["--grid", "{lr"]), ("a2c_sweep", ["--seeds", "0"]),
+    ("a2c_sweep", ["--grid", '{"depth": [2]}']), ("qmaze_tabular", ["--sizes"]), ("qmaze_tabular", ["--episodes", "x"]), ("a2c_sweep", ["--grid", "{lr"]), ("a2c_sweep", ["--seeds", "0"]),
 ]
 
 
@@ -116,3 +116,11 @@ def test_resume_of_a_corrupt_run_is_refused_and_leaves_it_as_it_was(tmp_path, ca
     err = capsys.readouterr().err.strip().splitlines()
     assert exc.value.code == 2 and len(err) == 1 and str(run) in err[0]
     assert {p.name: p.read_bytes() for p in run.iterdir()} == before
+
+
+def test_an_unwritable_out_is_one_line(tmp_path, capsys):
+    config, main = recipe("rl_basics")
+    with pytest.raises(SystemExit) as exc:
+        run_cli(config, main, ["--episodes", "2", "--out", "/proc/pipeline-test/x"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1 and "/proc/pipeline-test/x" in err[0]

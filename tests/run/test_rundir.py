@@ -57,3 +57,16 @@ def test_cli_parse_errors_are_one_line_and_help_still_prints(capsys):
     assert exit_info.value.code == 0 and "--n" in capsys.readouterr().out
     run_cli(Tiny, ran.append, argv=["--n", "3", "--no-flag"])
     assert ran == [Tiny(n=3, flag=False)]
+
+
+def test_run_files_keep_the_users_umask(tmp_path):
+    import os
+
+    from pipeline.run.rundir import write_json
+
+    old = os.umask(0o027)
+    try:
+        write_json(tmp_path / "a.json", {"x": 1})
+    finally:
+        os.umask(old)
+    assert (tmp_path / "a.json").stat().st_mode & 0o777 == 0o640
