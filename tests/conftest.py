@@ -1,3 +1,6 @@
+import contextlib
+import importlib.util
+import io
 import json
 import os
 import subprocess
@@ -12,9 +15,43 @@ ROOT = Path(__file__).resolve().parents[1]
 torch.set_num_threads(1)
 
 
-def run_recipe(name: str, *args: str, timeout: int = 600, check: bool = True,
-               env_extra: dict | None = None) -> subprocess.CompletedProcess:
-    """Run ``recipes/<name>.py`` as a subprocess from the repository root."""
+torch._dynamo.config.cache_size_limit = 10_000  # many engines compile in one test process
+
+
+def load_recipe(name: str):
+    """``(Config, main)`` of ``recipes/<name>.py``, loaded by path (a script: its __main__ block does not run)."""
+    key = f"_recipe_{name}"
+    if key not in sys.modules:
+        spec = importlib.util.spec_from_file_location(key, ROOT / "recipes" / f"{name}.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[key] = module  # dataclass and tyro resolve the script's annotations through it
+        spec.loader.exec_module(module)
+    return sys.modules[key].Config, sys.modules[key].main
+
+
+def run_recipe(name: str, *args: str, timeout: int = 600, check: bool = True, env_extra: dict | None = None,
+               in_process: bool = True) -> subprocess.CompletedProcess:
+    """Run ``recipes/<name>.py`` with ``args`` through its command-line entry point: in this process
+    (``run_cli``, output captured; ~5 s of imports saved per run) or, with ``in_process=False`` or an
+    environment to add, as a subprocess from the repository root. Returns a ``CompletedProcess``."""
+    if in_process and env_extra is None:
+        from pipeline.run.cli import run_cli
+
+        config, main = load_recipe(name)
+        out, err, code = io.StringIO(), io.StringIO(), 0
+        cwd = os.getcwd()
+        os.chdir(ROOT)
+        try:
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                run_cli(config, main, list(args))
+        except SystemExit as exc:
+            code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+        finally:
+            os.chdir(cwd)
+        proc = subprocess.CompletedProcess([name, *args], code, out.getvalue(), err.getvalue())
+        if check and code != 0:
+            raise AssertionError(f"{name} exited {code}\nstdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-3000:]}")
+        return proc
     env = dict(os.environ, PYTHONWARNINGS="ignore", OMP_NUM_THREADS="1", **(env_extra or {}))
     proc = subprocess.run([sys.executable, str(ROOT / "recipes" / f"{name}.py"), *args],
                           capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env)

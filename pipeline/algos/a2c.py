@@ -34,7 +34,7 @@ from pipeline.run.config import Run, RunConfig, config_dict, start_run
 from pipeline.run.errors import ConfigError
 from pipeline.run.logger import log_metadata, open_logger
 from pipeline.run.progress import progress
-from pipeline.run.rundir import save_figure, save_torch, write_json
+from pipeline.run.rundir import release_lock, save_figure, save_torch, write_json
 
 EVAL_SEED, TEST_SEED = 2_000_000, 1_000_000
 RECIPE = "a2c_cartpole"
@@ -378,6 +378,7 @@ def train(cfg: Config) -> Result:
                **record.summary(), "test": test_last, "test_best": test_best}
     plot_curves(record, run.dir)
     write_json(run.dir / "summary.json", summary)  # last: a run with summary.json is a finished run
+    release_lock(run.dir)
     return Result(summary, parts.actor, run.dir)
 
 

@@ -43,7 +43,7 @@ from pipeline.run.config import RunConfig, config_dict, start_run
 from pipeline.run.errors import ConfigError
 from pipeline.run.logger import log_metadata, open_logger
 from pipeline.run.progress import progress
-from pipeline.run.rundir import save_figure, save_torch, write_json, write_text
+from pipeline.run.rundir import release_lock, save_figure, save_torch, write_json, write_text
 from pipeline.tabular.engine import TabularEngine
 from pipeline.tabular.mdp import TOY_TEXT, FiniteMDP
 from pipeline.tabular.scoring import Optimum, greedy_path, score_policy, solve_optimum
@@ -423,6 +423,7 @@ def train(cfg: Config) -> dict:
     summary = {"config": config_dict(cfg), "runs": runs,
                "why_gamma": [s for s in (why_gamma(r, cfg.gamma) for r in runs) if s]}
     write_json(run.dir / "summary.json", summary)
+    release_lock(run.dir)
     return {**summary, "run_dir": str(run.dir)}
 
 

@@ -4,15 +4,12 @@ In-process through each recipe's command-line entry point (``run_cli(Config, mai
 matrix costs no subprocess imports. The recipe scripts are loaded by path (they are scripts, not modules).
 """
 
-import importlib.util
-import sys
-from pathlib import Path
 
 import pytest
 
 from pipeline.run.cli import run_cli
+from tests.conftest import load_recipe as recipe
 
-RECIPES = Path(__file__).resolve().parents[2] / "recipes"
 CASES = [
     # the main job
     ("a2c_cartpole", ["--lr", "3"]), ("a2c_cartpole", ["--lr", "nan"]), ("a2c_cartpole", ["--optimizer", "sgd"]),
@@ -43,16 +40,6 @@ CASES = [
     ("a2c_sweep", ["--resume", "/nonexistent/sweep"]), ("a2c_sweep", ["--grid", '{"lr": [5.0]}']),
     ("a2c_sweep", ["--grid", '{"depth": [2]}']), ("qmaze_tabular", ["--sizes"]), ("qmaze_tabular", ["--episodes", "x"]), ("a2c_sweep", ["--grid", "{lr"]), ("a2c_sweep", ["--seeds", "0"]),
 ]
-
-
-def recipe(name: str):
-    key = f"_recipe_{name}"  # a script loaded by path (its __main__ block does not run)
-    if key not in sys.modules:
-        spec = importlib.util.spec_from_file_location(key, RECIPES / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[key] = module  # dataclass and tyro resolve the script's annotations through it
-        spec.loader.exec_module(module)
-    return sys.modules[key].Config, sys.modules[key].main
 
 
 @pytest.mark.parametrize("name,argv", CASES, ids=[f"{n} {' '.join(a)}" for n, a in CASES])

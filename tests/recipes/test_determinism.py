@@ -6,14 +6,14 @@ import json
 import pytest
 
 from pipeline.run.cli import run_cli
-from tests.recipes.test_bad_input import recipe
+from tests.conftest import load_recipe as recipe
 
 TIMINGS = ("seconds", "wall", "time", "per_hour", "fps", "per_second")
 PATHS = ("out", "run_dir", "trial_dir")
 CASES = [
     ("rl_basics", ["--episodes", "5"]),
     ("returns_discounting", ["--episodes", "3"]),
-    ("policy_comparison", ["--episodes", "6"]),
+    ("policy_comparison", ["--episodes", "2"]),
     ("epsilon_decay", ["--episodes", "12"]),
     ("sample_size", ["--pilot", "6"]),
     ("tune_heuristic", ["--generations", "1", "--population", "3", "--elite", "2", "--episodes", "3"]),

@@ -1,5 +1,7 @@
 import json
 
+import pytest
+
 from tests.conftest import read_json, run_recipe
 
 
@@ -45,19 +47,20 @@ def test_returns_discounting(tmp_path):
     assert (out / "returns_by_gamma.png").exists()
 
 
-def test_bad_input_exits_2_with_one_line_and_keeps_results(tmp_path):
+def test_a_refused_run_keeps_the_earlier_results(tmp_path, capsys):
+    from pipeline.run.cli import run_cli
+    from tests.conftest import load_recipe as recipe
+
+    config, main = recipe("rl_basics")
     out = tmp_path / "keep"
-    run_recipe("rl_basics", "--episodes", "3", "--out", str(out))
-    before = (out / "summary.json").read_text()
-    proc = run_recipe("rl_basics", "--episodes", "3", "--out", str(out), check=False)
-    assert proc.returncode == 2 and "already holds a run" in proc.stderr
-    assert len(proc.stderr.strip().splitlines()) == 1
-    assert (out / "summary.json").read_text() == before
-    proc = run_recipe("rl_basics", "--env-id", "CartPole-v7", "--out", str(tmp_path / "x"), check=False)
-    assert proc.returncode == 2 and "close matches: CartPole-v1" in proc.stderr
-    assert "Traceback" not in proc.stderr and not (tmp_path / "x").exists()
-    proc = run_recipe("returns_discounting", "--gammas", "0.5", "1.5", "--out", str(tmp_path / "y"), check=False)
-    assert proc.returncode == 2 and "1.5" in proc.stderr
+    run_cli(config, main, ["--episodes", "3", "--out", str(out)])
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exc:
+        run_cli(config, main, ["--episodes", "3", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and len(err) == 1 and "already holds a run" in err[0]
+    assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
 
 
 def test_tune_heuristic_tiny(tmp_path):

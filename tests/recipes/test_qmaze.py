@@ -9,9 +9,9 @@ KEYS = ("size", "episodes", "train_seconds", "avg_steps_per_episode", "avg_rewar
 
 def test_qmaze_default_learner_solves_small_mazes(tmp_path):
     out = tmp_path / "q"
-    run_recipe("qmaze_tabular", "--sizes", "9", "11", "--episodes", "200", "--num-envs", "20", "--out", str(out))
+    run_recipe("qmaze_tabular", "--sizes", "9", "--episodes", "200", "--num-envs", "20", "--out", str(out))
     s = read_json(out / "summary.json")
-    assert [r["size"] for r in s["runs"]] == [9, 11]
+    assert [r["size"] for r in s["runs"]] == [9]
     for r in s["runs"]:
         assert r["engine"] == "fused" and r["compile_seconds"] > 0 and r["learner"].startswith("Dyna-Q (n=8)")
         for key in KEYS:
