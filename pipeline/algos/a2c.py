@@ -338,7 +338,6 @@ def train(cfg: Config) -> Result:
     ckpt = None
     if resuming:  # read everything before writing anything
         cfg = resumed_config(cfg.resume)
-        validate(cfg)
         ckpt = read_state(cfg.resume)
     validate(cfg)
     with StopRequest() as stop:  # from the moment the directory exists, Ctrl-C ends with a checkpoint

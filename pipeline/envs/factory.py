@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import difflib
 
 import gymnasium as gym
@@ -11,7 +13,6 @@ from torchrl.data import Categorical
 from torchrl.envs import (
     DoubleToFloat,
     EnvBase,
-    GymEnv,
     GymWrapper,
     RewardSum,
     SerialEnv,
@@ -89,23 +90,31 @@ def reward_threshold(env_id: str) -> float | None:
     return gym.spec(env_id).reward_threshold
 
 
-def _gym_base(env_id: str, num_envs: int, device, max_episode_steps: int | None) -> EnvBase:
+def _gym_base(env_id: str, num_envs: int, device, max_episode_steps: int | None) -> tuple[EnvBase, dict]:
+    """The TorchRL env over gymnasium, and ``{index: gymnasium env}`` of the gymnasium objects it steps
+    (kept by us, so that their spaces can be seeded without reaching into TorchRL's wrappers)."""
     make_kwargs = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
+    gym_envs: dict = {}
     if num_envs == 1:
-        return GymEnv(env_id, categorical_action_encoding=True, device=device, **make_kwargs)
+        gym_envs[0] = gym.make(env_id, **make_kwargs)
+        return GymWrapper(gym_envs[0], categorical_action_encoding=True, device=device), gym_envs
     probe = gym.make(env_id)
     discrete_obs = isinstance(probe.observation_space, gym.spaces.Discrete)
     probe.close()
     if discrete_obs:
         # torchrl 0.15's VecGymEnvTransform writes the float final observation into an integer
         # one under SAME_STEP autoreset; toy-text envs are cheap, so step them in a SerialEnv
-        return SerialEnv(num_envs, lambda: GymEnv(env_id, categorical_action_encoding=True, **make_kwargs),
-                         device=device)
+        def make_one(i: int):
+            gym_envs[i] = gym.make(env_id, **make_kwargs)  # SerialEnv may build a copy first for its specs
+            return GymWrapper(gym_envs[i], categorical_action_encoding=True)
+
+        return SerialEnv(num_envs, [functools.partial(make_one, i) for i in range(num_envs)], device=device), gym_envs
     vec = gym.vector.SyncVectorEnv(
         [lambda: gym.make(env_id, **make_kwargs)] * num_envs,
         autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
     )
-    return GymWrapper(vec, categorical_action_encoding=True, device=device)
+    gym_envs[0] = vec
+    return GymWrapper(vec, categorical_action_encoding=True, device=device), gym_envs
 
 
 def make_env(
@@ -126,7 +135,7 @@ def make_env(
         seed: seeds the env (sub-env ``i`` with ``seed + i``) and its gymnasium spaces.
         device: where the env's tensors live (default CPU).
         max_episode_steps: override the registered time limit.
-        backend: ``"gym"`` (gymnasium through ``GymEnv``/``GymWrapper`` over ``SyncVectorEnv``),
+        backend: ``"gym"`` (gymnasium through ``GymWrapper``, over ``SyncVectorEnv`` for several copies),
             ``"torch"`` (:class:`~pipeline.envs.cartpole.CartPoleEnv`, CartPole only), or
             ``"auto"`` (torch for CartPole-v0/v1, gym otherwise).
 
@@ -145,6 +154,7 @@ def make_env(
     device = torch.device(device) if device is not None else torch.device("cpu")
     if backend == "auto":
         backend = "torch" if env_id in TIME_LIMITS else "gym"
+    gym_envs: dict = {}
     if backend == "torch":
         if env_id not in TIME_LIMITS:
             raise ConfigError(f"backend 'torch' implements {sorted(TIME_LIMITS)} only, got {env_id!r}")
@@ -152,7 +162,7 @@ def make_env(
         limit = max_episode_steps or TIME_LIMITS[env_id]
         counter = StepCounter(max_steps=limit)
     else:
-        base = _gym_base(env_id, num_envs, device, max_episode_steps)
+        base, gym_envs = _gym_base(env_id, num_envs, device, max_episode_steps)
         if not isinstance(base.action_spec, Categorical):
             base.close()
             raise ConfigError(f"{env_id!r} has a {type(base.action_spec).__name__} action space; "
@@ -164,6 +174,7 @@ def make_env(
     env.append_transform(RewardSum())
     env.append_transform(FiniteObservationCheck(env_id))
     env.env_id = env_id
+    env.gym_envs = gym_envs  # {index: the gymnasium env (or vector env) behind sub-env index}
     if seed is not None:
         seed_env(env, seed)
     return env
@@ -172,11 +183,6 @@ def make_env(
 def seed_env(env: EnvBase, seed: int) -> None:
     """Seed an env made by :func:`make_env` and, for gymnasium ones, its action/observation spaces."""
     env.set_seed(seed)
-    base = env.base_env if isinstance(env, TransformedEnv) else env
-    gym_envs = [getattr(base, "_env", None)]
-    if isinstance(base, SerialEnv):
-        gym_envs = [getattr(e, "_env", None) for e in base._envs]
-    for i, gym_env in enumerate(gym_envs):
-        if gym_env is not None:
-            gym_env.action_space.seed(seed + i)
-            gym_env.observation_space.seed(seed + i)
+    for i, gym_env in sorted(getattr(env, "gym_envs", {}).items()):
+        gym_env.action_space.seed(seed + i)
+        gym_env.observation_space.seed(seed + i)
