@@ -21,9 +21,9 @@ import numpy as np
 import torch
 
 from pipeline.algos import a2c
+from pipeline.algos.protocol import EVAL_SEED, TEST_SEED
 
 THRESHOLD, BUDGET, EVERY, EVAL_EPISODES = 475.0, 500_000, 5_000, 20
-EVAL_SEED, TEST_SEED = a2c.EVAL_SEED, a2c.TEST_SEED
 
 
 def greedy_returns(model, episodes: int, seed: int) -> np.ndarray:

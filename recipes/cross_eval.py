@@ -11,7 +11,6 @@ v1-trained models on each env, and says whether the coursework's surprise holds.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +23,7 @@ import torch
 from torchrl.collectors import bootstrap_estimate
 
 from pipeline.algos import a2c
+from pipeline.algos.protocol import TEST_SEED
 from pipeline.run.cli import run_cli
 from pipeline.run.progress import progress
 from pipeline.envs import time_limit
@@ -35,7 +35,6 @@ from pipeline.analysis.stats import adjust, compare
 from pipeline.run.logger import log_metadata, open_logger
 
 ENVS = ("CartPole-v0", "CartPole-v1")
-TEST_SEED = a2c.TEST_SEED
 
 
 @dataclass(frozen=True)

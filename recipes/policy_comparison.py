@@ -14,7 +14,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-import torch
 
 from pipeline.run.cli import run_cli
 from pipeline.envs import reward_threshold, time_limit

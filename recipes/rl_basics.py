@@ -11,7 +11,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
-import torch
 
 from pipeline.run.cli import run_cli
 from pipeline.envs import make_env, time_limit

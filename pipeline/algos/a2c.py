@@ -24,30 +24,26 @@ from torchrl.collectors import Collector
 from torchrl.objectives import A2CLoss
 from torchrl.objectives.value import GAE
 
+from pipeline.algos import protocol
+from pipeline.algos.protocol import ProtocolConfig, last_and_best_plays, validate_protocol
 from pipeline.algos.record import TrainingRecord
-from pipeline.analysis.evaluation import evaluate, evaluate_env, plays_summary
-from pipeline.envs import make_env, reward_threshold, time_limit
+from pipeline.envs import make_env, reward_threshold
 from pipeline.modules.actor_critic import ACTIVATIONS, make_actor_critic
 from pipeline.run.checkpoint import (StopRequest, collector_carrier, env_state, load_checkpoint, load_env_state,
                                      restore_rng, save_checkpoint)
-from pipeline.run.config import Run, RunConfig, config_dict, start_run
+from pipeline.run.config import Run, config_dict, start_run
 from pipeline.run.errors import ConfigError
 from pipeline.run.logger import log_metadata, open_logger
 from pipeline.run.progress import progress
 from pipeline.run.rundir import release_lock, save_figure, save_torch, write_json
 
-EVAL_SEED, TEST_SEED = 2_000_000, 1_000_000
 RECIPE = "a2c_cartpole"
 
 
 @dataclass(frozen=True)
-class Config(RunConfig):
+class Config(ProtocolConfig):
     """A2C on a discrete-action gymnasium env (CartPole-v1 by default)."""
 
-    env_id: str = "CartPole-v1"
-    """Gymnasium id (CartPole-v0, CartPole-v1, Acrobot-v1, ...)."""
-    backend: str = "auto"
-    """Env backend: auto (torch for CartPole), torch, gym."""
     num_envs: int = 32
     """Parallel env copies in the collector."""
     steps: int = 5
@@ -82,33 +78,21 @@ class Config(RunConfig):
     """tanh, relu or elu."""
     shared: bool = False
     """One trunk for actor and critic."""
-    eval_every: int = 10_000
-    """Greedy evaluation every this many frames (0: only at the end)."""
-    eval_episodes: int = 20
-    """Episodes per evaluation (separate env copies, fixed seeds)."""
-    early_stop: int = 3
-    """Stop after this many evaluations in a row at the env's reward threshold (0: never)."""
-    test_episodes: int = 100
-    """The final test: plays of the kept models."""
     checkpoint_every: int = 500
     """Checkpoint every this many updates (and at the end; 0: end only)."""
     resume: Path | None = None
     """Continue the run in this directory from its checkpoint (other fields are read from it)."""
-    progress: bool = True
-    """Show a progress bar (on a terminal only)."""
 
 
 def validate(cfg: Config) -> None:
     """Refuse a bad config with a :class:`ConfigError` naming the value and the rule."""
-    positive = {"num_envs": cfg.num_envs, "steps": cfg.steps, "frames": cfg.frames,
-                "eval_episodes": cfg.eval_episodes, "test_episodes": cfg.test_episodes}
+    validate_protocol(cfg)
+    positive = {"num_envs": cfg.num_envs, "steps": cfg.steps, "frames": cfg.frames}
     for name, value in positive.items():
         if value < 1:
             raise ConfigError(f"--{name.replace('_', '-')} must be >= 1, got {value}")
-    for name, value in (("eval_every", cfg.eval_every), ("early_stop", cfg.early_stop),
-                        ("checkpoint_every", cfg.checkpoint_every)):
-        if value < 0:
-            raise ConfigError(f"--{name.replace('_', '-')} must be >= 0, got {value}")
+    if cfg.checkpoint_every < 0:
+        raise ConfigError(f"--checkpoint-every must be >= 0, got {cfg.checkpoint_every}")
     if not cfg.max_grad_norm > 0 or not cfg.optim_eps > 0:  # NaN fails both
         raise ConfigError(f"--max-grad-norm and --optim-eps must be > 0, got {cfg.max_grad_norm}, {cfg.optim_eps}")
     if not (0 <= cfg.entropy_coef < float("inf")) or not (0 <= cfg.critic_coef < float("inf")):
@@ -128,11 +112,6 @@ def validate(cfg: Config) -> None:
             raise ConfigError(f"--{name} must be one of {allowed}, got {value!r}")
     if not cfg.hidden or min(cfg.hidden) < 1:
         raise ConfigError(f"--hidden must be positive widths, got {list(cfg.hidden)}")
-    time_limit(cfg.env_id)  # unknown ids refused here, before any directory is made
-    if cfg.backend not in ("auto", "torch", "gym"):
-        raise ConfigError(f"--backend must be one of ('auto', 'torch', 'gym'), got {cfg.backend!r}")
-    if cfg.backend == "torch" and not cfg.env_id.startswith("CartPole"):
-        raise ConfigError(f"--backend torch runs CartPole only, got --env-id {cfg.env_id!r}; use auto or gym")
 
 
 def resumed_config(run_dir: Path) -> Config:
@@ -260,11 +239,7 @@ def load_state(parts: Parts, ckpt: dict) -> None:
 
 def evaluate_now(parts: Parts, cfg: Config, logger) -> float:
     """Greedy evaluation on the fixed evaluation seeds (off the training clock)."""
-    out = evaluate_env(parts.eval_env, parts.actor, time_limit(cfg.env_id), EVAL_SEED, deterministic=True)
-    mean = parts.record.add_eval(out["returns"], parts.loss_module)
-    logger.log_scalar("eval/mean_return", mean, step=parts.record.frames)
-    logger.log_scalar("eval/min_return", out["returns"].min().item(), step=parts.record.frames)
-    return mean
+    return protocol.evaluate_now(parts.eval_env, parts.actor, parts.loss_module, parts.record, cfg.env_id, logger)
 
 
 @dataclass
@@ -319,19 +294,6 @@ def _train_loop(parts: Parts, cfg: Config, run: Run, logger, stop: StopRequest) 
         raise SystemExit(130 if stop.signum == 2 else 143)
 
 
-def success_level(env_id: str) -> float:
-    """A "solved play": CartPole reaches its time limit (the coursework report's plays reaching 500);
-    elsewhere (Acrobot, where the limit means failure) the return reaches the env's reward threshold."""
-    return time_limit(env_id) if env_id.startswith("CartPole") else reward_threshold(env_id)
-
-
-def test_plays(cfg: Config, actor, device) -> dict:
-    """The 100-play test: greedy plays on the test seeds, summarised."""
-    returns = evaluate(cfg.env_id, actor, cfg.test_episodes, TEST_SEED, backend=cfg.backend, deterministic=True,
-                       device=device)["returns"]
-    return plays_summary(returns, success_level(cfg.env_id))
-
-
 def train(cfg: Config) -> Result:
     """Run A2C as configured (or resume it), test the last and the best model, write the run directory."""
     resuming = cfg.resume is not None
@@ -360,15 +322,10 @@ def train(cfg: Config) -> Result:
         evaluate_now(parts, cfg, logger)
     save_state(parts, run.dir)
     parts.collector.shutdown()
-    last_state = {k: v.clone() for k, v in parts.loss_module.state_dict().items()}
+    test_last, test_best, last_state = last_and_best_plays(cfg, parts.actor, parts.loss_module, record, run.device,
+                                                           logger)
     save_torch(run.dir / "last_model.pt", last_state)
     save_torch(run.dir / "best_model.pt", record.best_state or last_state)
-    test_last = test_plays(cfg, parts.actor, run.device)
-    parts.loss_module.load_state_dict(record.best_state or last_state)
-    test_best = test_plays(cfg, parts.actor, run.device)
-    parts.loss_module.load_state_dict(last_state)
-    for name, value in (("test/mean_return", test_last["mean"]), ("test/best_model_mean_return", test_best["mean"])):
-        logger.log_scalar(name, value, step=record.frames)
     logger.experiment.close()
     parts.env.close(raise_if_closed=False), parts.eval_env.close(raise_if_closed=False)
 

@@ -76,6 +76,26 @@ def check_env_id(env_id: str) -> None:
     raise ConfigError(f"unknown env id {env_id!r}{hint}")
 
 
+@functools.lru_cache(maxsize=None)
+def action_kind(env_id: str) -> str:
+    """``"discrete"`` (a ``Discrete`` action space) or ``"continuous"`` (a ``Box``) for a registered id."""
+    check_env_id(env_id)
+    probe = gym.make(env_id)
+    space = probe.action_space
+    probe.close()
+    if isinstance(space, gym.spaces.Discrete):
+        return "discrete"
+    if isinstance(space, gym.spaces.Box):
+        return "continuous"
+    raise ConfigError(f"{env_id!r} has a {type(space).__name__} action space; pipeline runs Discrete or Box ones")
+
+
+def require_discrete(env_id: str, what: str) -> None:
+    """Refuse, before any run directory exists, an env whose actions are not discrete."""
+    if action_kind(env_id) != "discrete":
+        raise ConfigError(f"{what} needs a discrete action space; {env_id!r} has continuous actions")
+
+
 def time_limit(env_id: str, max_episode_steps: int | None = None) -> int | None:
     """The episode step limit: ``max_episode_steps`` if given, else the id's registered one."""
     if max_episode_steps is not None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.envs import EnvBase
@@ -69,3 +68,32 @@ def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activati
 def _probabilistic(module: TensorDictModule, env: EnvBase) -> ProbabilisticActor:
     return ProbabilisticActor(module, in_keys=["logits"], out_keys=["action"], spec=env.action_spec,
                               distribution_class=Categorical, return_log_prob=True)
+
+
+def make_linear_actor(env: EnvBase, device=None) -> ProbabilisticActor:
+    """A linear softmax policy: ``logits = W @ observation + b``, one row of ``W`` per action (the lecture's
+    bonus homework). Writes ``logits``, ``action`` and ``action_log_prob``.
+
+    Examples:
+        >>> from pipeline.envs import make_env
+        >>> actor = make_linear_actor(make_env("CartPole-v1"))
+        >>> sum(p.numel() for p in actor.parameters())    # 2 actions x (4 weights + 1 bias)
+        10
+    """
+    obs_dim, num_actions = _sizes(env)
+    logits = TensorDictModule(nn.Linear(obs_dim, num_actions, device=device), in_keys=["observation"],
+                              out_keys=["logits"])
+    return _probabilistic(logits, env)
+
+
+def make_critic(env: EnvBase, hidden: tuple[int, ...] = (64,), activation: str = "tanh",
+                device=None) -> ValueOperator:
+    """A state-value network ``V(observation)`` writing ``state_value``; ``hidden=()`` makes it linear."""
+    if activation not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
+    if any(h < 1 for h in hidden):
+        raise ValueError(f"hidden must be positive widths, got {hidden!r}")
+    obs_dim, _ = _sizes(env)
+    net = MLP(in_features=obs_dim, out_features=1, num_cells=list(hidden), activation_class=ACTIVATIONS[activation],
+              device=device)
+    return ValueOperator(net, in_keys=["observation"])

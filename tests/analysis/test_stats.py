@@ -2,7 +2,6 @@ import math
 
 import numpy as np
 import pytest
-import torch
 from scipy import stats as sps
 
 from pipeline.analysis.stats import (adjust, cohens_d, compare, episodes_needed, episodes_needed_from_pilot, hedges_g,

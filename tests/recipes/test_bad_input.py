@@ -39,6 +39,10 @@ CASES = [
     ("a2c_cartpole", ["--resume", "/nonexistent/run"]),
     ("a2c_sweep", ["--resume", "/nonexistent/sweep"]), ("a2c_sweep", ["--grid", '{"lr": [5.0]}']),
     ("a2c_sweep", ["--grid", '{"depth": [2]}']), ("qmaze_tabular", ["--sizes"]), ("qmaze_tabular", ["--episodes", "x"]), ("a2c_sweep", ["--grid", "{lr"]), ("a2c_sweep", ["--seeds", "0"]),
+    ("reinforce_linear", ["--baseline", "maybe"]), ("reinforce_linear", ["--lr", "0"]),
+    ("reinforce_linear", ["--seeds", "0"]), ("reinforce_linear", ["--env-id", "Pendulum-v1"]),
+    ("reinforce_linear", ["--gamma", "nan"]), ("reinforce_linear", ["--critic-hidden", "0"]),
+    ("reinforce_linear", ["--batch-episodes", "0"]),
 ]
 
 

@@ -18,6 +18,8 @@ CASES = [
     ("sample_size", ["--pilot", "6"]),
     ("tune_heuristic", ["--generations", "1", "--population", "3", "--elite", "2", "--episodes", "3"]),
     ("qmaze_tabular", ["--sizes", "7", "--episodes", "30", "--num-envs", "5", "--no-compile", "--fused-steps", "64"]),
+    ("reinforce_linear", ["--frames", "600", "--seeds", "1", "--batch-episodes", "4", "--eval-every", "300",
+                          "--eval-episodes", "2", "--test-episodes", "3", "--no-progress"]),
     ("a2c_cartpole", ["--frames", "1600", "--num-envs", "4", "--eval-every", "800", "--eval-episodes", "2",
                       "--test-episodes", "3", "--hidden", "8", "--no-progress"]),
 ]
