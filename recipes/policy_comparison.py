@@ -106,24 +106,55 @@ def main(cfg: Config) -> dict:
     summary = {"env_id": cfg.env_id, "episodes": cfg.episodes, "success": success_text,
                "eval_seconds": eval_seconds, "episodes_per_second": cfg.episodes * len(policies) / eval_seconds,
                "policies": table, "comparisons": comparisons, "power": power,
-               "lecture": lecture_check(table) if cfg.env_id == "CartPole-v1" else None}
+               "lecture": lecture_check(table, cfg.episodes) if cfg.env_id == "CartPole-v1" else None}
     write_json(run.dir / "summary.json", summary)
     report(cfg, summary, reference)
     print(f"run directory: {run.dir}")
     return summary
 
 
-def lecture_check(table: dict) -> dict:
-    """A lecture figure is reproduced when the measured mean lies within its +-, the success rate
-    within 10 points, and the spread within a factor 2 of its +- (a std of 0 is not "45")."""
+def lecture_check(table: dict, episodes: int) -> dict:
+    """Judge each lecture figure by tests that can fail with 100 episodes.
+
+    The lecture's "mean ± x" gives an episode spread, not an uncertainty of the mean, so "the measured mean
+    within ± x" passes nearly anything. Here the mean is reproduced when the lecture's mean lies inside the
+    measured 95% bootstrap interval of the mean (``miss``: by how much it lies outside); the spread when the
+    measured std is within a factor 2 of the lecture's ± (a std of 0 is not "45"); the success rate when the
+    lecture's rate lies inside the measured rate's 95% Wilson interval. A figure is reproduced when all three are.
+    """
+    from scipy.stats import binomtest
+
     out = {}
     for name, (mean, pm, success) in LECTURE.items():
         got = table[name]
+        miss = max(got["ci_low"] - mean, mean - got["ci_high"], 0.0)
+        wins = round(got["success_rate"] * episodes)
+        rate_ci = binomtest(wins, episodes).proportion_ci(0.95, method="wilson")
+        checks = {"mean": miss == 0.0, "spread": pm / 2 <= got["std"] <= 2 * pm,
+                  "success": bool(rate_ci.low <= success <= rate_ci.high)}
         out[name] = {"lecture_mean": mean, "lecture_pm": pm, "lecture_success": success,
-                     "measured_mean": got["mean"], "measured_std": got["std"], "measured_success": got["success_rate"],
-                     "reproduced": abs(got["mean"] - mean) <= pm and abs(got["success_rate"] - success) <= 0.10
-                     and pm / 2 <= got["std"] <= 2 * pm}
+                     "measured_mean": got["mean"], "measured_ci": [got["ci_low"], got["ci_high"]],
+                     "measured_std": got["std"], "measured_success": got["success_rate"],
+                     "success_ci": [float(rate_ci.low), float(rate_ci.high)], "mean_miss": miss, "checks": checks,
+                     "reproduced": all(checks.values())}
     return out
+
+
+def lecture_line(name: str, l: dict) -> str:
+    """One sentence per lecture figure: which checks fail and by how much."""
+    if l["reproduced"]:
+        return (f"  {name}: reproduced (lecture mean {l['lecture_mean']} inside [{l['measured_ci'][0]:.1f}, "
+                f"{l['measured_ci'][1]:.1f}], spread and success rate consistent)")
+    parts = []
+    if not l["checks"]["mean"]:
+        parts.append(f"the lecture's mean {l['lecture_mean']} lies {l['mean_miss']:.1f} outside the measured 95% "
+                     f"interval of the mean [{l['measured_ci'][0]:.1f}, {l['measured_ci'][1]:.1f}]")
+    if not l["checks"]["spread"]:
+        parts.append(f"the std {l['measured_std']:.1f} is not within a factor 2 of its ± {l['lecture_pm']}")
+    if not l["checks"]["success"]:
+        parts.append(f"its success rate {l['lecture_success']:.0%} lies outside the measured "
+                     f"[{l['success_ci'][0]:.1%}, {l['success_ci'][1]:.1%}] (Wilson, 95%)")
+    return f"  {name}: NOT reproduced: " + "; ".join(parts)
 
 
 def report(cfg: Config, s: dict, reference: str) -> None:
@@ -139,11 +170,9 @@ def report(cfg: Config, s: dict, reference: str) -> None:
         print(f"{name:<30} {t['mean']:>8.1f} ± {t['std']:>5.1f} [{t['ci_low']:>7.1f}, {t['ci_high']:>7.1f}] "
               f"{t['iqm']:>7.1f} {t['success_rate']:>8.0%}   {lec}")
     if s["lecture"]:
-        missed = [n for n, l in s["lecture"].items() if not l["reproduced"]]
-        for n in missed:
-            l = s["lecture"][n]
-            print(f"  the lecture's {n} figure ({l['lecture_mean']} ± {l['lecture_pm']}) is not reproduced: "
-                  f"measured {l['measured_mean']:.1f} ± {l['measured_std']:.1f}, success {l['measured_success']:.0%}")
+        print("\nthe lecture's figures, judged by the 95% interval of the mean, the spread and the success rate:")
+        for n, l in s["lecture"].items():
+            print(lecture_line(n, l))
     print(f"\nagainst {reference} (Welch p adjusted by Holm and Bonferroni over {len(s['comparisons'])} comparisons)")
     print(f"{'policy':<30} {'diff':>8} {'p Holm':>9} {'p Bonf':>9} {'d':>7} {'P(ref better)':>13} {'n for power':>11}")
     for c in s["comparisons"]:

@@ -10,6 +10,7 @@ NaN is refused with an error naming how many values were NaN.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import torch
@@ -101,7 +102,9 @@ def compare(a, b, seed: int = 0, paired: bool | None = None) -> dict:
         welch_p = 1.0 if na.mean() == nb.mean() else 0.0
         welch_t = 0.0 if na.mean() == nb.mean() else math.copysign(math.inf, na.mean() - nb.mean())
     else:
-        welch_t, welch_p = sps.ttest_ind(na, nb, equal_var=False)
+        with warnings.catch_warnings():  # near-identical samples: scipy warns of precision, the p-value stands
+            warnings.simplefilter("ignore", RuntimeWarning)
+            welch_t, welch_p = sps.ttest_ind(na, nb, equal_var=False)
     if np.unique(np.concatenate([na, nb])).size == 1:
         mw_u, mw_p = 0.5 * na.size * nb.size, 1.0  # all values identical: no evidence of a difference
     else:
@@ -144,8 +147,12 @@ def episodes_needed(effect_size: float, alpha: float = 0.05, power: float = 0.8)
         return None
     if math.isinf(d):
         return MIN_EPISODES_FOR_TESTS
-    n = TTestIndPower().solve_power(effect_size=d, alpha=alpha, power=power, ratio=1.0, alternative="two-sided")
-    if n is None or not math.isfinite(n) or n > 10**9:
+    with warnings.catch_warnings():  # the root finder fails for tiny effects: the normal limit below answers
+        warnings.simplefilter("ignore")
+        n = TTestIndPower().solve_power(effect_size=d, alpha=alpha, power=power, ratio=1.0, alternative="two-sided")
+    if n is None or not math.isfinite(n):
+        n = 2 * ((sps.norm.ppf(1 - alpha / 2) + sps.norm.ppf(power)) / d) ** 2  # large n: t is normal
+    if n > 10**9:
         return None
     return max(MIN_EPISODES_FOR_TESTS, math.ceil(n - 1e-9))
 

@@ -57,3 +57,31 @@ def test_epsilon_decay_and_sample_size(tmp_path):
     assert powers == sorted(powers) and (tmp_path / "ss" / "power_curve.png").exists()
     proc = run_recipe("sample_size", "--a", "nope", "--out", str(tmp_path / "x"), check=False)
     assert proc.returncode == 2 and "unknown policy 'nope'" in proc.stderr
+
+
+def test_a_lecture_figure_is_judged_by_the_interval_of_the_mean_not_the_episode_spread():
+    from tests.conftest import load_recipe
+
+    load_recipe("policy_comparison")
+    import sys
+
+    check = sys.modules["_recipe_policy_comparison"].lecture_check
+
+    def row(mean, ci, std, rate):
+        return {"mean": mean, "ci_low": ci[0], "ci_high": ci[1], "std": std, "success_rate": rate}
+
+    lec = sys.modules["_recipe_policy_comparison"].LECTURE
+    table = {name: row(m, (m - 5, m + 5), pm, s) for name, (m, pm, s) in lec.items()}
+    # the case: epsilon 0.1 measured 473.6 [460.9, 484.2], lecture 430 +- 60, within the +- yet far outside
+    table["egreedy_angle_velocity_0.1"] = row(473.6, (460.9, 484.2), 57.1, 0.74)
+    out = check(table, 100)
+    assert not out["egreedy_angle_velocity_0.1"]["reproduced"]
+    assert out["egreedy_angle_velocity_0.1"]["mean_miss"] == pytest.approx(30.9)
+    assert out["egreedy_angle_velocity_0.1"]["checks"] == {"mean": False, "spread": True, "success": True}
+    assert out["random"]["reproduced"] and out["random"]["mean_miss"] == 0.0
+    # a spread of 0 is not "+- 45", and a success rate far from the lecture's fails on its own
+    table["angle_velocity"] = row(480, (470, 490), 0.0, 0.85)
+    table["random"] = row(22, (20, 24), 18, 0.3)
+    out = check(table, 100)
+    assert out["angle_velocity"]["checks"] == {"mean": True, "spread": False, "success": True}
+    assert out["random"]["checks"]["success"] is False
