@@ -1,0 +1,44 @@
+import numpy as np
+import pytest
+
+from pipeline.analysis import aggregate
+from pipeline.run.logger import read_events
+from tests.conftest import read_json, run_recipe
+
+
+def test_quick_comparison_writes_curves_intervals_pairs_and_profiles(tmp_path):
+    out = tmp_path / "cmp"
+    proc = run_recipe("compare_algorithms", "--seeds", "3", "--frames", "3000", "--eval-every", "1500",
+                      "--eval-episodes", "2", "--test-episodes", "5", "--out", str(out))
+    s = read_json(out / "summary.json")
+    algorithms = ["a2c", "reinforce", "reinforce_baseline", "heuristic"]
+    assert list(s["scores"]) == algorithms and all(len(v) == 3 for v in s["scores"].values())
+    assert s["heuristic"] == "angle_velocity" and s["scores"]["heuristic"] == [500.0] * 3
+    for a in algorithms:
+        f = s["final"][a]
+        assert f["ci_low"] <= f["iqm"] <= f["ci_high"] and f["runs"] == 3
+        assert len(s["curves"][a]["estimate"]) == len(s["curves"]["frames"]) == 2
+        assert s["profiles"][a]["fraction"][0] == 1.0  # every run scores at least the lowest tau
+    assert len(s["pairs"]) == 6 and all(p["welch_p"] <= p["p_holm"] + 1e-12 for p in s["pairs"])
+    assert "P(a > b)" in proc.stdout and "IQM" in proc.stdout
+    tags = read_events(out)["scalars"]
+    assert [v for _, v in tags["eval/a2c/iqm_return"]] == pytest.approx(s["curves"]["a2c"]["estimate"])
+    for png in ("sample_efficiency.png", "final_iqm.png", "performance_profiles.png"):
+        assert (out / png).read_bytes()[:4] == b"\x89PNG"
+    for k in range(3):  # every learner run has its own TensorBoard run
+        assert (out / "runs" / f"reinforce_seed{k}" / "tb").is_dir() and (out / "runs" / f"a2c_seed{k}" / "tb").is_dir()
+
+
+def test_probability_of_improvement_and_profiles_by_hand():
+    x, y = [3.0, 4.0, 5.0], [1.0, 4.0, 2.0]
+    # pairs x > y: 3>1,3>2, 4>1,4>2, tie 4=4, 5>1,5>4,5>2 -> (7 + 0.5) / 9
+    p = aggregate.probability_of_improvement(x, y)
+    assert p["estimate"] == pytest.approx(7.5 / 9) and p["ci_low"] <= p["estimate"] <= p["ci_high"]
+    assert aggregate.probability_of_improvement(y, x)["estimate"] == pytest.approx(1.5 / 9)
+    prof = aggregate.performance_profile([1.0, 2.0, 3.0, 4.0], [0.0, 2.0, 4.0, 5.0])
+    assert prof["fraction"] == [1.0, 0.75, 0.25, 0.0]
+    assert all(lo <= f <= hi for lo, f, hi in zip(prof["ci_low"], prof["fraction"], prof["ci_high"]))
+    iq = aggregate.iqm_interval([0.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 100.0])
+    assert iq["iqm"] == pytest.approx(10.0)
+    with pytest.raises(ValueError, match="non-finite"):
+        aggregate.iqm_interval([1.0, np.nan])
