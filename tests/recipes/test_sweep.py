@@ -61,3 +61,49 @@ def test_interrupted_sweep_resumes_without_rerunning(tmp_path):
     time.sleep(1)
     for pid in processes_with_token(token):  # never leave this test's Ray behind, even if the interrupt did
         os.kill(pid, signal.SIGKILL)
+
+
+@pytest.mark.slow
+def test_quick_sweep_on_a_ray_cluster_started_with_ray_start(tmp_path):
+    """The README's cluster path: ``ray start --head`` (here in the foreground with ``--block``, so the test
+    stops exactly the head it started, by its pid, never by name), the sweep with ``--address``, then the
+    head's own shutdown, which ends every Ray process it started."""
+    import socket
+    import tempfile
+
+    token = uuid.uuid4().hex
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    temp_dir = tempfile.mkdtemp(prefix="rt", dir="/tmp")  # Ray's socket paths must stay short
+    env = dict(os.environ, PYTHONWARNINGS="ignore", PIPELINE_TEST_TOKEN=token, RAY_USAGE_STATS_ENABLED="0")
+    ray_cli = os.path.join(os.path.dirname(sys.executable), "ray")
+    head = subprocess.Popen([ray_cli, "start", "--head", "--block", f"--port={port}", "--num-cpus=2",
+                             "--include-dashboard=false", f"--temp-dir={temp_dir}", "--disable-usage-stats"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=ROOT)
+    try:
+        out = tmp_path / "sweep"
+        address = f"127.0.0.1:{port}"
+        deadline = time.time() + 120
+        while True:  # the head is ready once a driver can connect to it
+            probe = subprocess.run([sys.executable, "-c", f"import ray; ray.init(address={address!r}); ray.shutdown()"],
+                                   capture_output=True, text=True, env=env)
+            if probe.returncode == 0 or time.time() > deadline or head.poll() is not None:
+                break
+            time.sleep(2)
+        assert probe.returncode == 0, probe.stderr[-2000:]
+        run_recipe("a2c_sweep", "--quick", "--test-episodes", "10", "--address", address, "--out", str(out),
+                   env_extra={"PIPELINE_TEST_TOKEN": token})
+        assert len(rows(out / "results.csv")) == 3
+        assert read_json(out / "summary.json")["trials"] == 3
+    finally:
+        head.send_signal(signal.SIGTERM)  # ray start --block: stops the processes it started, then exits
+        try:
+            head.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            head.kill()
+    time.sleep(2)
+    left = processes_with_token(token)
+    for pid in left:
+        os.kill(pid, signal.SIGKILL)
+    assert left == set(), "Ray processes left behind by the head"
