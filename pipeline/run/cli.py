@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
-import io
 import sys
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -15,27 +13,65 @@ from pipeline.run.errors import ConfigError
 C = TypeVar("C")
 
 
+class _ParseError(Exception):
+    """Raised from tyro's parse-error hook: the rejected input as one line."""
+
+
+def _flag(argument) -> str:
+    names = getattr(getattr(argument, "lowered", None), "name_or_flags", None)
+    return "/".join(names) if names else "an argument"
+
+
+def _message(event) -> str:
+    """One line from tyro's structured parse-error event (no box text is parsed)."""
+    kind = type(event).__name__
+    if kind == "InvalidChoice":
+        return f"{_flag(event.argument)} must be one of {tuple(event.choices)}, got {event.value!r}"
+    if kind == "BadValue":
+        what = f"got {event.offending_value!r}" if event.offending_value is not None else "too few values"
+        return f"{_flag(event.argument)}: {what}"
+    if kind == "UnrecognizedArgs":
+        return f"unrecognized arguments: {' '.join(event.tokens)} (see --help)"
+    if kind == "MissingArgs":
+        return f"missing arguments: {', '.join(_flag(a.arg) for a in event.missing_arguments)}"
+    if kind == "InstantiationFailure":
+        where = f"{_flag(event.argument)}: " if event.argument is not None else ""
+        return f"{where}{event.message.strip().splitlines()[0]}"
+    return f"could not parse the command line (see {event.prog} --help)"
+
+
+def _raise(event) -> None:
+    raise _ParseError(_message(event))
+
+
+def _parse(config_cls, argv):
+    """``tyro.cli`` with its parse-error hook (``tyro._errors.on_parse_error``, tyro's own extension point for
+    intercepting rejected input; its module is underscore-named, so tyro is pinned exactly) turning a rejection
+    into one line; without the hook, tyro's error output is switched off and a generic line is given."""
+    hook = getattr(getattr(tyro, "_errors", None), "on_parse_error", None)
+    if hook is None:
+        try:
+            return tyro.cli(config_cls, args=argv, console_outputs=False)
+        except SystemExit as err:
+            if err.code not in (0, None):
+                raise _ParseError("could not parse the command line (see --help)") from None
+            raise
+    with hook(_raise):
+        return tyro.cli(config_cls, args=argv)
+
+
 def run_cli(config_cls: type[C], main: Callable[[C], Any], argv: list[str] | None = None) -> None:
     """Parse ``argv`` into ``config_cls`` and run ``main``; bad input exits 2 with one line.
 
     A :class:`ConfigError` (from the config's validation or from a factory) is printed as
-    ``error: <message>`` without a traceback; so is the first line of tyro's own parse error
-    (an unparsable value, an unknown option), instead of its framed box.
+    ``error: <message>`` without a traceback; so is tyro's own parse error (an unparsable value, an
+    unknown option), built from its structured event instead of its framed box.
     """
-    captured = io.StringIO()
     try:
-        with contextlib.redirect_stderr(captured):
-            cfg = tyro.cli(config_cls, args=argv)
-    except ConfigError as err:
+        cfg = _parse(config_cls, argv)
+    except (ConfigError, _ParseError) as err:
         print(f"error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
-    except SystemExit as err:
-        if err.code not in (0, None):  # tyro's boxed parse error, as one line
-            print(f"error: {_first_line(captured.getvalue())}", file=sys.stderr)
-            raise SystemExit(2) from None
-        sys.stderr.write(captured.getvalue())
-        raise
-    sys.stderr.write(captured.getvalue())
     try:
         main(cfg)
     except ConfigError as err:
@@ -44,13 +80,3 @@ def run_cli(config_cls: type[C], main: Callable[[C], Any], argv: list[str] | Non
     except KeyboardInterrupt:  # Ctrl-C outside a recipe's own checkpointing loop: one line, not a traceback
         print("interrupted", file=sys.stderr)
         raise SystemExit(130) from None
-
-
-def _first_line(text: str) -> str:
-    """The message of a tyro error: the first line after its title, frame and rules dropped
-    (tyro draws a box on a UTF-8 terminal and a plain title and dashes elsewhere)."""
-    lines = [line.strip().strip("│╭╮╰╯─- ").strip() for line in text.splitlines()]
-    lines = [line for line in lines if line]
-    if len(lines) >= 2:
-        return lines[1]
-    return lines[0] if lines else "could not parse the command line (see --help)"
