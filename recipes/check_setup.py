@@ -46,107 +46,129 @@ def _rollout_obs(env_id, seed, backend, steps=50):
     return td["observation"]
 
 
-def checks(cfg: Config):
-    env_id = cfg.env_id
-    cartpole = env_id.startswith("CartPole")
-    backends = ("torch", "gym") if cartpole else ("gym",)
+@dataclass(frozen=True)
+class Setup:
+    """What the checks are run on."""
 
-    def env_specs():
-        for b in backends:
-            for n in (1, 4):
-                env = make_env(env_id, num_envs=n, seed=cfg.seed, backend=b)
-                check_env_specs(env)
-                env.close()
-        return f"check_env_specs passes for backends {backends}, 1 and 4 envs"
+    env_id: str
+    seed: int
 
-    def spaces():
-        env = make_env(env_id, seed=cfg.seed)
-        obs_shape, n = tuple(env.observation_spec["observation"].shape), int(env.action_spec.n)
-        env.close()
-        require(isinstance(env.action_spec, Categorical), env.action_spec)
-        if cartpole:
-            require(obs_shape == (4,) and n == 2, (obs_shape, n))
-        return f"observation {obs_shape}, {n} discrete actions"
+    @property
+    def cartpole(self) -> bool:
+        return self.env_id.startswith("CartPole")
 
-    def reset_step():
-        env = make_env(env_id, seed=cfg.seed)
-        td = env.reset()
-        require("observation" in td.keys(), '"observation" in td.keys()')
-        td["action"] = env.action_spec.rand()
-        out = env.step(td)["next"]
-        for key in ("observation", "reward", "done", "terminated", "truncated", "step_count", "episode_reward"):
-            require(key in out.keys(), key)
-        env.close()
-        return "reset() gives observation; step() gives reward, done, terminated, truncated"
+    @property
+    def backends(self) -> tuple[str, ...]:
+        return ("torch", "gym") if self.cartpole else ("gym",)
 
-    def seeding():
-        for b in backends:
-            a, again, other = (_rollout_obs(env_id, s, b) for s in (cfg.seed, cfg.seed, cfg.seed + 1))
-            require(torch.equal(a, again), "same seed, different rollouts")
-            require(not torch.equal(a, other), "different seeds, same rollout")
-        return "same seed -> identical rollouts; another seed -> a different one"
 
-    def backends_agree():
-        if not cartpole:
-            return "skipped (torch backend is CartPole only)"
-        policy = epsilon_greedy(cartpole_policy("angle_velocity"), Categorical(2), 0.2)
-        res = {b: evaluate(env_id, policy, 20, cfg.seed, backend=b)["returns"] for b in backends}
-        require(torch.equal(res["torch"], res["gym"]), res)
-        return f"torch CartPole == gymnasium on 20 seeded epsilon-greedy episodes (mean {res['torch'].mean():.1f})"
+def env_specs(s: Setup) -> str:
+    for b in s.backends:
+        for n in (1, 4):
+            env = make_env(s.env_id, num_envs=n, seed=s.seed, backend=b)
+            check_env_specs(env)
+            env.close()
+    return f"check_env_specs passes for backends {s.backends}, 1 and 4 envs"
 
-    def returns():
-        r, d = torch.ones(5), torch.tensor([0, 0, 0, 0, 1]).bool()
-        g09, g099 = (discounted_returns(r, d, g)[0].item() for g in (0.9, 0.99))
-        require(math.isclose(g09, 4.0951, abs_tol=1e-4) and math.isclose(g099, 4.90099, abs_tol=1e-4), (g09, g099))
-        return f"G_0 = {g09:.3f} (gamma 0.9), {g099:.3f} (gamma 0.99)"
 
-    def policy_shapes():
-        if not cartpole:
-            return "skipped (CartPole heuristics)"
-        policy = cartpole_policy("angle_velocity")
-        for shape in ((), (7,), (3, 5)):
-            td = TensorDict(observation=torch.randn(*shape, 4), batch_size=shape)
-            require(policy(td)["action"].shape == shape, 'policy(td)["action"].shape == shape')
-        return "heuristic actions have the batch shape for [], [N], [N, T]"
+def spaces(s: Setup) -> str:
+    env = make_env(s.env_id, seed=s.seed)
+    obs_shape, n = tuple(env.observation_spec["observation"].shape), int(env.action_spec.n)
+    env.close()
+    require(isinstance(env.action_spec, Categorical), env.action_spec)
+    if s.cartpole:
+        require(obs_shape == (4,) and n == 2, (obs_shape, n))
+    return f"observation {obs_shape}, {n} discrete actions"
 
-    def exploration():
-        spec = Categorical(2)
-        explorer = epsilon_greedy(cartpole_policy("angle"), spec, 0.2) if cartpole else None
-        if explorer is None:
-            return "skipped"
-        td = TensorDict(observation=torch.tensor([0.0, 0.0, 1.0, 0.0]).expand(20000, 4), batch_size=[20000])
-        rate = (explorer(td)["action"] == 0).float().mean().item()  # eps/2 flips to 0
-        require(abs(rate - 0.1) < 0.01, rate)
-        return f"eps=0.2 changes the action {rate:.3f} of the time (expected 0.100)"
 
-    def evaluation():
-        policy = cartpole_policy("angle") if cartpole else random_policy(3, cfg.seed)
-        a = evaluate(env_id, policy, 10, cfg.seed)
-        b = evaluate(env_id, policy, 10, cfg.seed)
-        require(torch.equal(a["returns"], b["returns"]), 'torch.equal(a["returns"], b["returns"])')
-        return f"evaluate is paired and repeatable (mean {a['returns'].mean():.1f})"
+def reset_step(s: Setup) -> str:
+    env = make_env(s.env_id, seed=s.seed)
+    td = env.reset()
+    require("observation" in td.keys(), '"observation" in td.keys()')
+    td["action"] = env.action_spec.rand()
+    out = env.step(td)["next"]
+    for key in ("observation", "reward", "done", "terminated", "truncated", "step_count", "episode_reward"):
+        require(key in out.keys(), key)
+    env.close()
+    return "reset() gives observation; step() gives reward, done, terminated, truncated"
 
-    def finite_check():
-        env = make_env(env_id, seed=cfg.seed)
-        td = env.reset()
-        td["action"] = env.action_spec.zero()
-        env.transform[-1]._call(TensorDict(observation=torch.full_like(td["observation"], float("nan")),
-                                            step_count=torch.ones(1, dtype=torch.int64)))
-        return "unreachable"
 
-    def finite():
-        try:
-            finite_check()
-        except ValueError as err:
-            require(env_id in str(err) and "step" in str(err), 'env_id in str(err) and "step" in str(err)')
-            return f"NaN observation refused: {str(err)[:60]}..."
-        raise AssertionError("NaN observation was not refused")
+def seeding(s: Setup) -> str:
+    for b in s.backends:
+        a, again, other = (_rollout_obs(s.env_id, seed, b) for seed in (s.seed, s.seed, s.seed + 1))
+        require(torch.equal(a, again), "same seed, different rollouts")
+        require(not torch.equal(a, other), "different seeds, same rollout")
+    return "same seed -> identical rollouts; another seed -> a different one"
 
-    return [("environment specs", env_specs), ("spaces", spaces), ("reset/step API", reset_step),
-            ("seeding reproducibility", seeding), ("torch backend equals gymnasium", backends_agree),
-            ("discounted returns", returns), ("policy batch shapes", policy_shapes),
-            ("epsilon-greedy rate", exploration), ("paired evaluation", evaluation),
-            ("finite-observation check", finite)]
+
+def backends_agree(s: Setup) -> str:
+    if not s.cartpole:
+        return "skipped (torch backend is CartPole only)"
+    policy = epsilon_greedy(cartpole_policy("angle_velocity"), Categorical(2), 0.2)
+    res = {b: evaluate(s.env_id, policy, 20, s.seed, backend=b)["returns"] for b in s.backends}
+    require(torch.equal(res["torch"], res["gym"]), res)
+    return f"torch CartPole == gymnasium on 20 seeded epsilon-greedy episodes (mean {res['torch'].mean():.1f})"
+
+
+def returns(s: Setup) -> str:
+    r, d = torch.ones(5), torch.tensor([0, 0, 0, 0, 1]).bool()
+    g09, g099 = (discounted_returns(r, d, g)[0].item() for g in (0.9, 0.99))
+    require(math.isclose(g09, 4.0951, abs_tol=1e-4) and math.isclose(g099, 4.90099, abs_tol=1e-4), (g09, g099))
+    return f"G_0 = {g09:.3f} (gamma 0.9), {g099:.3f} (gamma 0.99)"
+
+
+def policy_shapes(s: Setup) -> str:
+    if not s.cartpole:
+        return "skipped (CartPole heuristics)"
+    policy = cartpole_policy("angle_velocity")
+    for shape in ((), (7,), (3, 5)):
+        td = TensorDict(observation=torch.randn(*shape, 4), batch_size=shape)
+        require(policy(td)["action"].shape == shape, 'policy(td)["action"].shape == shape')
+    return "heuristic actions have the batch shape for [], [N], [N, T]"
+
+
+def exploration(s: Setup) -> str:
+    spec = Categorical(2)
+    explorer = epsilon_greedy(cartpole_policy("angle"), spec, 0.2) if s.cartpole else None
+    if explorer is None:
+        return "skipped"
+    td = TensorDict(observation=torch.tensor([0.0, 0.0, 1.0, 0.0]).expand(20000, 4), batch_size=[20000])
+    rate = (explorer(td)["action"] == 0).float().mean().item()  # eps/2 flips to 0
+    require(abs(rate - 0.1) < 0.01, rate)
+    return f"eps=0.2 changes the action {rate:.3f} of the time (expected 0.100)"
+
+
+def evaluation(s: Setup) -> str:
+    policy = cartpole_policy("angle") if s.cartpole else random_policy(3, s.seed)
+    a = evaluate(s.env_id, policy, 10, s.seed)
+    b = evaluate(s.env_id, policy, 10, s.seed)
+    require(torch.equal(a["returns"], b["returns"]), 'torch.equal(a["returns"], b["returns"])')
+    return f"evaluate is paired and repeatable (mean {a['returns'].mean():.1f})"
+
+
+def finite_check(s: Setup) -> str:
+    env = make_env(s.env_id, seed=s.seed)
+    td = env.reset()
+    td["action"] = env.action_spec.zero()
+    env.transform[-1](TensorDict(observation=torch.full_like(td["observation"], float("nan")),
+                                        step_count=torch.ones(1, dtype=torch.int64)))
+    return "unreachable"
+
+
+def finite(s: Setup) -> str:
+    try:
+        finite_check(s)
+    except ValueError as err:
+        require(s.env_id in str(err) and "step" in str(err), 'env_id in str(err) and "step" in str(err)')
+        return f"NaN observation refused: {str(err)[:60]}..."
+    raise AssertionError("NaN observation was not refused")
+
+
+CHECKS = [("environment specs", env_specs), ("spaces", spaces), ("reset/step API", reset_step),
+        ("seeding reproducibility", seeding), ("torch backend equals gymnasium", backends_agree),
+        ("discounted returns", returns), ("policy batch shapes", policy_shapes),
+        ("epsilon-greedy rate", exploration), ("paired evaluation", evaluation),
+        ("finite-observation check", finite)]
 
 
 def main(cfg: Config) -> dict:
@@ -157,9 +179,10 @@ def main(cfg: Config) -> dict:
         print(f"  {key:<12} {value}")
     print(f"  device       {run.device}")
     results = []
-    for name, check in checks(cfg):
+    setup = Setup(cfg.env_id, cfg.seed)
+    for name, check in CHECKS:
         try:
-            detail, ok = check(), True
+            detail, ok = check(setup), True
         except Exception as err:  # a check failing is a result, not a crash
             detail, ok = f"{type(err).__name__}: {err}", False
             traceback.print_exc(file=sys.stderr)
