@@ -21,13 +21,14 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import torch
 from torchrl.collectors import Collector
+from torchrl.envs import RewardScaling
 from torchrl.objectives import A2CLoss
 from torchrl.objectives.value import GAE
 
 from pipeline.algos import protocol
 from pipeline.algos.protocol import ProtocolConfig, last_and_best_plays, validate_protocol
 from pipeline.algos.record import TrainingRecord
-from pipeline.envs import make_env, reward_threshold
+from pipeline.envs import action_kind, make_env, reward_threshold
 from pipeline.modules.actor_critic import ACTIVATIONS, make_actor_critic
 from pipeline.run.checkpoint import (StopRequest, collector_carrier, env_state, load_checkpoint, load_env_state,
                                      restore_rng, save_checkpoint)
@@ -78,6 +79,11 @@ class Config(ProtocolConfig):
     """tanh, relu or elu."""
     shared: bool = False
     """One trunk for actor and critic."""
+    reward_scale: float = 1.0
+    """The learner sees reward x this (TorchRL's RewardScaling after the episode sums: returns are reported
+    unscaled)."""
+    log_std_init: float = 0.0
+    """Continuous actions: the initial log of the TanhNormal's state-independent scale."""
     checkpoint_every: int = 500
     """Checkpoint every this many updates (and at the end; 0: end only)."""
     resume: Path | None = None
@@ -110,6 +116,11 @@ def validate(cfg: Config) -> None:
                                  ("activation", cfg.activation, tuple(ACTIVATIONS))):
         if value not in allowed:
             raise ConfigError(f"--{name} must be one of {allowed}, got {value!r}")
+    if cfg.shared and action_kind(cfg.env_id) == "continuous":
+        raise ConfigError(f"--shared is for discrete actions; {cfg.env_id!r} has continuous ones")
+    if not 0 < cfg.reward_scale < float("inf") or not -20 <= cfg.log_std_init <= 5:
+        raise ConfigError(f"--reward-scale must be finite and > 0 and --log-std-init in [-20, 5], got "
+                          f"{cfg.reward_scale}, {cfg.log_std_init}")
     if not cfg.hidden or min(cfg.hidden) < 1:
         raise ConfigError(f"--hidden must be positive widths, got {list(cfg.hidden)}")
 
@@ -164,7 +175,10 @@ def build(cfg: Config, device: torch.device) -> Parts:
     env = make_env(cfg.env_id, num_envs=cfg.num_envs, seed=cfg.seed, device=device, backend=cfg.backend)
     eval_env = make_env(cfg.env_id, num_envs=cfg.eval_episodes, device=device, backend=cfg.backend)
     # Create models
-    actor, critic = make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared, device=device)
+    if cfg.reward_scale != 1.0:
+        env.append_transform(RewardScaling(loc=0.0, scale=cfg.reward_scale))
+    actor, critic = make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared, device=device,
+                                      log_std_init=cfg.log_std_init)
     # Create advantage and loss
     advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic, average_gae=False)
     loss_module = A2CLoss(actor, critic, entropy_coeff=cfg.entropy_coef, critic_coeff=cfg.critic_coef,
@@ -370,7 +384,7 @@ def load_actor(run_dir: Path, which: str = "last", env_id: str | None = None):
     if not path.exists():
         raise ConfigError(f"{str(run_dir)!r} has no {path.name}; is it a finished a2c_cartpole run?")
     env = make_env(env_id or cfg.env_id)
-    actor, critic = make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared)
+    actor, critic = make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared, log_std_init=cfg.log_std_init)
     loss_module = A2CLoss(actor, critic)
     loss_module.load_state_dict(torch.load(path, weights_only=False))
     env.close()
@@ -388,6 +402,6 @@ def report(s: dict, run_dir: Path) -> str:
     for name, t in (("last", s["test"]), ("best", s["test_best"])):
         lines.append(f"{name:<6} {t['episodes']:>5} {t['mean']:>8.1f} {t['std']:>7.1f} {t['min']:>6.0f} "
                      f"{t['max']:>6.0f} {t['var']:>9.1f} [{t['ci_low']:>7.1f}, {t['ci_high']:>7.1f}] "
-                     f"{t['solved_plays']:>6}")
+                     f"{str(t['solved_plays']) if t['solved_plays'] is not None else '-':>6}")
     lines.append(f"run directory: {run_dir}")
     return "\n".join(lines)

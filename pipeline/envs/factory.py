@@ -9,7 +9,7 @@ import difflib
 import gymnasium as gym
 import torch
 from tensordict import TensorDictBase
-from torchrl.data import Categorical
+from torchrl.data import Bounded, Categorical
 from torchrl.envs import (
     DoubleToFloat,
     EnvBase,
@@ -183,10 +183,10 @@ def make_env(
         counter = StepCounter(max_steps=limit)
     else:
         base, gym_envs = _gym_base(env_id, num_envs, device, max_episode_steps)
-        if not isinstance(base.action_spec, Categorical):
+        if not isinstance(base.action_spec, (Categorical, Bounded)):
             base.close()
             raise ConfigError(f"{env_id!r} has a {type(base.action_spec).__name__} action space; "
-                              "pipeline's policies need a discrete (Categorical) one")
+                              "pipeline runs discrete (Categorical) or bounded continuous (Box) ones")
         counter = StepCounter()
     env = TransformedEnv(base, auto_unwrap=True)
     env.append_transform(counter)

@@ -2,30 +2,35 @@
 
 from __future__ import annotations
 
-from tensordict.nn import TensorDictModule
+from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule
 from torch import nn
 from torchrl.envs import EnvBase
-from torchrl.modules import MLP, ActorValueOperator, ProbabilisticActor, ValueOperator
+from torchrl.data import Categorical as CategoricalSpec
+from torchrl.modules import MLP, ActorValueOperator, ProbabilisticActor, TanhNormal, ValueOperator
 from torch.distributions import Categorical
 
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 
 
 def _sizes(env: EnvBase) -> tuple[int, int]:
+    """Observation width, and the number of actions (discrete) or the action's width (continuous)."""
     obs_dim = env.observation_spec["observation"].shape[-1]
-    num_actions = int(env.action_spec.n)
-    return obs_dim, num_actions
+    if isinstance(env.action_spec, CategoricalSpec):
+        return obs_dim, int(env.action_spec.n)
+    return obs_dim, int(env.action_spec.shape[-1])
 
 
 def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activation: str = "tanh",
-                      shared: bool = False, device=None) -> tuple[ProbabilisticActor, ValueOperator]:
+                      shared: bool = False, device=None, log_std_init: float = 0.0
+                      ) -> tuple[ProbabilisticActor, ValueOperator]:
     """A categorical ``ProbabilisticActor`` and a ``ValueOperator`` for ``env``.
 
     Args:
         env: reads ``observation_spec["observation"]`` and the ``Categorical`` ``action_spec``.
         hidden: hidden layer widths (the coursework report's sweep: one layer of 32, 64 or 128; its best (128, 128)).
         activation: ``"tanh"``, ``"relu"`` or ``"elu"``.
-        shared: one trunk for both heads (``ActorValueOperator``) instead of two networks.
+        shared: one trunk for both heads (``ActorValueOperator``) instead of two networks (discrete only).
+        log_std_init: a bounded continuous action spec gets a ``TanhNormal`` actor; its initial log-scale.
 
     Returns:
         ``(actor, critic)``: the actor writes ``logits``, ``action`` and ``action_log_prob``;
@@ -44,6 +49,12 @@ def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activati
         raise ValueError(f"hidden must be a non-empty tuple of positive widths, got {hidden!r}")
     obs_dim, num_actions = _sizes(env)
     act = ACTIVATIONS[activation]
+    if not isinstance(env.action_spec, CategoricalSpec):
+        if shared:
+            raise ValueError("shared=True is for discrete actions; a continuous actor has its own network")
+        return _tanh_normal_actor(env, obs_dim, num_actions, hidden, act, device, log_std_init), ValueOperator(
+            MLP(in_features=obs_dim, out_features=1, num_cells=list(hidden), activation_class=act, device=device),
+            in_keys=["observation"])
     if shared:
         trunk = TensorDictModule(
             MLP(in_features=obs_dim, out_features=hidden[-1], num_cells=list(hidden[:-1]),
@@ -63,6 +74,21 @@ def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activati
         MLP(in_features=obs_dim, out_features=1, num_cells=list(hidden), activation_class=act, device=device),
         in_keys=["observation"])
     return _probabilistic(logits, env), critic
+
+
+def _tanh_normal_actor(env: EnvBase, obs_dim: int, act_dim: int, hidden, act, device, log_std_init: float = 0.0):
+    """A ``TanhNormal`` actor for a bounded continuous action spec: an MLP gives the location, a learned
+    state-independent log-std (``AddStateIndependentNormalScale``) the scale, and the distribution is squashed
+    into the spec's ``[low, high]``."""
+    net = nn.Sequential(
+        MLP(in_features=obs_dim, out_features=act_dim, num_cells=list(hidden), activation_class=act, device=device),
+        AddStateIndependentNormalScale(act_dim, init_value=log_std_init, device=device))
+    module = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])
+    spec = env.action_spec_unbatched  # bounds of one action: the actor also runs on envs of other batch sizes
+    return ProbabilisticActor(module, in_keys=["loc", "scale"], out_keys=["action"], spec=spec,
+                              distribution_class=TanhNormal,
+                              distribution_kwargs={"low": spec.space.low, "high": spec.space.high},
+                              return_log_prob=True)
 
 
 def _probabilistic(module: TensorDictModule, env: EnvBase) -> ProbabilisticActor:

@@ -49,3 +49,26 @@ def test_one_loss_step_changes_weights():
     assert all(p.grad is not None for p in loss.parameters())
     opt.step()
     assert all(not torch.equal(a, b) for a, b in zip(before, loss.parameters()))
+
+
+def test_a_box_action_space_gets_a_tanh_normal_actor_within_the_bounds_on_any_batch_size():
+    import torch
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from pipeline.envs import make_env
+    from pipeline.modules.actor_critic import make_actor_critic
+
+    env = make_env("Pendulum-v1", num_envs=4, seed=0)
+    actor, critic = make_actor_critic(env, hidden=(16,), log_std_init=-1.0)
+    td = env.rollout(30, actor)
+    assert td["action"].shape == (4, 30, 1) and td["action_log_prob"].shape == (4, 30)
+    assert td["action"].abs().max() <= 2.0 and torch.isfinite(td["action_log_prob"]).all()
+    assert critic(td)["state_value"].shape == (4, 30, 1)
+    other = make_env("Pendulum-v1", num_envs=7, seed=1)  # the actor is not tied to the training env's batch
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        start = other.reset()
+        a, b = actor(start.clone())["action"], actor(start.clone())["action"]
+    assert a.shape == (7, 1) and torch.equal(a, b)
+    scale = [p for n, p in actor.named_parameters() if "state_independent_scale" in n]
+    assert scale and torch.allclose(scale[0], torch.full_like(scale[0], -1.0))
+    env.close(), other.close()
