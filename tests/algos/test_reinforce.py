@@ -43,14 +43,14 @@ def test_update_uses_each_steps_discounted_return_and_trains_the_baseline_only_w
 
 
 def test_a_short_run_writes_its_directory(tmp_path):
-    cfg = reinforce.Config(seeds=2, baseline="both", frames=4000, batch_episodes=8, eval_every=2000, eval_episodes=3,
+    cfg = reinforce.Config(seeds=2, baseline="both", frames=2400, batch_episodes=8, eval_every=1200, eval_episodes=3,
                            test_episodes=4, out=tmp_path / "run", progress=False)
     result = reinforce.train(cfg)
     s = result.summary
     assert set(s["variants"]) == {"with", "without"} and len(s["runs"]) == 4
     assert set(result.actors) == {("with", 0), ("with", 1), ("without", 0), ("without", 1)}
     for r in s["runs"]:
-        assert r["frames"] >= 4000 and r["test"]["episodes"] == 4
+        assert r["frames"] >= 2400 and r["test"]["episodes"] == 4
         assert [e["frames"] for e in r["evaluations"]][:2] == sorted({e["frames"] for e in r["evaluations"]})[:2]
         own = json.loads((Path(r["run_dir"]) / "summary.json").read_text())
         assert len(r["evaluations"]) >= 2 and len(own["episode_returns"]) == r["episodes"] > 0

@@ -27,9 +27,17 @@ def test_unknown_id_lists_close_matches():
         make_env("NoSuchEnv-v0")
 
 
-def test_continuous_action_space_refused():
-    with pytest.raises(ConfigError, match="discrete"):
-        make_env("Pendulum-v1")
+def test_a_box_action_space_is_a_bounded_spec_and_discrete_only_learners_refuse_it():
+    from torchrl.data import Bounded
+
+    from pipeline.envs import action_kind, require_discrete
+
+    env = make_env("Pendulum-v1", num_envs=3, seed=0)
+    assert isinstance(env.action_spec, Bounded) and env.action_spec_unbatched.space.high.item() == 2.0
+    env.close()
+    assert action_kind("Pendulum-v1") == "continuous" and action_kind("CartPole-v1") == "discrete"
+    with pytest.raises(ConfigError, match="needs a discrete action space; 'Pendulum-v1'"):
+        require_discrete("Pendulum-v1", "a softmax policy")
 
 
 @pytest.mark.parametrize("bad", [0, -2, 1.5])

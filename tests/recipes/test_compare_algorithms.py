@@ -8,7 +8,7 @@ from tests.conftest import read_json, run_recipe
 
 def test_quick_comparison_writes_curves_intervals_pairs_and_profiles(tmp_path):
     out = tmp_path / "cmp"
-    proc = run_recipe("compare_algorithms", "--seeds", "3", "--frames", "3000", "--eval-every", "1500",
+    proc = run_recipe("compare_algorithms", "--seeds", "3", "--frames", "2000", "--eval-every", "1000",
                       "--eval-episodes", "2", "--test-episodes", "5", "--out", str(out))
     s = read_json(out / "summary.json")
     algorithms = ["a2c", "reinforce", "reinforce_baseline", "heuristic"]

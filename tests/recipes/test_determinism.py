@@ -13,7 +13,7 @@ PATHS = ("out", "run_dir", "trial_dir")
 CASES = [
     ("rl_basics", ["--episodes", "5"]),
     ("returns_discounting", ["--episodes", "3"]),
-    ("policy_comparison", ["--episodes", "2"]),
+    ("policy_comparison", ["--episodes", "2", "--env-id", "CartPole-v0"]),
     ("epsilon_decay", ["--episodes", "12"]),
     ("sample_size", ["--pilot", "6"]),
     ("tune_heuristic", ["--generations", "1", "--population", "3", "--elite", "2", "--episodes", "3"]),
