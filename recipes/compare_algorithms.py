@@ -62,8 +62,8 @@ def validate(cfg: Config) -> None:
     if cfg.env_id not in ENVS:
         raise ConfigError(f"--env-id must be one of {ENVS}, got {cfg.env_id!r}")
     unknown = [a for a in cfg.algorithms if a not in ALGORITHMS]
-    if unknown or len(set(cfg.algorithms)) < 2:
-        raise ConfigError(f"--algorithms must be at least two of {ALGORITHMS}, got {list(cfg.algorithms)}")
+    if unknown or len(set(cfg.algorithms)) < 2 or len(set(cfg.algorithms)) != len(cfg.algorithms):
+        raise ConfigError(f"--algorithms must be at least two different ones of {ALGORITHMS}, got {list(cfg.algorithms)}")
     if cfg.seeds < 2 or cfg.eval_every < 1 or cfg.frames < cfg.eval_every:
         raise ConfigError(f"--seeds must be >= 2 and --frames >= --eval-every >= 1, got {cfg.seeds}, {cfg.frames}, "
                           f"{cfg.eval_every}")
@@ -100,7 +100,8 @@ def best_heuristic(cfg: Config) -> tuple[str, dict]:
 
 def curve_of(run: dict, points: list[int]) -> list[float]:
     """A run's evaluation at each point: the first evaluation at or past it (both learners evaluate at the
-    first update past every multiple of --eval-every)."""
+    first update past every multiple of --eval-every: A2C within one 160-frame batch, REINFORCE within one batch
+    of 16 episodes, up to 8,000 frames on CartPole-v1, so its curve is drawn slightly early)."""
     if run["evaluations"] is None:  # the heuristic does not learn: its one evaluation at every point
         return [run["eval_mean"]] * len(points)
     return [next(e["mean"] for e in run["evaluations"] if e["frames"] >= p) for p in points]
@@ -128,7 +129,10 @@ def main(cfg: Config) -> dict:
     scores = {a: [r["test"] for r in rs] for a, rs in runs.items()}
     curves = {a: aggregate.curve_intervals([curve_of(r, points) for r in rs], seed=cfg.seed) for a, rs in runs.items()}
     final = {a: aggregate.iqm_interval(s, seed=cfg.seed) for a, s in scores.items()}
-    pairs = aggregate.pairwise(scores, seed=cfg.seed)
+    # tests between learners only: the heuristic has one measurement, not K runs (its K copies are not samples)
+    pairs = aggregate.pairwise({a: s for a, s in scores.items() if a != "heuristic"}, seed=cfg.seed)
+    versus = ({a: aggregate.probability_of_improvement(s, scores["heuristic"], seed=cfg.seed)
+               for a, s in scores.items() if a != "heuristic"} if "heuristic" in scores else {})
     everything = np.concatenate([np.asarray(s) for s in scores.values()])
     taus = np.linspace(min(everything.min(), 0.0) if cfg.env_id.startswith("CartPole") else everything.min(),
                        time_limit(cfg.env_id) if cfg.env_id.startswith("CartPole") else everything.max(), 51)
@@ -145,6 +149,7 @@ def main(cfg: Config) -> dict:
     plot(cfg, points, curves, final, profiles, run.dir)
     summary = {"env_id": cfg.env_id, "frames": cfg.frames, "seeds": cfg.seeds, "heuristic": heuristic,
                "success_level": success_level(cfg.env_id), "scores": scores, "final": final, "pairs": pairs,
+               "versus_heuristic": versus,
                "curves": {"frames": points, **curves}, "profiles": profiles, "wall_seconds": wall,
                "train_seconds": {a: [r.get("train_seconds", 0.0) for r in rs] for a, rs in runs.items()}}
     write_json(run.dir / "summary.json", summary)
@@ -167,6 +172,9 @@ def report(s: dict, cfg: Config) -> str:
         cell = f"{pi['estimate']:.2f} [{pi['ci_low']:.2f}, {pi['ci_high']:.2f}]"
         lines.append(f"{p['a'] + ' vs ' + p['b']:<42} {cell:<20} {p['mean_difference']:>+10.1f} {p['welch_p']:>9.2g} "
                      f"{p['p_holm']:>9.2g}")
+    for a, pi in s["versus_heuristic"].items():
+        lines.append(f"{a + ' vs the heuristic':<42} {pi['estimate']:.2f} [{pi['ci_low']:.2f}, {pi['ci_high']:.2f}]"
+                     f"   (no test: the heuristic has one measurement, not {s['seeds']} runs)")
     return "\n".join(lines)
 
 

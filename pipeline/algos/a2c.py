@@ -28,7 +28,7 @@ from torchrl.objectives.value import GAE
 from pipeline.algos import protocol
 from pipeline.algos.protocol import ProtocolConfig, last_and_best_plays, validate_protocol
 from pipeline.algos.record import TrainingRecord
-from pipeline.envs import action_kind, make_env, reward_threshold
+from pipeline.envs import action_kind, make_env, require_vector_observation, reward_threshold
 from pipeline.modules.actor_critic import ACTIVATIONS, make_actor_critic
 from pipeline.run.checkpoint import (StopRequest, collector_carrier, env_state, load_checkpoint, load_env_state,
                                      restore_rng, save_checkpoint)
@@ -116,6 +116,7 @@ def validate(cfg: Config) -> None:
                                  ("activation", cfg.activation, tuple(ACTIVATIONS))):
         if value not in allowed:
             raise ConfigError(f"--{name} must be one of {allowed}, got {value!r}")
+    require_vector_observation(cfg.env_id, "A2C's networks")
     if cfg.shared and action_kind(cfg.env_id) == "continuous":
         raise ConfigError(f"--shared is for discrete actions; {cfg.env_id!r} has continuous ones")
     if not 0 < cfg.reward_scale < float("inf") or not -20 <= cfg.log_std_init <= 5:

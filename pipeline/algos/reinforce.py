@@ -9,9 +9,12 @@ One update uses ``batch_episodes`` complete episodes: the Collector's ``trajs_pe
 them from the env copies (no frame is thrown away), :func:`torchrl.objectives.value.functional.reward2go`
 gives each step its discounted return ``G_t``, and TorchRL's ``ReinforceLoss`` takes
 ``-log pi(a_t|s_t) * A_t`` with ``A_t = G_t`` (no baseline) or ``G_t - V(s_t)`` (a learned state-value
-baseline, fitted to ``G_t`` by the same loss's value term). An episode still running when an update
-happens finishes under the updated policy (the Collector keeps it), so a batch is on-policy up to
-that one-update lag; :func:`build` and :func:`update` compose by hand as in :mod:`pipeline.algos.a2c`.
+baseline, fitted to ``G_t`` by the same loss's value term). With ``normalize_advantage`` (the default) the
+batch's advantages are standardised, which subtracts their batch mean: the "without" variant then has a
+constant per-batch baseline, and "with" a learned state-dependent one. An episode still running when an update
+happens finishes under the updated policy (the Collector keeps it, possibly across several updates), and no
+importance weight corrects for that: the batches are nearly, not exactly, on-policy. :func:`build` and
+:func:`update` compose by hand as in :mod:`pipeline.algos.a2c`.
 """
 
 from __future__ import annotations
@@ -65,7 +68,7 @@ class Config(ProtocolConfig):
     critic_hidden: tuple[int, ...] = (64,)
     """Hidden widths of the baseline V(s) (empty: linear)."""
     normalize_advantage: bool = True
-    """Standardise the batch's advantages (mean 0, std 1)."""
+    """Standardise the batch's advantages (mean 0, std 1; the mean subtracted acts as a constant baseline)."""
     max_grad_norm: float = 0.0
     """Clip the gradient's global norm (0: no clipping)."""
 

@@ -80,9 +80,13 @@ def check_env_id(env_id: str) -> None:
 def action_kind(env_id: str) -> str:
     """``"discrete"`` (a ``Discrete`` action space) or ``"continuous"`` (a ``Box``) for a registered id."""
     check_env_id(env_id)
-    probe = gym.make(env_id)
-    space = probe.action_space
+    try:
+        probe = gym.make(env_id)
+    except Exception as err:  # a missing optional dependency (box2d, mujoco, ...), a broken registration
+        raise ConfigError(f"{env_id!r} cannot be made here: {type(err).__name__}: {str(err).splitlines()[0]}") from None
+    space, obs = probe.action_space, probe.observation_space
     probe.close()
+    _VECTOR_OBS[env_id] = isinstance(obs, gym.spaces.Box) and len(obs.shape) == 1
     if isinstance(space, gym.spaces.Discrete):
         return "discrete"
     if isinstance(space, gym.spaces.Box):
@@ -90,10 +94,23 @@ def action_kind(env_id: str) -> str:
     raise ConfigError(f"{env_id!r} has a {type(space).__name__} action space; pipeline runs Discrete or Box ones")
 
 
+_VECTOR_OBS: dict = {}
+
+
 def require_discrete(env_id: str, what: str) -> None:
-    """Refuse, before any run directory exists, an env whose actions are not discrete."""
+    """Refuse, before any run directory exists, an env whose actions are not discrete or whose observation
+    is not a vector (a network's input: toy-text ids such as FrozenLake's are not)."""
     if action_kind(env_id) != "discrete":
         raise ConfigError(f"{what} needs a discrete action space; {env_id!r} has continuous actions")
+    require_vector_observation(env_id, what)
+
+
+def require_vector_observation(env_id: str, what: str) -> None:
+    """Refuse, before any run directory exists, an env whose observation is not a 1-D Box."""
+    action_kind(env_id)  # probes the env once
+    if not _VECTOR_OBS[env_id]:
+        raise ConfigError(f"{what} needs a vector (1-D Box) observation; {env_id!r} has another kind "
+                          "(toy-text envs: recipes/qmaze_tabular.py --env-id)")
 
 
 def time_limit(env_id: str, max_episode_steps: int | None = None) -> int | None:

@@ -36,7 +36,8 @@ def _message(event) -> str:
         return f"missing arguments: {', '.join(_flag(a.arg) for a in event.missing_arguments)}"
     if kind == "InstantiationFailure":
         where = f"{_flag(event.argument)}: " if event.argument is not None else ""
-        return f"{where}{event.message.strip().splitlines()[0]}"
+        lines = (event.message or "").strip().splitlines()
+        return f"{where}{lines[0] if lines else 'invalid value'}"
     return f"could not parse the command line (see {event.prog} --help)"
 
 

@@ -37,11 +37,13 @@ def test_an_episode_budget_logs_an_lr_that_ends_near_zero(tmp_path):
 
 
 def test_continuous_actions_train_and_report_without_solved_plays(tmp_path):
-    cfg = a2c.Config(env_id="Pendulum-v1", frames=640, num_envs=4, steps=8, hidden=(8,), eval_every=320,
+    cfg = a2c.Config(env_id="Pendulum-v1", frames=1600, num_envs=4, steps=8, hidden=(8,), eval_every=800,
                      eval_episodes=2, test_episodes=2, reward_scale=0.1, out=Path(tmp_path) / "run", progress=False)
     result = a2c.train(cfg)
     s = result.summary
-    assert s["frames"] == 640 and s["reward_threshold"] is None and s["frames_to_solve"] is None
+    assert s["frames"] == 1600 and s["reward_threshold"] is None and s["frames_to_solve"] is None
+    # the learner saw reward x 0.1; the episodes it reports are Pendulum's own costs (early ones ~ -1,000 or below)
+    assert s["episodes"] >= 8 and s["min_reward"] < -300
     assert s["test"]["solved_plays"] is None and s["test"]["mean"] < 0  # Pendulum's returns are costs
     assert "never reached" in a2c.report(s, result.run_dir)
     actor, _ = a2c.load_actor(result.run_dir)

@@ -44,6 +44,8 @@ CASES = [
     ("reinforce_linear", ["--gamma", "nan"]), ("reinforce_linear", ["--critic-hidden", "0"]),
     ("reinforce_linear", ["--batch-episodes", "0"]),
     ("a2c_cartpole", ["--env-id", "Pendulum-v1", "--shared"]), ("a2c_cartpole", ["--reward-scale", "0"]),
+    ("compare_algorithms", ["--algorithms", "a2c", "a2c", "reinforce"]),
+    ("reinforce_linear", ["--env-id", "FrozenLake-v1"]), ("a2c_cartpole", ["--env-id", "Taxi-v3"]),
     ("compare_algorithms", ["--algorithms", "a2c", "ppo"]), ("compare_algorithms", ["--algorithms", "a2c"]),
     ("compare_algorithms", ["--seeds", "1"]), ("compare_algorithms", ["--env-id", "MountainCar-v0"]),
     ("compare_algorithms", ["--frames", "100", "--eval-every", "1000"]),

@@ -18,8 +18,16 @@ def test_quick_comparison_writes_curves_intervals_pairs_and_profiles(tmp_path):
         f = s["final"][a]
         assert f["ci_low"] <= f["iqm"] <= f["ci_high"] and f["runs"] == 3
         assert len(s["curves"][a]["estimate"]) == len(s["curves"]["frames"]) == 2
-        assert s["profiles"][a]["fraction"][0] == 1.0  # every run scores at least the lowest tau
-    assert len(s["pairs"]) == 6 and all(p["welch_p"] <= p["p_holm"] + 1e-12 for p in s["pairs"])
+        prof, x = s["profiles"][a], np.asarray(s["scores"][a])
+        for tau, frac in zip(prof["tau"], prof["fraction"]):  # the profile is the fraction of runs at tau or above
+            assert frac == pytest.approx((x >= tau).mean())
+    # tests between the three learners only (the heuristic is one measurement), Holm over those 3 pairs
+    assert [(p["a"], p["b"]) for p in s["pairs"]] == [("a2c", "reinforce"), ("a2c", "reinforce_baseline"),
+                                                     ("reinforce", "reinforce_baseline")]
+    ranked = sorted(p["welch_p"] for p in s["pairs"])
+    smallest = min(s["pairs"], key=lambda p: p["welch_p"])
+    assert smallest["p_holm"] == pytest.approx(min(1.0, 3 * ranked[0]))
+    assert set(s["versus_heuristic"]) == {"a2c", "reinforce", "reinforce_baseline"}
     assert "P(a > b)" in proc.stdout and "IQM" in proc.stdout
     tags = read_events(out)["scalars"]
     assert [v for _, v in tags["eval/a2c/iqm_return"]] == pytest.approx(s["curves"]["a2c"]["estimate"])
