@@ -77,24 +77,26 @@ def check_env_id(env_id: str) -> None:
 
 
 @functools.lru_cache(maxsize=None)
-def action_kind(env_id: str) -> str:
-    """``"discrete"`` (a ``Discrete`` action space) or ``"continuous"`` (a ``Box``) for a registered id."""
+def _spaces(env_id: str) -> tuple:
+    """``(action_space, observation_space)`` of a registered id, from one probe per id."""
     check_env_id(env_id)
     try:
         probe = gym.make(env_id)
     except Exception as err:  # a missing optional dependency (box2d, mujoco, ...), a broken registration
         raise ConfigError(f"{env_id!r} cannot be made here: {type(err).__name__}: {str(err).splitlines()[0]}") from None
-    space, obs = probe.action_space, probe.observation_space
+    spaces = probe.action_space, probe.observation_space
     probe.close()
-    _VECTOR_OBS[env_id] = isinstance(obs, gym.spaces.Box) and len(obs.shape) == 1
+    return spaces
+
+
+def action_kind(env_id: str) -> str:
+    """``"discrete"`` (a ``Discrete`` action space) or ``"continuous"`` (a ``Box``) for a registered id."""
+    space = _spaces(env_id)[0]
     if isinstance(space, gym.spaces.Discrete):
         return "discrete"
     if isinstance(space, gym.spaces.Box):
         return "continuous"
     raise ConfigError(f"{env_id!r} has a {type(space).__name__} action space; pipeline runs Discrete or Box ones")
-
-
-_VECTOR_OBS: dict = {}
 
 
 def require_discrete(env_id: str, what: str) -> None:
@@ -107,8 +109,8 @@ def require_discrete(env_id: str, what: str) -> None:
 
 def require_vector_observation(env_id: str, what: str) -> None:
     """Refuse, before any run directory exists, an env whose observation is not a 1-D Box."""
-    action_kind(env_id)  # probes the env once
-    if not _VECTOR_OBS[env_id]:
+    obs = _spaces(env_id)[1]
+    if not (isinstance(obs, gym.spaces.Box) and len(obs.shape) == 1):
         raise ConfigError(f"{what} needs a vector (1-D Box) observation; {env_id!r} has another kind "
                           "(toy-text envs: recipes/qmaze_tabular.py --env-id)")
 
