@@ -16,7 +16,7 @@ from torchrl.data import Categorical
 from torchrl.envs.utils import check_env_specs
 
 from pipeline.run.cli import run_cli
-from pipeline.envs import check_env_id, make_env
+from pipeline.envs import CartPoleEnv, check_env_id, make_env
 from pipeline.analysis.evaluation import evaluate
 from pipeline.modules.exploration import epsilon_greedy
 from pipeline.modules.policies import cartpole_policy, random_policy
@@ -148,10 +148,13 @@ def evaluation(s: Setup) -> str:
 
 def finite_check(s: Setup) -> str:
     env = make_env(s.env_id, seed=s.seed)
+    if isinstance(env, CartPoleEnv):  # the torch CartPole refuses a non-finite state itself
+        env.set_state(torch.full((1, 4), float("nan")))
+        return "unreachable"
     td = env.reset()
     td["action"] = env.action_spec.zero()
     env.transform[-1](TensorDict(observation=torch.full_like(td["observation"], float("nan")),
-                                        step_count=torch.ones(1, dtype=torch.int64)))
+                                 step_count=torch.ones(1, dtype=torch.int64)))
     return "unreachable"
 
 

@@ -28,7 +28,7 @@ from torchrl.objectives.value import GAE
 from pipeline.algos import protocol
 from pipeline.algos.protocol import ProtocolConfig, last_and_best_plays, validate_protocol
 from pipeline.algos.record import TrainingRecord
-from pipeline.envs import action_kind, make_env, require_vector_observation, reward_threshold
+from pipeline.envs import action_kind, make_env, require_vector_observation, reward_threshold, with_transform
 from pipeline.modules.actor_critic import ACTIVATIONS, make_actor_critic
 from pipeline.run.checkpoint import (StopRequest, collector_carrier, env_state, load_checkpoint, load_env_state,
                                      restore_rng, save_checkpoint)
@@ -57,6 +57,8 @@ class Config(ProtocolConfig):
     """Discount factor."""
     gae_lambda: float = 1.0
     """GAE lambda; 1.0 is the classic n-step A2C advantage."""
+    normalize_advantage: bool = False
+    """Standardise each batch's advantages (GAE's ``average_gae``); A2C's classic form does not."""
     lr: float = 2e-3
     """Learning rate."""
     lr_schedule: str = "linear"
@@ -84,6 +86,8 @@ class Config(ProtocolConfig):
     unscaled)."""
     log_std_init: float = 0.0
     """Continuous actions: the initial log of the TanhNormal's state-independent scale."""
+    log_every: int = 10
+    """Log the training scalars every this many updates: their means over those updates (1: every update)."""
     checkpoint_every: int = 500
     """Checkpoint every this many updates (and at the end; 0: end only)."""
     resume: Path | None = None
@@ -97,6 +101,8 @@ def validate(cfg: Config) -> None:
     for name, value in positive.items():
         if value < 1:
             raise ConfigError(f"--{name.replace('_', '-')} must be >= 1, got {value}")
+    if cfg.log_every < 1:
+        raise ConfigError(f"--log-every must be >= 1, got {cfg.log_every}")
     if cfg.checkpoint_every < 0:
         raise ConfigError(f"--checkpoint-every must be >= 0, got {cfg.checkpoint_every}")
     if not cfg.max_grad_norm > 0 or not cfg.optim_eps > 0:  # NaN fails both
@@ -177,11 +183,12 @@ def build(cfg: Config, device: torch.device) -> Parts:
     eval_env = make_env(cfg.env_id, num_envs=cfg.eval_episodes, device=device, backend=cfg.backend)
     # Create models
     if cfg.reward_scale != 1.0:
-        env.append_transform(RewardScaling(loc=0.0, scale=cfg.reward_scale))
+        env = with_transform(env, RewardScaling(loc=0.0, scale=cfg.reward_scale))
     actor, critic = make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared, device=device,
                                       log_std_init=cfg.log_std_init)
     # Create advantage and loss
-    advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic, average_gae=False)
+    advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic,
+                    average_gae=cfg.normalize_advantage)
     loss_module = A2CLoss(actor, critic, entropy_coeff=cfg.entropy_coef, critic_coeff=cfg.critic_coef,
                           loss_critic_type=cfg.critic_loss)
     # Create optimiser
@@ -276,6 +283,11 @@ def _progress_bar(cfg: Config, record: TrainingRecord):
                     unit="ep" if cfg.episodes else "frames", enabled=cfg.progress)
 
 
+def _log_window(record: TrainingRecord, logger) -> None:
+    for name, value in record.window_flush().items():
+        logger.log_scalar(name, value, step=record.frames)
+
+
 def _train_loop(parts: Parts, cfg: Config, run: Run, logger, stop: StopRequest) -> None:
     """Collect, update, log, evaluate and checkpoint until the budget or the early stop; on SIGINT/SIGTERM
     (``stop``, also while the pieces were being built) save a checkpoint and exit 130/143."""
@@ -287,8 +299,9 @@ def _train_loop(parts: Parts, cfg: Config, run: Run, logger, stop: StopRequest) 
         metrics = update(parts, data, cfg)
         record.train_seconds += time.perf_counter() - tick
         bar.update(metrics.pop("_finished") if cfg.episodes else data.numel())
-        for name, value in metrics.items():
-            logger.log_scalar(name, value, step=record.frames)
+        record.window_add(metrics)
+        if record.updates % cfg.log_every == 0:
+            _log_window(record, logger)
         bar.set_postfix(ret=f"{record.recent_mean():.0f}",
                         fps=f"{record.frames / max(record.train_seconds, 1e-9):,.0f}")
         if cfg.eval_every and record.frames >= record.next_eval(cfg.eval_every):
@@ -299,6 +312,8 @@ def _train_loop(parts: Parts, cfg: Config, run: Run, logger, stop: StopRequest) 
             save_state(parts, run.dir)
         tick = time.perf_counter()
     bar.close()
+    if record.log_window and not stop.requested:  # a SIGINT keeps the window in the checkpoint instead
+        _log_window(record, logger)
     if stop.requested:
         save_state(parts, run.dir)
         parts.collector.shutdown()

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import torch
 
 RECENT = 100  # episodes in the "recent" window (reward variance, progress bar)
+COUNTERS = ("train/episodes", "time/wall", "time/fps")  # logged as their last value, not a mean
 
 
 @dataclass
@@ -36,6 +37,7 @@ class TrainingRecord:
     evals: list = field(default_factory=list)
     best_mean: float = float("-inf")
     best_state: dict | None = None
+    log_window: dict = field(default_factory=dict)  # metric -> [sum, count, last] since the last logged window
 
     def add_update(self, frames: int, finished: torch.Tensor, losses, total, advantage, grad_norm) -> dict:
         """Record one update; returns the namespaced metrics to log against frames."""
@@ -64,6 +66,21 @@ class TrainingRecord:
             recent = torch.tensor(self.episode_returns[-RECENT:])
             metrics["train/reward_variance"] = recent.var().item() if recent.numel() > 1 else 0.0
         return metrics
+
+    def window_add(self, metrics: dict) -> None:
+        """Add one update's metrics to the window that :meth:`window_flush` logs."""
+        for name, value in metrics.items():
+            entry = self.log_window.setdefault(name, [0.0, 0, 0.0])
+            entry[0] += float(value)
+            entry[1] += 1
+            entry[2] = float(value)
+
+    def window_flush(self) -> dict:
+        """The window's metrics (means over its updates; counters: their last value), and a new window."""
+        out = {name: last if name in COUNTERS else total / count
+               for name, (total, count, last) in self.log_window.items()}
+        self.log_window = {}
+        return out
 
     def recent_mean(self) -> float:
         recent = self.episode_returns[-RECENT:]

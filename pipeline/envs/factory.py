@@ -165,7 +165,12 @@ def make_env(
     max_episode_steps: int | None = None,
     backend: str = "auto",
 ) -> TransformedEnv:
-    """A gymnasium env with ``StepCounter``, ``DoubleToFloat``, ``RewardSum`` and a finiteness check.
+    """A seeded env that writes ``observation``, ``step_count`` and ``episode_reward`` (the return so far).
+
+    The gym backend is a ``TransformedEnv``: gymnasium through ``GymWrapper``, with TorchRL's ``StepCounter``,
+    ``DoubleToFloat``, ``RewardSum`` and a finiteness check. The torch backend is
+    :class:`~pipeline.envs.cartpole.CartPoleEnv` itself, which keeps the same keys and refuses a non-finite
+    state, so its step needs no transform (:func:`with_transform` adds one to either).
 
     Args:
         env_id: any gymnasium id with a discrete action space.
@@ -193,22 +198,20 @@ def make_env(
     device = torch.device(device) if device is not None else torch.device("cpu")
     if backend == "auto":
         backend = "torch" if env_id in TIME_LIMITS else "gym"
-    gym_envs: dict = {}
     if backend == "torch":
         if env_id not in TIME_LIMITS:
             raise ConfigError(f"backend 'torch' implements {sorted(TIME_LIMITS)} only, got {env_id!r}")
-        base = CartPoleEnv(num_envs, device=device, seed=seed)
-        limit = max_episode_steps or TIME_LIMITS[env_id]
-        counter = StepCounter(max_steps=limit)
-    else:
-        base, gym_envs = _gym_base(env_id, num_envs, device, max_episode_steps)
-        if not isinstance(base.action_spec, (Categorical, Bounded)):
-            base.close()
-            raise ConfigError(f"{env_id!r} has a {type(base.action_spec).__name__} action space; "
-                              "pipeline runs discrete (Categorical) or bounded continuous (Box) ones")
-        counter = StepCounter()
+        # the time limit, step count and episode return are the env's own, so that its step needs no transform
+        env = CartPoleEnv(num_envs, max_steps=max_episode_steps or TIME_LIMITS[env_id], device=device, seed=seed)
+        env.env_id = env_id
+        return env
+    base, gym_envs = _gym_base(env_id, num_envs, device, max_episode_steps)
+    if not isinstance(base.action_spec, (Categorical, Bounded)):
+        base.close()
+        raise ConfigError(f"{env_id!r} has a {type(base.action_spec).__name__} action space; "
+                          "pipeline runs discrete (Categorical) or bounded continuous (Box) ones")
     env = TransformedEnv(base, auto_unwrap=True)
-    env.append_transform(counter)
+    env.append_transform(StepCounter())
     env.append_transform(DoubleToFloat())
     env.append_transform(RewardSum())
     env.append_transform(FiniteObservationCheck(env_id))
@@ -217,6 +220,17 @@ def make_env(
     if seed is not None:
         seed_env(env, seed)
     return env
+
+
+def with_transform(env: EnvBase, transform) -> TransformedEnv:
+    """``env`` with ``transform`` appended: a :func:`make_env` env of either backend (the torch one has no
+    transform of its own, so it is wrapped)."""
+    if isinstance(env, TransformedEnv):
+        env.append_transform(transform)
+        return env
+    wrapped = TransformedEnv(env, transform)
+    wrapped.env_id = getattr(env, "env_id", None)
+    return wrapped
 
 
 def seed_env(env: EnvBase, seed: int) -> None:

@@ -24,7 +24,7 @@ def test_linear_lr_anneals_over_the_budget_in_its_own_unit(unit):
 
 def test_an_episode_budget_logs_an_lr_that_ends_near_zero(tmp_path):
     cfg = a2c.Config(episodes=60, num_envs=4, hidden=(8,), eval_every=0, eval_episodes=2, test_episodes=2,
-                     out=Path(tmp_path) / "run", progress=False)
+                     log_every=1, out=Path(tmp_path) / "run", progress=False)
     result = a2c.train(cfg)
     lr = [v for _, v in read_events(result.run_dir)["scalars"]["train/lr"]]
     assert lr[0] == pytest.approx(cfg.lr) and lr[-1] < 0.1 * cfg.lr and all(a >= b for a, b in zip(lr, lr[1:]))
@@ -48,3 +48,11 @@ def test_continuous_actions_train_and_report_without_solved_plays(tmp_path):
     assert "never reached" in a2c.report(s, result.run_dir)
     actor, _ = a2c.load_actor(result.run_dir)
     assert sum(p.numel() for p in actor.parameters()) > 0
+
+
+def test_the_logged_window_holds_means_and_the_last_counters():
+    record = TrainingRecord()
+    for i in range(1, 5):
+        record.window_add({"loss/total": float(i), "time/fps": 100.0 * i, **({"train/episode_return": 9.0} if i == 2 else {})})
+    assert record.window_flush() == {"loss/total": 2.5, "time/fps": 400.0, "train/episode_return": 9.0}
+    assert record.window_flush() == {} and record.log_window == {}

@@ -4,8 +4,12 @@ import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
 
+from torchrl.collectors import Collector
+from torchrl.envs import EnvBase, RewardSum, StepCounter, TransformedEnv
+
 from pipeline.envs import CartPoleEnv, make_env
-from pipeline.envs.cartpole import cartpole_step
+from pipeline.envs.cartpole import cartpole_step, physics_step
+from pipeline.modules.actor_critic import make_actor_critic
 
 
 @pytest.mark.parametrize("num_envs", [1, 5])
@@ -97,3 +101,46 @@ def test_same_seed_same_rollout_and_device_aware():
     r2 = make_env("CartPole-v1", num_envs=4, seed=7).rollout(30, break_when_any_done=False)
     assert torch.equal(r1["observation"], r2["observation"])
     assert r1.device == torch.device("cpu")
+
+
+class _GenericPath(CartPoleEnv):
+    """The same env stepped by TorchRL's generic ``EnvBase.step_and_maybe_reset`` (step, step_mdp, maybe_reset)."""
+
+    def step_and_maybe_reset(self, tensordict):
+        return EnvBase.step_and_maybe_reset(self, tensordict)
+
+
+def _collect(env, num_envs, batches=3):
+    torch.manual_seed(0)
+    actor, _ = make_actor_critic(make_env("CartPole-v1"), hidden=(8,))
+    collector = Collector(env, actor, frames_per_batch=num_envs * 40, total_frames=num_envs * 40 * batches,
+                          device="cpu", auto_register_policy_transforms=False)
+    data = torch.cat(list(collector), -1)
+    collector.shutdown()
+    return data
+
+
+@pytest.mark.parametrize("num_envs", [1, 8])
+def test_the_fast_step_equals_torchrl_generic_path_and_the_transform_chain(num_envs):
+    """The trusted ``step_and_maybe_reset`` against TorchRL's own path on the same env, and against the env
+    without its own limit and counters under TorchRL's ``StepCounter`` and ``RewardSum``: equal batches,
+    resets and truncations included."""
+    fast = _collect(make_env("CartPole-v1", num_envs=num_envs, seed=3, max_episode_steps=30), num_envs)
+    generic = _collect(_GenericPath(num_envs, max_steps=30, seed=3), num_envs)
+    chain = TransformedEnv(CartPoleEnv(num_envs, max_steps=None, seed=3), StepCounter(max_steps=30))
+    chain.append_transform(RewardSum())
+    chained = _collect(chain, num_envs)
+    assert fast["next", "done"].sum() >= 3 and (num_envs == 1 or fast["next", "truncated"].any())
+    assert set(fast.keys(True, True)) == set(generic.keys(True, True)) == set(chained.keys(True, True))
+    for key in fast.keys(True, True):
+        assert torch.equal(fast[key], generic[key]), key
+        assert torch.equal(fast[key], chained[key]), key
+
+
+def test_numpy_and_torch_physics_agree_bit_for_bit():
+    gen = np.random.default_rng(1)
+    columns = gen.uniform(-0.3, 0.3, size=(4, 500))
+    actions = gen.integers(0, 2, size=500)
+    a, ta = physics_step(columns, actions, np)
+    b, tb = physics_step(torch.as_tensor(columns), torch.as_tensor(actions), torch)
+    assert np.array_equal(a, b.numpy()) and np.array_equal(ta, tb.numpy())

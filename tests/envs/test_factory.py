@@ -53,21 +53,21 @@ def test_bad_backend():
         make_env("Acrobot-v1", backend="torch")
 
 
-@pytest.mark.parametrize("backend", ["torch", "gym"])
-def test_nan_observation_names_env_and_step(backend):
-    env = make_env("CartPole-v1", num_envs=2, seed=0, backend=backend)
-    td = env.reset()
+def test_nan_observation_names_env_and_step():
+    env = make_env("CartPole-v1", num_envs=2, seed=0, backend="gym")
     check = env.transform[-1]
     bad = TensorDict(observation=torch.tensor([[0.0, 0, 0, 0], [float("nan"), 0, 0, 0]]),
                      step_count=torch.tensor([[3], [9]]), batch_size=[2])
     with pytest.raises(ValueError, match=r"CartPole-v1: non-finite 'observation' after step at step \[9\] in sub-env \[1\]"):
         check._call(bad)
-    # a real NaN state is refused before a policy sees it
-    if backend == "torch":
-        env.base_env.set_state(torch.tensor([[0.0, 0, 0, 0], [float("inf"), 0, 0, 0]]))
-        td["action"] = torch.tensor([0, 1])
-        with pytest.raises(ValueError, match="non-finite"):
-            env.step(td)
+
+
+def test_the_torch_cartpole_refuses_a_non_finite_state_before_any_policy_sees_it():
+    env = make_env("CartPole-v1", num_envs=2, seed=0, backend="torch")
+    before = env.state
+    with pytest.raises(ValueError, match=r"CartPole-v1: non-finite state at step \[0\] in sub-env \[1\]"):
+        env.set_state(torch.tensor([[0.0, 0, 0, 0], [float("inf"), 0, 0, 0]]))
+    assert torch.equal(env.state, before)  # the refused state left the env as it was
 
 
 def test_gym_spaces_are_seeded():

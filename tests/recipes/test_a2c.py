@@ -32,7 +32,8 @@ def test_short_run_writes_everything(tmp_path):
                 "train/advantage_std", "train/grad_norm", "train/lr", "time/fps", "train/reward_variance",
                 "train/episode_return", "eval/mean_return"):
         assert tag in scalars, tag
-    assert len(scalars["loss/total"]) == s["updates"]
+    # the training scalars are logged every 10 updates (their means), and once more for a last partial window
+    assert len(scalars["loss/total"]) == -(-s["updates"] // 10)
     # same seed, same numbers
     run_recipe("a2c_cartpole", *TINY, "--out", str(tmp_path / "b"))
     s2 = read_json(tmp_path / "b" / "summary.json")
@@ -91,7 +92,8 @@ def test_sigint_and_kill_9_resume_to_the_same_result_as_one_go(tmp_path):
     _same_result(one_go, read_json(killed / "summary.json"))
     from pipeline.run.logger import read_events
     steps = [step for step, _ in read_events(killed)["scalars"]["loss/total"]]
-    assert len(steps) == len(set(steps)) == one_go["updates"]
+    assert len(steps) == len(set(steps)) == -(-one_go["updates"] // 10)
+    assert read_events(killed)["scalars"]["loss/total"] == read_events(whole)["scalars"]["loss/total"]
     assert not (killed / ".writer.lock").exists()
 
 
