@@ -1,16 +1,26 @@
-"""A2C on CartPole-v1: this project's recipe against Stable-Baselines3's A2C, one protocol.
+"""A2C on CartPole-v1: time to a solved model for this project, SB3 A2C and SB3 PPO, one protocol, one run.
 
-Protocol (both): a 500k-frame budget, greedy evaluation of 20 episodes every 5,000 frames
-(evaluation time off the clock), then the coursework report's 100-play test of the model at the end.
-SB3 runs with the rl-baselines3-zoo CartPole-v1 hyperparameters (8 envs, RMSprop 7e-4,
-5 steps, the rest SB3's defaults). Needs `pip install -e ".[bench]"`.
+Protocol (all three): greedy evaluation of 20 episodes (seeds 2,000,000+) every 10,000 frames with the
+evaluation time off the clock; stop after 3 evaluations in a row at 475 or more (or at the budget); then
+the coursework report's 100-play test (seeds 1,000,000+) of the model at the stop, "solved" if its mean is
+475 or more. Training seconds are the clock without evaluations. SB3 2.9.2 runs with the
+rl-baselines3-zoo CartPole-v1 hyperparameters (A2C: 8 envs, 5 steps, RMSprop 7e-4, entropy 0, budget
+500k; PPO: 8 envs, 32 steps, batch 256, 20 epochs, gamma 0.98, GAE 0.8, lr and clip range linear from
+1e-3 and 0.2 over its 100k budget); ours is ``python recipes/a2c_cartpole.py`` at its defaults. Every
+peer sees the same training seeds (default 300-309: no test and no study uses them).
 
-    python benchmarks/bench_a2c.py --seeds 5
+Then: training throughput (frames / training second, each run's own), and the Collector's frames/s on
+the torch CartPole at 1, 8, 64 and 256 envs (the lecture heuristic, and A2C's actor). Needs
+``pip install -e ".[bench]"``.
+
+    python benchmarks/bench_a2c.py                     # 10 seeds, all peers (~20 min on 2 cores)
+    python benchmarks/bench_a2c.py --seeds 300 301 --only ours
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import tempfile
 import time
@@ -23,7 +33,8 @@ import torch
 from pipeline.algos import a2c
 from pipeline.algos.protocol import EVAL_SEED, TEST_SEED
 
-THRESHOLD, BUDGET, EVERY, EVAL_EPISODES = 475.0, 500_000, 5_000, 20
+THRESHOLD, EVERY, EVAL_EPISODES, IN_A_ROW, TEST_EPISODES = 475.0, 10_000, 20, 3, 100
+PEERS = ("ours", "sb3_a2c", "sb3_ppo")
 
 
 def greedy_returns(model, episodes: int, seed: int) -> np.ndarray:
@@ -44,18 +55,14 @@ def greedy_returns(model, episodes: int, seed: int) -> np.ndarray:
     return returns
 
 
-def solve_points(evals):
-    first = next((e for e in evals if e[2] >= THRESHOLD), None)
-    stable = next((e for i, e in enumerate(evals) if all(x[2] >= THRESHOLD for x in evals[i:])), None)
-    return first, stable
-
-
-def run_sb3(seed: int) -> dict:
-    from stable_baselines3 import A2C
+def run_sb3(algo: str, seed: int) -> dict:
+    from stable_baselines3 import A2C, PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
 
-    class Clocked(BaseCallback):
+    class Protocol(BaseCallback):
+        """Evaluations off the clock every EVERY frames, and the early stop."""
+
         def __init__(self):
             super().__init__()
             self.evals, self.off, self.next = [], 0.0, EVERY
@@ -64,68 +71,116 @@ def run_sb3(seed: int) -> dict:
             self.start = time.perf_counter()
 
         def _on_step(self):
-            if self.num_timesteps >= self.next:
-                now = time.perf_counter()
-                clock = now - self.start - self.off  # training time so far
-                mean = greedy_returns(self.model, EVAL_EPISODES, EVAL_SEED).mean()
-                self.off += time.perf_counter() - now
-                self.evals.append((self.num_timesteps, clock, mean))
-                self.next += EVERY
-            return True
+            if self.num_timesteps < self.next:
+                return True
+            now = time.perf_counter()
+            mean = greedy_returns(self.model, EVAL_EPISODES, EVAL_SEED).mean()
+            self.off += time.perf_counter() - now
+            self.evals.append({"frames": self.num_timesteps, "mean": float(mean)})
+            self.next += EVERY
+            return not (len(self.evals) >= IN_A_ROW and all(e["mean"] >= THRESHOLD for e in self.evals[-IN_A_ROW:]))
+
+    def linear(start):
+        return lambda remaining: remaining * start
 
     env = make_vec_env("CartPole-v1", n_envs=8, seed=seed)
-    model = A2C("MlpPolicy", env, seed=seed, device="cpu", verbose=0)
-    cb = Clocked()
+    if algo == "sb3_a2c":
+        model, budget = A2C("MlpPolicy", env, ent_coef=0.0, seed=seed, device="cpu", verbose=0), 500_000
+    else:
+        model = PPO("MlpPolicy", env, n_steps=32, batch_size=256, gae_lambda=0.8, gamma=0.98, n_epochs=20,
+                    ent_coef=0.0, learning_rate=linear(1e-3), clip_range=linear(0.2), seed=seed, device="cpu",
+                    verbose=0)
+        budget = 100_000
+    cb = Protocol()
     t = time.perf_counter()
-    model.learn(BUDGET, callback=cb)
+    model.learn(budget, callback=cb)
     train = time.perf_counter() - t - cb.off
-    test = greedy_returns(model, 100, TEST_SEED)
-    return {"evals": cb.evals, "train_seconds": train, "test_mean": float(test.mean()), "fps": BUDGET / train}
+    test = greedy_returns(model, TEST_EPISODES, TEST_SEED)
+    return {"frames": int(model.num_timesteps), "train_seconds": train, "test_mean": float(test.mean()),
+            "evals": cb.evals}
 
 
 def run_ours(seed: int, out: Path) -> dict:
-    cfg = a2c.Config(seed=seed, frames=BUDGET, eval_every=EVERY, eval_episodes=EVAL_EPISODES,
-                              early_stop=0, out=out, overwrite=True, progress=False)
+    cfg = a2c.Config(seed=seed, eval_every=EVERY, eval_episodes=EVAL_EPISODES, early_stop=IN_A_ROW,
+                     test_episodes=TEST_EPISODES, out=out, overwrite=True, progress=False)
     s = a2c.train(cfg).summary
-    evals = [(e["frames"], e["seconds"], e["mean"]) for e in s["evaluations"]]
-    return {"evals": evals, "train_seconds": s["train_seconds"], "test_mean": s["test"]["mean"],
-            "fps": s["frames"] / s["train_seconds"]}
+    return {"frames": s["frames"], "train_seconds": s["train_seconds"], "test_mean": s["test"]["mean"],
+            "evals": [{"frames": e["frames"], "mean": e["mean"]} for e in s["evaluations"]]}
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--only", choices=("ours", "sb3"), default=None)
-    args = parser.parse_args()
-    torch.set_num_threads(1)
-    rows = {"ours": [], "sb3": []}
-    with tempfile.TemporaryDirectory() as tmp:
-        for seed in range(args.seeds):
-            for name in ("ours", "sb3"):
-                if args.only and name != args.only:
-                    continue
-                r = run_ours(seed, Path(tmp) / f"s{seed}") if name == "ours" else run_sb3(seed)
-                first, stable = solve_points(r["evals"])
-                rows[name].append((seed, first, stable, r))
-                fmt = lambda e: f"{e[0]:>7,} fr / {e[1]:5.1f} s" if e else "          never"  # noqa: E731
-                print(f"| {name} | {seed} | {fmt(first)} | {fmt(stable)} | {r['test_mean']:.1f} | "
-                      f"{r['train_seconds']:.1f} | {r['fps']:,.0f} |", flush=True)
-    print("\n| peer | seeds stable | median s to first solve | median s to stable solve | median final test | median frames/s |")
-    print("|---|---|---|---|---|---|")
+def collector_fps(num_envs: int, policy: str, seconds: float = 2.0) -> float:
+    """Frames/s of TorchRL's Collector over the torch CartPole (``make_env``), batches of ~1,000 frames."""
+    from torchrl.collectors import Collector
+
+    from pipeline.envs import make_env
+    from pipeline.modules.actor_critic import make_actor_critic
+    from pipeline.modules.policies import cartpole_policy
+
+    env = make_env("CartPole-v1", num_envs=num_envs, seed=0)
+    module = cartpole_policy("angle_velocity") if policy == "heuristic" else make_actor_critic(env)[0]
+    fpb = num_envs * max(1, 1000 // num_envs)
+    collector = Collector(env, module, frames_per_batch=fpb, total_frames=-1, device="cpu",
+                          auto_register_policy_transforms=False)
+    it = iter(collector)
+    next(it)
+    frames, t = 0, time.perf_counter()
+    while time.perf_counter() - t < seconds:
+        frames += next(it).numel()
+    dt = time.perf_counter() - t
+    collector.shutdown()
+    return frames / dt
+
+
+def table(rows: dict) -> None:
+    print("\n| peer | solved | median training s | slowest s | slowest / median | median frames | "
+          "median frames/s |")
+    print("|---|---|---|---|---|---|---|")
     med = {}
     for name, rs in rows.items():
         if not rs:
             continue
-        stable_s = [s[1] for _, _, s, _ in rs if s]
-        first_s = [f[1] for _, f, _, _ in rs if f]
-        # a seed that never stabilises counts as the whole budget's time (a lower bound for it)
-        stable_all = [s[1] if s else r["train_seconds"] for _, _, s, r in rs]
-        med[name] = statistics.median(stable_all)
-        print(f"| {name} | {len(stable_s)}/{len(rs)} | {statistics.median(first_s) if first_s else float('nan'):.1f} | "
-              f"{med[name]:.1f} | {statistics.median(r['test_mean'] for *_, r in rs):.1f} | "
-              f"{statistics.median(r['fps'] for *_, r in rs):,.0f} |")
-    if len(med) == 2:
-        print(f"\nmedian wall time to the stable solve, ours / SB3: {med['ours'] / med['sb3']:.2f}")
+        secs = [r["train_seconds"] for r in rs]
+        med[name] = statistics.median(secs)
+        fps = statistics.median(r["frames"] / r["train_seconds"] for r in rs)
+        print(f"| {name} | {sum(r['test_mean'] >= THRESHOLD for r in rs)}/{len(rs)} | {med[name]:.1f} | "
+              f"{max(secs):.1f} | {max(secs) / med[name]:.2f} | {statistics.median(r['frames'] for r in rs):,.0f} | "
+              f"{fps:,.0f} |")
+    if "ours" in med:
+        for peer in ("sb3_a2c", "sb3_ppo"):
+            if peer in med:
+                ours = statistics.median(r["frames"] / r["train_seconds"] for r in rows["ours"])
+                theirs = statistics.median(r["frames"] / r["train_seconds"] for r in rows[peer])
+                print(f"ours / {peer}: median training time {med['ours'] / med[peer]:.2f}, "
+                      f"throughput {ours / theirs:.2f}x")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--seeds", type=int, nargs="+", default=list(range(300, 310)))
+    parser.add_argument("--only", choices=PEERS, nargs="+", default=list(PEERS))
+    parser.add_argument("--no-collector", action="store_true", help="skip the Collector throughput table")
+    parser.add_argument("--json", type=Path, default=None, help="also write every run's figures here")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    rows = {name: [] for name in args.only}
+    print("| peer | seed | frames at the stop | training s | frames/s | 100-play test |")
+    print("|---|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in args.seeds:
+            for name in args.only:
+                r = run_ours(seed, Path(tmp) / f"s{seed}") if name == "ours" else run_sb3(name, seed)
+                rows[name].append({"seed": seed, **r})
+                print(f"| {name} | {seed} | {r['frames']:,} | {r['train_seconds']:.1f} | "
+                      f"{r['frames'] / r['train_seconds']:,.0f} | {r['test_mean']:.1f} |", flush=True)
+    table(rows)
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+    if args.no_collector:
+        return
+    print("\n| envs | Collector frames/s, heuristic | Collector frames/s, A2C actor |")
+    print("|---|---|---|")
+    for n in (1, 8, 64, 256):
+        print(f"| {n} | {collector_fps(n, 'heuristic'):,.0f} | {collector_fps(n, 'actor'):,.0f} |", flush=True)
 
 
 if __name__ == "__main__":

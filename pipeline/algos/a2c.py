@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +23,7 @@ import matplotlib.pyplot as plt
 import torch
 from torchrl.collectors import Collector
 from torchrl.envs import RewardScaling
+from torchrl.modules import MLP
 from torchrl.objectives import A2CLoss
 from torchrl.objectives.value import GAE
 
@@ -45,8 +47,8 @@ RECIPE = "a2c_cartpole"
 class Config(ProtocolConfig):
     """A2C on a discrete-action gymnasium env (CartPole-v1 by default)."""
 
-    num_envs: int = 32
-    """Parallel env copies in the collector."""
+    num_envs: int = 64
+    """Parallel env copies in the collector (64: benchmarks/study_a2c_defaults.py, docs/benchmarks.md)."""
     steps: int = 5
     """Rollout length per update (frames per batch = num_envs * steps)."""
     frames: int = 500_000
@@ -59,8 +61,8 @@ class Config(ProtocolConfig):
     """GAE lambda; 1.0 is the classic n-step A2C advantage."""
     normalize_advantage: bool = False
     """Standardise each batch's advantages (GAE's ``average_gae``); A2C's classic form does not."""
-    lr: float = 2e-3
-    """Learning rate."""
+    lr: float = 4e-3
+    """Learning rate (4e-3 with 64 envs: the study in docs/benchmarks.md)."""
     lr_schedule: str = "linear"
     """constant, or linear: annealed to 0 at the end of the budget (in the budget's unit, frames or episodes)."""
     optimizer: str = "rmsprop"
@@ -86,6 +88,10 @@ class Config(ProtocolConfig):
     unscaled)."""
     log_std_init: float = 0.0
     """Continuous actions: the initial log of the TanhNormal's state-independent scale."""
+    compile: bool = False
+    """torch.compile the actor and critic networks (forward and backward: collection, GAE and loss all use
+    them), as TorchRL's sota A2C script compiles its update. Off by default: on 2 CPU cores it gains nothing
+    and costs seconds of compiling (docs/benchmarks.md). A compile that fails warns and runs eager."""
     log_every: int = 10
     """Log the training scalars every this many updates: their means over those updates (1: every update)."""
     checkpoint_every: int = 500
@@ -176,8 +182,33 @@ class Parts:
         return list(self.loss_module.parameters())
 
 
+def compile_networks(modules: list[torch.nn.Module], device) -> bool:
+    """``torch.compile`` every MLP of the actor and critic in place (state dict keys unchanged), compiled now
+    by one forward and backward on zeros; ``False``, with a warning, when that fails (the networks are then
+    unusable: rebuild them eager)."""
+    try:
+        for net in {id(m): m for module in modules for m in module.modules() if isinstance(m, MLP)}.values():
+            net.compile(dynamic=True)
+            net(torch.zeros(2, net.in_features, device=device)).sum().backward()
+            net.zero_grad(set_to_none=True)
+        return True
+    except Exception as err:  # a missing C++ compiler, an unsupported op or backend: any of many kinds
+        warnings.warn(f"--compile: torch.compile failed ({type(err).__name__}: {str(err).splitlines()[0][:200]}); "
+                      "running eager", stacklevel=2)
+        return False
+
+
 def build(cfg: Config, device: torch.device) -> Parts:
     """Create env, models, advantage, loss, optimiser and collector for ``cfg``."""
+    parts = _build(cfg, device)
+    if cfg.compile and not compile_networks([parts.actor, parts.critic], device):
+        parts.env.close(raise_if_closed=False), parts.eval_env.close(raise_if_closed=False)
+        parts.collector.shutdown()
+        parts = _build(cfg, device)
+    return parts
+
+
+def _build(cfg: Config, device: torch.device) -> Parts:
     # Create env
     env = make_env(cfg.env_id, num_envs=cfg.num_envs, seed=cfg.seed, device=device, backend=cfg.backend)
     eval_env = make_env(cfg.env_id, num_envs=cfg.eval_episodes, device=device, backend=cfg.backend)
@@ -199,7 +230,7 @@ def build(cfg: Config, device: torch.device) -> Parts:
         optim = torch.optim.RMSprop(params, lr=cfg.lr, eps=cfg.optim_eps, alpha=0.99)
     # Create collector
     collector = Collector(env, actor, frames_per_batch=cfg.num_envs * cfg.steps, total_frames=-1,
-                          device=device, auto_register_policy_transforms=False)
+                          device=device, auto_register_policy_transforms=False, track_traj_ids=False)
     record = TrainingRecord(threshold=reward_threshold(cfg.env_id), early_stop=cfg.early_stop)
     return Parts(env, eval_env, actor, critic, advantage, loss_module, optim, collector, record)
 
