@@ -200,10 +200,14 @@ def compile_networks(modules: list[torch.nn.Module], device) -> bool:
 
 def build(cfg: Config, device: torch.device) -> Parts:
     """Create env, models, advantage, loss, optimiser and collector for ``cfg``."""
+    rng, cuda_rng = torch.get_rng_state(), torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None
     parts = _build(cfg, device)
     if cfg.compile and not compile_networks([parts.actor, parts.critic], device):
         parts.env.close(raise_if_closed=False), parts.eval_env.close(raise_if_closed=False)
         parts.collector.shutdown()
+        torch.set_rng_state(rng)  # the eager rebuild starts from the same weights as an eager run
+        if cuda_rng is not None:
+            torch.cuda.set_rng_state_all(cuda_rng)
         parts = _build(cfg, device)
     return parts
 

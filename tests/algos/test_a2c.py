@@ -1,6 +1,7 @@
 from pathlib import Path
 
 import pytest
+import torch
 
 from pipeline.algos import a2c
 from pipeline.algos.record import TrainingRecord
@@ -56,3 +57,29 @@ def test_the_logged_window_holds_means_and_the_last_counters():
         record.window_add({"loss/total": float(i), "time/fps": 100.0 * i, **({"train/episode_return": 9.0} if i == 2 else {})})
     assert record.window_flush() == {"loss/total": 2.5, "time/fps": 400.0, "train/episode_return": 9.0}
     assert record.window_flush() == {} and record.log_window == {}
+
+
+def _tiny(tmp_path, name, **kw):
+    return a2c.Config(frames=800, num_envs=4, hidden=(8,), eval_every=400, eval_episodes=2, test_episodes=3,
+                      out=Path(tmp_path) / name, progress=False, **kw)
+
+
+def test_a_failing_compile_warns_and_trains_eager_to_the_same_numbers(tmp_path, monkeypatch):
+    eager = a2c.train(_tiny(tmp_path, "eager")).summary
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("no C++ compiler here")
+
+    monkeypatch.setattr(torch, "compile", broken)
+    with pytest.warns(UserWarning, match="--compile: torch.compile failed .RuntimeError: no C\\+\\+ compiler here.; running eager"):
+        fallback = a2c.train(_tiny(tmp_path, "fallback", compile=True)).summary
+    assert fallback["test"]["returns"] == eager["test"]["returns"]
+    assert fallback["mean_overall_loss"] == eager["mean_overall_loss"]
+
+
+@pytest.mark.slow
+def test_compiled_runs_repeat_their_numbers(tmp_path):
+    """Same seed, same numbers with --compile too (its kernels need not match eager's to the last bit)."""
+    a = a2c.train(_tiny(tmp_path, "a", compile=True)).summary
+    b = a2c.train(_tiny(tmp_path, "b", compile=True)).summary
+    assert a["test"]["returns"] == b["test"]["returns"] and a["mean_overall_loss"] == b["mean_overall_loss"]

@@ -110,6 +110,14 @@ class _GenericPath(CartPoleEnv):
         return EnvBase.step_and_maybe_reset(self, tensordict)
 
 
+class _TorchArrays(CartPoleEnv):
+    """The path a GPU takes (the state in torch tensors), run on CPU."""
+
+    def _zeros(self, *shape, dtype):
+        self._xp = torch
+        return super()._zeros(*shape, dtype=dtype)
+
+
 def _collect(env, num_envs, batches=3):
     torch.manual_seed(0)
     actor, _ = make_actor_critic(make_env("CartPole-v1"), hidden=(8,))
@@ -130,11 +138,13 @@ def test_the_fast_step_equals_torchrl_generic_path_and_the_transform_chain(num_e
     chain = TransformedEnv(CartPoleEnv(num_envs, max_steps=None, seed=3), StepCounter(max_steps=30))
     chain.append_transform(RewardSum())
     chained = _collect(chain, num_envs)
+    in_torch = _collect(_TorchArrays(num_envs, max_steps=30, seed=3), num_envs)
     assert fast["next", "done"].sum() >= 3 and (num_envs == 1 or fast["next", "truncated"].any())
     assert set(fast.keys(True, True)) == set(generic.keys(True, True)) == set(chained.keys(True, True))
     for key in fast.keys(True, True):
         assert torch.equal(fast[key], generic[key]), key
         assert torch.equal(fast[key], chained[key]), key
+        assert torch.equal(fast[key], in_torch[key]), key
 
 
 def test_numpy_and_torch_physics_agree_bit_for_bit():
