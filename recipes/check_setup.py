@@ -103,7 +103,7 @@ def seeding(s: Setup) -> str:
 
 def backends_agree(s: Setup) -> str:
     if not s.cartpole:
-        return "skipped (torch backend is CartPole only)"
+        return "skipped (the check plays a CartPole heuristic)"
     policy = epsilon_greedy(cartpole_policy("angle_velocity"), Categorical(2), 0.2)
     res = {b: evaluate(s.env_id, policy, 20, s.seed, backend=b)["returns"] for b in s.backends}
     require(torch.equal(res["torch"], res["gym"]), res)

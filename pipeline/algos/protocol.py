@@ -11,6 +11,7 @@ import torch
 from pipeline.algos.record import TrainingRecord
 from pipeline.analysis.evaluation import evaluate, evaluate_env, plays_summary
 from pipeline.envs import reward_threshold, time_limit
+from pipeline.envs.factory import TORCH_ENVS
 from pipeline.run.config import RunConfig
 from pipeline.run.errors import ConfigError
 
@@ -25,7 +26,7 @@ class ProtocolConfig(RunConfig):
     env_id: str = "CartPole-v1"
     """Gymnasium id (CartPole-v0, CartPole-v1, Acrobot-v1, ...)."""
     backend: str = "auto"
-    """Env backend: auto (torch for CartPole), torch, gym."""
+    """Env backend: auto (torch for CartPole and Pendulum), torch, gym."""
     eval_every: int = 10_000
     """Greedy evaluation every this many frames (0: only at the end)."""
     eval_episodes: int = 20
@@ -49,8 +50,9 @@ def validate_protocol(cfg: ProtocolConfig) -> None:
     time_limit(cfg.env_id)  # unknown ids refused here, before any directory is made
     if cfg.backend not in BACKENDS:
         raise ConfigError(f"--backend must be one of {BACKENDS}, got {cfg.backend!r}")
-    if cfg.backend == "torch" and not cfg.env_id.startswith("CartPole"):
-        raise ConfigError(f"--backend torch runs CartPole only, got --env-id {cfg.env_id!r}; use auto or gym")
+    if cfg.backend == "torch" and cfg.env_id not in TORCH_ENVS:
+        raise ConfigError(f"--backend torch runs {', '.join(sorted(TORCH_ENVS))} only, got --env-id {cfg.env_id!r}; "
+                          "use auto or gym")
 
 
 def evaluate_now(eval_env, actor, model: torch.nn.Module, record: TrainingRecord, env_id: str, logger) -> float:

@@ -21,10 +21,13 @@ from torchrl.envs import (
 )
 from torchrl.envs.transforms import FiniteTensorDictCheck
 
-from pipeline.envs.cartpole import TIME_LIMITS, CartPoleEnv
+from pipeline.envs.cartpole import CartPoleEnv
+from pipeline.envs.pendulum import PendulumEnv
 from pipeline.run.errors import ConfigError
 
 BACKENDS = ("auto", "torch", "gym")
+# ids the torch backend implements: (env class, gymnasium's time limit)
+TORCH_ENVS = {"CartPole-v0": (CartPoleEnv, 200), "CartPole-v1": (CartPoleEnv, 500), "Pendulum-v1": (PendulumEnv, 200)}
 
 
 class FiniteObservationCheck(FiniteTensorDictCheck):
@@ -168,9 +171,9 @@ def make_env(
     """A seeded env that writes ``observation``, ``step_count`` and ``episode_reward`` (the return so far).
 
     The gym backend is a ``TransformedEnv``: gymnasium through ``GymWrapper``, with TorchRL's ``StepCounter``,
-    ``DoubleToFloat``, ``RewardSum`` and a finiteness check. The torch backend is
-    :class:`~pipeline.envs.cartpole.CartPoleEnv` itself, which keeps the same keys and refuses a non-finite
-    state, so its step needs no transform (:func:`with_transform` adds one to either).
+    ``DoubleToFloat``, ``RewardSum`` and a finiteness check. The torch backend is a
+    :class:`~pipeline.envs.batched.BatchedPhysicsEnv` (CartPole, Pendulum), which keeps the same keys and
+    refuses a non-finite state, so its step needs no transform (:func:`with_transform` adds one to either).
 
     Args:
         env_id: any gymnasium id with a discrete action space.
@@ -180,8 +183,9 @@ def make_env(
         device: where the env's tensors live (default CPU).
         max_episode_steps: override the registered time limit.
         backend: ``"gym"`` (gymnasium through ``GymWrapper``, over ``SyncVectorEnv`` for several copies),
-            ``"torch"`` (:class:`~pipeline.envs.cartpole.CartPoleEnv`, CartPole only), or
-            ``"auto"`` (torch for CartPole-v0/v1, gym otherwise).
+            ``"torch"`` (:class:`~pipeline.envs.cartpole.CartPoleEnv` for CartPole-v0/v1,
+            :class:`~pipeline.envs.pendulum.PendulumEnv` for Pendulum-v1), or ``"auto"`` (torch where it
+            exists, gym otherwise).
 
     Examples:
         >>> env = make_env("CartPole-v1", num_envs=4, seed=0)
@@ -197,12 +201,13 @@ def make_env(
     check_env_id(env_id)
     device = torch.device(device) if device is not None else torch.device("cpu")
     if backend == "auto":
-        backend = "torch" if env_id in TIME_LIMITS else "gym"
+        backend = "torch" if env_id in TORCH_ENVS else "gym"
     if backend == "torch":
-        if env_id not in TIME_LIMITS:
-            raise ConfigError(f"backend 'torch' implements {sorted(TIME_LIMITS)} only, got {env_id!r}")
+        if env_id not in TORCH_ENVS:
+            raise ConfigError(f"backend 'torch' implements {sorted(TORCH_ENVS)} only, got {env_id!r}")
         # the time limit, step count and episode return are the env's own, so that its step needs no transform
-        env = CartPoleEnv(num_envs, max_steps=max_episode_steps or TIME_LIMITS[env_id], device=device, seed=seed)
+        cls, limit = TORCH_ENVS[env_id]
+        env = cls(num_envs, max_steps=max_episode_steps or limit, device=device, seed=seed)
         env.env_id = env_id
         return env
     base, gym_envs = _gym_base(env_id, num_envs, device, max_episode_steps)

@@ -1,0 +1,208 @@
+"""A batched ``EnvBase`` for gymnasium's classic-control physics, stepped without transforms.
+
+A subclass gives the equations (:meth:`BatchedPhysicsEnv.physics`), the observation, the reset draw and
+its specs; this base keeps what TorchRL's ``StepCounter`` and ``RewardSum`` would add (``step_count``,
+the time limit, ``episode_reward``), seeds sub-env ``i`` with ``np.random.default_rng(seed + i)`` as
+gymnasium's vector env does, and steps in one trusted pass:
+
+- :meth:`step_and_maybe_reset` (what TorchRL's ``Collector`` calls every step) is the step, TorchRL's
+  ``step_mdp`` and the partial reset of the finished sub-envs, with no transform, spec check or key
+  search; the tests prove it equal to :class:`~torchrl.envs.EnvBase`'s generic path and to the
+  ``StepCounter`` + ``RewardSum`` chain, batch for batch.
+- On CPU the state is a numpy array: at these sizes a numpy operation costs ~1.5 µs and a torch one
+  ~7 µs, so the same equations (written once, for an array module ``xp``) run ~3x faster; on other
+  devices they run in torch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torchrl.data import Bounded, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from pipeline.envs.specs import done_spec
+from pipeline.run.errors import ConfigError
+
+_NUMPY = {torch.float32: np.float32, torch.float64: np.float64, torch.int64: np.int64, torch.bool: np.bool_}
+
+
+class BatchedPhysicsEnv(EnvBase):
+    """N copies of one classic-control system stepped together (see the module docstring).
+
+    Args:
+        num_envs: number of copies; 1 gives an unbatched env (``batch_size=[]``) like ``GymEnv``.
+        max_steps: the time limit (truncation, as gymnasium's ``TimeLimit``); ``None`` for none.
+        device: where the tensors it returns live.
+        seed: optional seed (see :meth:`set_seed`).
+    """
+
+    batch_locked = True
+    state_dim: int  # the physical state's width
+    action_shape: tuple = ()  # one copy's action shape
+    env_id: str = "?"
+
+    def __init__(self, num_envs: int = 1, *, max_steps: int | None = None, device=None, seed: int | None = None):
+        if not isinstance(num_envs, int) or num_envs < 1:
+            raise ConfigError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if max_steps is not None and (not isinstance(max_steps, int) or max_steps < 1):
+            raise ConfigError(f"max_steps must be a positive integer or None, got {max_steps!r}")
+        batch_size = torch.Size([]) if num_envs == 1 else torch.Size([num_envs])
+        super().__init__(device=device or "cpu", batch_size=batch_size)
+        self.num_envs = num_envs
+        self.max_steps = max_steps
+        # numpy on CPU, torch elsewhere: the same equations in whichever is faster
+        self._xp = np if self.device.type == "cpu" else torch
+        self._columns = self._zeros(self.state_dim, num_envs, dtype="float64")  # one row per state variable
+        self._steps = self._zeros(num_envs, dtype="int64")  # steps of the current episodes
+        self._returns = self._zeros(num_envs, dtype="float32")  # their returns so far (RewardSum's float32 sum)
+        shape = self.batch_size
+        limit = max_steps if max_steps is not None else torch.iinfo(torch.int64).max
+        self.observation_spec = Composite(
+            observation=self.observation_spec_one(shape),
+            step_count=Bounded(low=0, high=limit, shape=(*shape, 1), dtype=torch.int64, device=self.device),
+            episode_reward=Unbounded(shape=(*shape, 1), dtype=torch.float32, device=self.device),
+            shape=shape,
+        )
+        self.action_spec = self.action_spec_one(shape)
+        self.reward_spec = Unbounded(shape=(*shape, 1), dtype=torch.float32, device=self.device)
+        self.done_spec = done_spec(shape, self.device)
+        if seed is None:
+            seed = int(torch.randint(0, 2**31 - 1, ()).item())
+        self.set_seed(seed)
+
+    # what a subclass gives
+    def physics(self, columns, action, xp):
+        """``(next columns, reward [N], terminated [N])`` from ``columns [state_dim, N]`` and ``action``
+        (``[N, *action_shape]``), in the array module ``xp``."""
+        raise NotImplementedError
+
+    def observe(self, columns, xp):
+        """The observation ``[N, obs_dim]`` (any float dtype) of ``columns``."""
+        raise NotImplementedError
+
+    def draw_reset(self, rng: np.random.Generator) -> np.ndarray:
+        """One copy's new state (``[state_dim]``), drawn as gymnasium's ``reset`` draws it."""
+        raise NotImplementedError
+
+    def observation_spec_one(self, shape):
+        raise NotImplementedError
+
+    def action_spec_one(self, shape):
+        raise NotImplementedError
+
+    # the machinery
+    def _zeros(self, *shape, dtype: str):
+        if self._xp is np:
+            return np.zeros(shape, dtype=dtype)
+        return torch.zeros(shape, dtype=getattr(torch, dtype), device=self.device)
+
+    def _set_seed(self, seed: int | None) -> None:
+        self._rngs = [np.random.default_rng(None if seed is None else seed + i) for i in range(self.num_envs)]
+        # gymnasium's wrapper seeds by resetting: consume that draw, as GymEnv.set_seed does
+        self._reset_rows(np.arange(self.num_envs))
+
+    def _reset_rows(self, rows: np.ndarray) -> None:
+        """New episodes for the copies ``rows`` (indices): gymnasium's start draw, step count and return 0."""
+        if not len(rows):
+            return
+        draws = np.stack([self.draw_reset(self._rngs[i]) for i in rows], axis=1)
+        if self._xp is torch:
+            rows = torch.as_tensor(rows, device=self.device)
+            draws = torch.as_tensor(draws, device=self.device)
+        self._columns[:, rows] = draws
+        self._steps[rows] = 0
+        self._returns[rows] = 0
+
+    def _tensor(self, array, dtype: torch.dtype, shape) -> torch.Tensor:
+        """A new contiguous tensor (never a view of the env's state) from a numpy array or a tensor."""
+        if self._xp is np:
+            return torch.from_numpy(np.array(array, dtype=_NUMPY[dtype], order="C")).reshape(shape)
+        return array.to(dtype=dtype, memory_format=torch.contiguous_format, copy=True).reshape(shape)
+
+    def _td(self, done, terminated, truncated) -> TensorDictBase:
+        """What a step or a reset returns, from the current state."""
+        flag = (*self.batch_size, 1)
+        obs = self.observe(self._columns, self._xp)
+        return TensorDict._new_unsafe(source={
+            "observation": self._tensor(obs, torch.float32, (*self.batch_size, obs.shape[-1])),
+            "step_count": self._tensor(self._steps, torch.int64, flag),
+            "episode_reward": self._tensor(self._returns, torch.float32, flag),
+            "done": done, "terminated": terminated, "truncated": truncated,
+        }, batch_size=self.batch_size, device=self.device)
+
+    def _falses(self) -> torch.Tensor:
+        return torch.zeros(*self.batch_size, 1, dtype=torch.bool, device=self.device)
+
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        mask = None if tensordict is None else tensordict.get("_reset", None)
+        rows = np.arange(self.num_envs) if mask is None else mask.reshape(self.num_envs).cpu().numpy().nonzero()[0]
+        self._reset_rows(rows)
+        return self._td(self._falses(), self._falses(), self._falses())
+
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        action = tensordict.get("action").reshape(self.num_envs, *self.action_shape)
+        if self._xp is np:
+            action = action.cpu().numpy()
+        self._columns, reward, terminated = self.physics(self._columns, action, self._xp)
+        reward = self._tensor(reward, torch.float32, (self.num_envs,))
+        self._steps = self._steps + 1
+        self._returns = self._returns + (reward.numpy() if self._xp is np else reward)
+        flag = (*self.batch_size, 1)
+        terminated = self._tensor(terminated, torch.bool, flag)
+        truncated = (self._tensor(self._steps >= self.max_steps, torch.bool, flag)
+                     if self.max_steps is not None else torch.zeros_like(terminated))
+        td = self._td(terminated | truncated, terminated, truncated)
+        td._set_str("reward", reward.reshape(flag), validated=True, inplace=False, non_blocking=False)
+        return td
+
+    def step_and_maybe_reset(self, tensordict: TensorDictBase) -> tuple[TensorDictBase, TensorDictBase]:
+        """Step, then TorchRL's ``step_mdp`` and the reset of the finished copies, in one trusted pass.
+
+        Returns ``(tensordict with "next", the tensordict of the next step)`` exactly as
+        :meth:`EnvBase.step_and_maybe_reset` does for this env (tested), without its generic machinery.
+        """
+        next_td = self._step(tensordict)
+        tensordict.set("next", next_td)
+        finished = next_td.get("done").reshape(self.num_envs).cpu().numpy().nonzero()[0]
+        if len(finished):
+            self._reset_rows(finished)
+            # the copies still running are not done either, so every flag of the next step is False
+            root = self._td(self._falses(), self._falses(), self._falses())
+        else:
+            root = next_td.exclude("reward")
+        root.set("action", tensordict.get("action"))
+        return tensordict, root
+
+    @property
+    def state(self) -> torch.Tensor:
+        """The float64 physical state, ``[num_envs, state_dim]`` (a copy)."""
+        return self._tensor(self._columns.T, torch.float64, (self.num_envs, self.state_dim))
+
+    def set_state(self, state: torch.Tensor) -> None:
+        """Overwrite the physical state (for tests and for starting from chosen states); a non-finite one is
+        refused, so that no NaN or inf ever reaches a policy (the physics keeps a finite state finite)."""
+        state = torch.as_tensor(state, dtype=torch.float64).reshape(self.num_envs, self.state_dim)
+        if not bool(torch.isfinite(state).all()):
+            bad = (~torch.isfinite(state)).any(-1).nonzero().flatten().tolist()
+            steps = self._tensor(self._steps, torch.int64, (self.num_envs,))[bad].tolist()
+            raise ValueError(f"{self.env_id}: non-finite state at step {steps} in sub-env {bad}: "
+                             f"{state[bad].tolist()} (NaN/inf observations are never passed to a policy)")
+        columns = state.T.contiguous()
+        self._columns = columns.numpy().copy() if self._xp is np else columns.to(self.device)
+
+    def env_state_dict(self) -> dict:
+        """What a resumed run needs: the physical state, step counts, returns and every copy's reset RNG."""
+        as_tensor = lambda a, dtype: self._tensor(a, dtype, (self.num_envs,))  # noqa: E731
+        return {"state": self.state, "steps": as_tensor(self._steps, torch.int64),
+                "returns": as_tensor(self._returns, torch.float32), "rngs": [g.bit_generator.state for g in self._rngs]}
+
+    def load_env_state_dict(self, state: dict) -> None:
+        """Restore :meth:`env_state_dict`'s output."""
+        self.set_state(state["state"])
+        for name, dtype in (("steps", torch.int64), ("returns", torch.float32)):
+            value = torch.as_tensor(state[name], dtype=dtype)
+            setattr(self, f"_{name}", value.numpy().copy() if self._xp is np else value.to(self.device))
+        for g, s in zip(self._rngs, state["rngs"]):
+            g.bit_generator.state = s

@@ -1,0 +1,95 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from tensordict.nn import TensorDictModule
+from torchrl.collectors import Collector
+from torchrl.envs import EnvBase, RewardSum, StepCounter, TransformedEnv
+from torchrl.envs.utils import check_env_specs
+
+from pipeline.envs import PendulumEnv, make_env
+from pipeline.envs.pendulum import pendulum_step
+
+
+class _Swing(torch.nn.Module):
+    """A deterministic torque from the observation, beyond the bounds at times (so the clipping is used)."""
+
+    def forward(self, observation):
+        return 3.0 * torch.tanh(-2.0 * observation[..., 1:2] - 0.5 * observation[..., 2:3]) + 0.7
+
+
+def _policy():
+    return TensorDictModule(_Swing(), in_keys=["observation"], out_keys=["action"])
+
+
+@pytest.mark.parametrize("num_envs", [1, 4])
+def test_specs_and_shapes(num_envs):
+    env = make_env("Pendulum-v1", num_envs=num_envs, seed=0)
+    assert isinstance(env, PendulumEnv)
+    check_env_specs(env)
+    td = env.rollout(5, break_when_any_done=False)
+    batch = () if num_envs == 1 else (num_envs,)
+    assert td["observation"].shape == (*batch, 5, 3) and td["next", "reward"].shape == (*batch, 5, 1)
+
+
+@pytest.mark.parametrize("xp", [np, torch])
+def test_step_equals_gymnasium_bit_for_bit_from_the_same_states_and_torques(xp):
+    gen = np.random.default_rng(0)
+    states = gen.uniform([-7, -8], [7, 8], size=(400, 2))
+    torques = gen.uniform(-3, 3, size=(400, 1)).astype(np.float32)  # some beyond +-2: gymnasium clips them
+    ref = gym.make("Pendulum-v1").unwrapped
+    ref.reset(seed=0)
+    expected, rewards = [], []
+    for s, u in zip(states, torques):
+        ref.state = s.copy()
+        _, r, *_ = ref.step(u)
+        expected.append(ref.state.copy())
+        rewards.append(r)
+    columns, torque = states.T.copy(), torques[:, 0]
+    if xp is torch:
+        columns, torque = torch.as_tensor(columns), torch.as_tensor(torque)
+    nxt, reward = pendulum_step(columns, torque, xp)
+    assert np.array_equal(np.asarray(nxt).T, np.array(expected)) and np.array_equal(np.asarray(reward), rewards)
+
+
+def test_episodes_equal_plain_gymnasium_step_by_step_resets_and_time_limit_included():
+    """Sub-env i against the lecture's loop on gymnasium: reset(seed=11 + i), reset(), then the same torques,
+    and reset() after each time limit."""
+    env = make_env("Pendulum-v1", num_envs=3, seed=11, backend="torch")
+    ours = env.rollout(450, _policy(), break_when_any_done=False)
+    assert ours["next", "truncated"].sum() == 6  # two time limits per copy, each followed by a seeded reset
+    for i in range(3):
+        plain = gym.make("Pendulum-v1")
+        plain.reset(seed=11 + i)
+        obs, _ = plain.reset()
+        for t in range(450):
+            assert np.array_equal(ours["observation"][i, t].numpy(), obs), (i, t)
+            action = ours["action"][i, t].numpy()
+            obs, reward, terminated, truncated, _ = plain.step(action)
+            assert np.float32(reward) == ours["next", "reward"][i, t, 0].item() and not terminated
+            assert truncated == ours["next", "truncated"][i, t, 0].item()
+            if truncated:
+                obs, _ = plain.reset()
+
+
+def test_the_fast_step_equals_torchrl_generic_path_and_the_transform_chain():
+    class Generic(PendulumEnv):
+        def step_and_maybe_reset(self, tensordict):
+            return EnvBase.step_and_maybe_reset(self, tensordict)
+
+    def collect(env):
+        collector = Collector(env, _policy(), frames_per_batch=4 * 60, total_frames=4 * 60 * 3, device="cpu",
+                              auto_register_policy_transforms=False)
+        data = torch.cat(list(collector), -1)
+        collector.shutdown()
+        return data
+
+    fast = collect(make_env("Pendulum-v1", num_envs=4, seed=5, max_episode_steps=50))
+    generic = collect(Generic(4, max_steps=50, seed=5))
+    chain = TransformedEnv(PendulumEnv(4, max_steps=None, seed=5), StepCounter(max_steps=50))
+    chain.append_transform(RewardSum())
+    chained = collect(chain)
+    assert fast["next", "truncated"].sum() == 4 * 3
+    for key in fast.keys(True, True):
+        assert torch.equal(fast[key], generic[key]), key
+        assert torch.equal(fast[key], chained[key]), key
