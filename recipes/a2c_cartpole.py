@@ -2,6 +2,7 @@
 
     python recipes/a2c_cartpole.py                       # CartPole-v1, solves it and prints the 100-play test
     python recipes/a2c_cartpole.py --env-id Acrobot-v1
+    python recipes/a2c_cartpole.py --env-id Pendulum-v1     # continuous actions, with Pendulum's own defaults
     python recipes/a2c_cartpole.py --resume runs/a2c_cartpole/<stamp>
 
 The algorithm lives in :mod:`pipeline.algos.a2c` (``build`` the pieces, ``update`` one step,
@@ -11,7 +12,7 @@ The algorithm lives in :mod:`pipeline.algos.a2c` (``build`` the pieces, ``update
 from __future__ import annotations
 
 from pipeline.algos import a2c
-from pipeline.run.cli import run_cli
+from pipeline.run.cli import flag_value, run_cli
 
 Config = a2c.Config
 
@@ -24,5 +25,10 @@ def main(cfg: Config) -> dict:
     return result.summary
 
 
+def defaults(argv) -> Config:
+    # the env id's own defaults (a2c.ENV_DEFAULTS: Pendulum-v1's differ from CartPole's)
+    return a2c.config_for(flag_value(argv, "--env-id") or Config.env_id)
+
+
 if __name__ == "__main__":
-    run_cli(Config, main)
+    run_cli(Config, main, defaults=defaults)

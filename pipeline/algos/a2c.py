@@ -62,7 +62,7 @@ class Config(ProtocolConfig):
     normalize_advantage: bool = False
     """Standardise each batch's advantages (GAE's ``average_gae``); A2C's classic form does not."""
     lr: float = 4e-3
-    """Learning rate (4e-3 with 64 envs: the study in docs/benchmarks.md)."""
+    """Learning rate (4e-3 with 64 envs on CartPole: the study in docs/benchmarks.md; other ids: ENV_DEFAULTS)."""
     lr_schedule: str = "linear"
     """constant, or linear: annealed to 0 at the end of the budget (in the budget's unit, frames or episodes)."""
     optimizer: str = "rmsprop"
@@ -88,6 +88,8 @@ class Config(ProtocolConfig):
     unscaled)."""
     log_std_init: float = 0.0
     """Continuous actions: the initial log of the TanhNormal's state-independent scale."""
+    loc_bound: float = 2.5
+    """Continuous actions: the TanhNormal's location before the squash stays within +-this (tanh_loc)."""
     compile: bool = False
     """torch.compile the actor and critic networks (forward and backward: collection, GAE and loss all use
     them), as TorchRL's sota A2C script compiles its update. Off by default: on 2 CPU cores it gains nothing
@@ -98,6 +100,24 @@ class Config(ProtocolConfig):
     """Checkpoint every this many updates (and at the end; 0: end only)."""
     resume: Path | None = None
     """Continue the run in this directory from its checkpoint (other fields are read from it)."""
+
+
+# Defaults that differ per env id, from the studies in docs/benchmarks.md (CartPole's are Config's own)
+ENV_DEFAULTS = {
+    "Pendulum-v1": {"num_envs": 64, "steps": 8, "gamma": 0.9, "gae_lambda": 0.9, "optimizer": "adam", "lr": 1e-3,
+                    "reward_scale": 0.1, "frames": 2_000_000, "eval_every": 100_000},
+}
+
+
+def config_for(env_id: str, **overrides) -> Config:
+    """``Config`` with ``env_id``'s own defaults (:data:`ENV_DEFAULTS`), then ``overrides``; the recipe's
+    command line starts from it, so ``--env-id Pendulum-v1`` alone runs Pendulum's defaults.
+
+    Examples:
+        >>> config_for("Pendulum-v1", seed=3).gamma
+        0.9
+    """
+    return Config(**{"env_id": env_id, **ENV_DEFAULTS.get(env_id, {}), **overrides})
 
 
 def validate(cfg: Config) -> None:
@@ -131,9 +151,9 @@ def validate(cfg: Config) -> None:
     require_vector_observation(cfg.env_id, "A2C's networks")
     if cfg.shared and action_kind(cfg.env_id) == "continuous":
         raise ConfigError(f"--shared is for discrete actions; {cfg.env_id!r} has continuous ones")
-    if not 0 < cfg.reward_scale < float("inf") or not -20 <= cfg.log_std_init <= 5:
-        raise ConfigError(f"--reward-scale must be finite and > 0 and --log-std-init in [-20, 5], got "
-                          f"{cfg.reward_scale}, {cfg.log_std_init}")
+    if not 0 < cfg.reward_scale < float("inf") or not -20 <= cfg.log_std_init <= 5 or not 0 < cfg.loc_bound <= 20:
+        raise ConfigError(f"--reward-scale must be finite and > 0, --log-std-init in [-20, 5] and --loc-bound in "
+                          f"(0, 20], got {cfg.reward_scale}, {cfg.log_std_init}, {cfg.loc_bound}")
     if not cfg.hidden or min(cfg.hidden) < 1:
         raise ConfigError(f"--hidden must be positive widths, got {list(cfg.hidden)}")
 
@@ -220,7 +240,7 @@ def _build(cfg: Config, device: torch.device) -> Parts:
     if cfg.reward_scale != 1.0:
         env = with_transform(env, RewardScaling(loc=0.0, scale=cfg.reward_scale))
     actor, critic = make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared, device=device,
-                                      log_std_init=cfg.log_std_init)
+                                      log_std_init=cfg.log_std_init, loc_bound=cfg.loc_bound)
     # Create advantage and loss
     advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic,
                     average_gae=cfg.normalize_advantage)
@@ -435,7 +455,8 @@ def load_actor(run_dir: Path, which: str = "last", env_id: str | None = None):
     if not path.exists():
         raise ConfigError(f"{str(run_dir)!r} has no {path.name}; is it a finished a2c_cartpole run?")
     env = make_env(env_id or cfg.env_id)
-    actor, critic = make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared, log_std_init=cfg.log_std_init)
+    actor, critic = make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared, log_std_init=cfg.log_std_init,
+                                      loc_bound=cfg.loc_bound)
     loss_module = A2CLoss(actor, critic)
     loss_module.load_state_dict(torch.load(path, weights_only=False))
     env.close()
@@ -444,8 +465,13 @@ def load_actor(run_dir: Path, which: str = "last", env_id: str | None = None):
 
 def report(s: dict, run_dir: Path) -> str:
     """The printed report: training figures and the 100-play test table of the last and best model."""
-    solve = (f"first reached {s['reward_threshold']:.0f} after {s['frames_to_solve']:,} frames "
-             f"({s['seconds_to_solve']:.1f} s)" if s["frames_to_solve"] is not None else "never reached the threshold")
+    if s["reward_threshold"] is None:
+        solve = f"no reward threshold for {s['env_id']}: the test's mean return is the measure"
+    elif s["frames_to_solve"] is not None:
+        solve = (f"first reached {s['reward_threshold']:.0f} after {s['frames_to_solve']:,} frames "
+                 f"({s['seconds_to_solve']:.1f} s)")
+    else:
+        solve = "never reached the threshold"
     lines = [f"{s['env_id']}: {s['frames']:,} frames in {s['train_seconds']:.1f} s of training "
              f"({s['frames'] / max(s['train_seconds'], 1e-9):,.0f} frames/s); evaluation {solve}",
              f"{'model':<6} {'plays':>5} {'mean':>8} {'std':>7} {'min':>6} {'max':>6} {'var':>9} {'95% CI':>17} "

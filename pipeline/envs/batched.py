@@ -142,7 +142,7 @@ class BatchedPhysicsEnv(EnvBase):
         return self._td(self._falses(), self._falses(), self._falses())
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
-        action = tensordict.get("action").reshape(self.num_envs, *self.action_shape)
+        action = tensordict.get("action").detach().reshape(self.num_envs, *self.action_shape)
         if self._xp is np:
             action = action.cpu().numpy()
         self._columns, reward, terminated = self.physics(self._columns, action, self._xp)

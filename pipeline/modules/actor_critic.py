@@ -21,7 +21,7 @@ def _sizes(env: EnvBase) -> tuple[int, int]:
 
 
 def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activation: str = "tanh",
-                      shared: bool = False, device=None, log_std_init: float = 0.0
+                      shared: bool = False, device=None, log_std_init: float = 0.0, loc_bound: float = 2.5
                       ) -> tuple[ProbabilisticActor, ValueOperator]:
     """A categorical ``ProbabilisticActor`` and a ``ValueOperator`` for ``env``.
 
@@ -31,6 +31,9 @@ def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activati
         activation: ``"tanh"``, ``"relu"`` or ``"elu"``.
         shared: one trunk for both heads (``ActorValueOperator``) instead of two networks (discrete only).
         log_std_init: a bounded continuous action spec gets a ``TanhNormal`` actor; its initial log-scale.
+        loc_bound: the ``TanhNormal``'s location before the squash is kept within +-this (TorchRL's
+            ``tanh_loc`` with ``upscale``), so that it cannot drift into tanh's flat tails, where the
+            gradient vanishes and the actor stays at full torque (what stalled A2C on Pendulum).
 
     Returns:
         ``(actor, critic)``: the actor writes ``logits``, ``action`` and ``action_log_prob``;
@@ -52,7 +55,7 @@ def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activati
     if not isinstance(env.action_spec, CategoricalSpec):
         if shared:
             raise ValueError("shared=True is for discrete actions; a continuous actor has its own network")
-        return _tanh_normal_actor(env, obs_dim, num_actions, hidden, act, device, log_std_init), ValueOperator(
+        return _tanh_normal_actor(env, obs_dim, num_actions, hidden, act, device, log_std_init, loc_bound), ValueOperator(
             MLP(in_features=obs_dim, out_features=1, num_cells=list(hidden), activation_class=act, device=device),
             in_keys=["observation"])
     if shared:
@@ -76,7 +79,8 @@ def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activati
     return _probabilistic(logits, env), critic
 
 
-def _tanh_normal_actor(env: EnvBase, obs_dim: int, act_dim: int, hidden, act, device, log_std_init: float = 0.0):
+def _tanh_normal_actor(env: EnvBase, obs_dim: int, act_dim: int, hidden, act, device, log_std_init: float = 0.0,
+                       loc_bound: float = 2.5):
     """A ``TanhNormal`` actor for a bounded continuous action spec: an MLP gives the location, a learned
     state-independent log-std (``AddStateIndependentNormalScale``) the scale, and the distribution is squashed
     into the spec's ``[low, high]``."""
@@ -87,7 +91,8 @@ def _tanh_normal_actor(env: EnvBase, obs_dim: int, act_dim: int, hidden, act, de
     spec = env.action_spec_unbatched  # bounds of one action: the actor also runs on envs of other batch sizes
     return ProbabilisticActor(module, in_keys=["loc", "scale"], out_keys=["action"], spec=spec,
                               distribution_class=TanhNormal,
-                              distribution_kwargs={"low": spec.space.low, "high": spec.space.high},
+                              distribution_kwargs={"low": spec.space.low, "high": spec.space.high,
+                                                   "tanh_loc": True, "upscale": loc_bound},
                               return_log_prob=True)
 
 

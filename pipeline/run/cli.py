@@ -45,31 +45,46 @@ def _raise(event) -> None:
     raise _ParseError(_message(event))
 
 
-def _parse(config_cls, argv):
+def _parse(config_cls, argv, default=None):
     """``tyro.cli`` with its parse-error hook (``tyro._errors.on_parse_error``, tyro's own extension point for
     intercepting rejected input; its module is underscore-named, so tyro is pinned exactly) turning a rejection
     into one line; without the hook, tyro's error output is switched off and a generic line is given."""
     hook = getattr(getattr(tyro, "_errors", None), "on_parse_error", None)
     if hook is None:
         try:
-            return tyro.cli(config_cls, args=argv, console_outputs=False)
+            return tyro.cli(config_cls, args=argv, console_outputs=False, default=default)
         except SystemExit as err:
             if err.code not in (0, None):
                 raise _ParseError("could not parse the command line (see --help)") from None
             raise
     with hook(_raise):
-        return tyro.cli(config_cls, args=argv)
+        return tyro.cli(config_cls, args=argv, default=default)
 
 
-def run_cli(config_cls: type[C], main: Callable[[C], Any], argv: list[str] | None = None) -> None:
+def flag_value(argv: list[str] | None, flag: str) -> str | None:
+    """The value of ``--flag value`` or ``--flag=value`` in ``argv`` (``sys.argv[1:]`` if ``None``), or ``None``."""
+    args = sys.argv[1:] if argv is None else argv
+    for i, arg in enumerate(args):
+        if arg == flag and i + 1 < len(args):
+            return args[i + 1]
+        if arg.startswith(flag + "="):
+            return arg.split("=", 1)[1]
+    return None
+
+
+def run_cli(config_cls: type[C], main: Callable[[C], Any], argv: list[str] | None = None,
+            defaults: Callable[[list[str] | None], C] | None = None) -> None:
     """Parse ``argv`` into ``config_cls`` and run ``main``; bad input exits 2 with one line.
+
+    ``defaults(argv)``, if given, is the config the command line starts from (``--help`` shows its values):
+    a recipe whose defaults depend on one flag, such as A2C's on ``--env-id``.
 
     A :class:`ConfigError` (from the config's validation or from a factory) is printed as
     ``error: <message>`` without a traceback; so is tyro's own parse error (an unparsable value, an
     unknown option), built from its structured event instead of its framed box.
     """
     try:
-        cfg = _parse(config_cls, argv)
+        cfg = _parse(config_cls, argv, defaults(argv) if defaults is not None else None)
     except (ConfigError, _ParseError) as err:
         print(f"error: {err}", file=sys.stderr)
         raise SystemExit(2) from None

@@ -46,7 +46,7 @@ def test_continuous_actions_train_and_report_without_solved_plays(tmp_path):
     # the learner saw reward x 0.1; the episodes it reports are Pendulum's own costs (early ones ~ -1,000 or below)
     assert s["episodes"] >= 8 and s["min_reward"] < -300
     assert s["test"]["solved_plays"] is None and s["test"]["mean"] < 0  # Pendulum's returns are costs
-    assert "never reached" in a2c.report(s, result.run_dir)
+    assert "no reward threshold for Pendulum-v1" in a2c.report(s, result.run_dir)
     actor, _ = a2c.load_actor(result.run_dir)
     assert sum(p.numel() for p in actor.parameters()) > 0
 
@@ -83,3 +83,20 @@ def test_compiled_runs_repeat_their_numbers(tmp_path):
     a = a2c.train(_tiny(tmp_path, "a", compile=True)).summary
     b = a2c.train(_tiny(tmp_path, "b", compile=True)).summary
     assert a["test"]["returns"] == b["test"]["returns"] and a["mean_overall_loss"] == b["mean_overall_loss"]
+
+
+def test_an_env_id_brings_its_own_defaults_and_flags_still_win():
+    import importlib.util
+
+    from pipeline.run.cli import run_cli
+
+    spec = importlib.util.spec_from_file_location("a2c_recipe", Path(__file__).parents[2] / "recipes" / "a2c_cartpole.py")
+    recipe = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(recipe)
+    seen = []
+    run_cli(a2c.Config, seen.append, argv=["--env-id=Pendulum-v1", "--gamma", "0.95"], defaults=recipe.defaults)
+    run_cli(a2c.Config, seen.append, argv=["--seed", "4"], defaults=recipe.defaults)
+    pendulum, cartpole = seen
+    assert pendulum.env_id == "Pendulum-v1" and pendulum.gamma == 0.95  # the flag
+    assert (pendulum.steps, pendulum.lr, pendulum.reward_scale, pendulum.frames) == (8, 1e-3, 0.1, 2_000_000)
+    assert cartpole == a2c.Config(seed=4)  # CartPole: Config's own defaults

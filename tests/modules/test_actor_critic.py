@@ -72,3 +72,31 @@ def test_a_box_action_space_gets_a_tanh_normal_actor_within_the_bounds_on_any_ba
     scale = [p for n, p in actor.named_parameters() if "state_independent_scale" in n]
     assert scale and torch.allclose(scale[0], torch.full_like(scale[0], -1.0))
     env.close(), other.close()
+
+
+def test_the_tanh_normal_location_is_bounded_before_the_squash():
+    """However large the network's output, the pre-squash location stays within +-loc_bound, so the greedy
+    torque stays below the bound (tanh(2.5) x 2 = 1.973) and the gradient does not vanish in tanh's tails."""
+    import math
+
+    import torch
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from pipeline.envs import make_env
+    from pipeline.modules.actor_critic import make_actor_critic
+
+    env = make_env("Pendulum-v1", num_envs=5, seed=0)
+    actor, _ = make_actor_critic(env, hidden=(8,), loc_bound=2.5)
+    last = [m for m in actor.modules() if isinstance(m, torch.nn.Linear)][-1]
+    with torch.no_grad():
+        last.bias.fill_(1e4)  # a location network gone far into the tail
+    td = env.reset()
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        torque = actor(td.clone())["action"]
+    assert (torque - 2 * math.tanh(2.5)).abs().max() < 1e-3
+    td = actor(td.clone())
+    dist = actor.get_dist(td)
+    loss = -dist.log_prob(torch.zeros_like(td["action"])).mean()
+    loss.backward()
+    assert last.bias.grad is not None and torch.isfinite(last.bias.grad).all()
+    env.close()

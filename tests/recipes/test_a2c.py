@@ -136,6 +136,16 @@ def test_default_run_solves_cartpole_v1(tmp_path, seed):
     assert s["test"]["mean"] >= 475, s["test"]
 
 
+@pytest.mark.slow
+def test_default_run_swings_up_pendulum(tmp_path):
+    """``--env-id Pendulum-v1`` alone: Pendulum's own defaults, a 100-play test mean of -250 or better."""
+    out = tmp_path / "pendulum"
+    run_recipe("a2c_cartpole", "--env-id", "Pendulum-v1", "--seed", "3", "--no-progress", "--out", str(out),
+               timeout=1200)
+    s = read_json(out / "summary.json")
+    assert s["frames"] >= 2_000_000 and s["test"]["mean"] >= -250, s["test"]
+
+
 def test_acrobot_runs_with_its_own_threshold(tmp_path):
     out = tmp_path / "acro"
     run_recipe("a2c_cartpole", "--env-id", "Acrobot-v1", "--frames", "3000", "--eval-every", "0",
