@@ -108,8 +108,9 @@ def run_ours(seed: int, out: Path) -> dict:
             "evals": [{"frames": e["frames"], "mean": e["mean"]} for e in s["evaluations"]]}
 
 
-def collector_fps(num_envs: int, policy: str, seconds: float = 2.0) -> float:
-    """Frames/s of TorchRL's Collector over the torch CartPole (``make_env``), batches of ~1,000 frames."""
+def collector_fps(num_envs: int, policy: str, seconds: float = 2.0, track_traj_ids: bool = True) -> float:
+    """Frames/s of TorchRL's Collector over the torch CartPole (``make_env``), batches of ~1,000 frames
+    (``track_traj_ids=False``: as A2C collects, without the Collector's per-step trajectory ids)."""
     from torchrl.collectors import Collector
 
     from pipeline.envs import make_env
@@ -120,7 +121,42 @@ def collector_fps(num_envs: int, policy: str, seconds: float = 2.0) -> float:
     module = cartpole_policy("angle_velocity") if policy == "heuristic" else make_actor_critic(env)[0]
     fpb = num_envs * max(1, 1000 // num_envs)
     collector = Collector(env, module, frames_per_batch=fpb, total_frames=-1, device="cpu",
-                          auto_register_policy_transforms=False)
+                          auto_register_policy_transforms=False, track_traj_ids=track_traj_ids)
+    it = iter(collector)
+    next(it)
+    frames, t = 0, time.perf_counter()
+    while time.perf_counter() - t < seconds:
+        frames += next(it).numel()
+    dt = time.perf_counter() - t
+    collector.shutdown()
+    return frames / dt
+
+
+def collector_floor(num_envs: int = 256, seconds: float = 2.0) -> float:
+    """Frames/s of the Collector over an env that does no work at all (its step returns the same prebuilt
+    TensorDicts) with a policy that does none either (a constant action): the Collector's own per-step cost,
+    which bounds every env and policy stepped through it on this machine."""
+    from tensordict.nn import TensorDictModule
+    from torchrl.collectors import Collector
+
+    from pipeline.envs.cartpole import CartPoleEnv
+
+    class Idle(CartPoleEnv):
+        def step_and_maybe_reset(self, tensordict):
+            tensordict.set("next", self._next)
+            return tensordict, self._root
+
+    env = Idle(num_envs, seed=0)
+    root = env.reset()
+    env._next = root.clone().set("reward", torch.ones(num_envs, 1))
+    env._root = root
+
+    class Constant(torch.nn.Module):
+        def forward(self, observation):
+            return torch.zeros(observation.shape[:-1], dtype=torch.int64)
+
+    collector = Collector(env, TensorDictModule(Constant(), ["observation"], ["action"]), frames_per_batch=num_envs * 3,
+                          total_frames=-1, device="cpu", auto_register_policy_transforms=False, track_traj_ids=False)
     it = iter(collector)
     next(it)
     frames, t = 0, time.perf_counter()
@@ -159,28 +195,33 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, nargs="+", default=list(range(300, 310)))
     parser.add_argument("--only", choices=PEERS, nargs="+", default=list(PEERS))
     parser.add_argument("--no-collector", action="store_true", help="skip the Collector throughput table")
+    parser.add_argument("--only-collector", action="store_true", help="only the Collector throughput table")
     parser.add_argument("--json", type=Path, default=None, help="also write every run's figures here")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    rows = {name: [] for name in args.only}
-    print("| peer | seed | frames at the stop | training s | frames/s | 100-play test |")
-    print("|---|---|---|---|---|---|")
+    rows = {name: [] for name in args.only} if not args.only_collector else {}
+    if rows:
+        print("| peer | seed | frames at the stop | training s | frames/s | 100-play test |")
+        print("|---|---|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
-        for seed in args.seeds:
-            for name in args.only:
+        for seed in args.seeds if rows else ():
+            for name in rows:
                 r = run_ours(seed, Path(tmp) / f"s{seed}") if name == "ours" else run_sb3(name, seed)
                 rows[name].append({"seed": seed, **r})
                 print(f"| {name} | {seed} | {r['frames']:,} | {r['train_seconds']:.1f} | "
                       f"{r['frames'] / r['train_seconds']:,.0f} | {r['test_mean']:.1f} |", flush=True)
-    table(rows)
+    if rows:
+        table(rows)
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
     if args.no_collector:
         return
-    print("\n| envs | Collector frames/s, heuristic | Collector frames/s, A2C actor |")
-    print("|---|---|---|")
+    print("\n| envs | heuristic, Collector defaults | heuristic, no trajectory ids | A2C actor, no trajectory ids |")
+    print("|---|---|---|---|")
     for n in (1, 8, 64, 256):
-        print(f"| {n} | {collector_fps(n, 'heuristic'):,.0f} | {collector_fps(n, 'actor'):,.0f} |", flush=True)
+        print(f"| {n} | {collector_fps(n, 'heuristic'):,.0f} | {collector_fps(n, 'heuristic', track_traj_ids=False):,.0f} | "
+              f"{collector_fps(n, 'actor', track_traj_ids=False):,.0f} |", flush=True)
+    print(f"\nthe Collector's own floor at 256 envs (an env and a policy that do nothing): {collector_floor():,.0f} frames/s")
 
 
 if __name__ == "__main__":

@@ -43,7 +43,8 @@ def run_recipe(name: str, *args: str, timeout: int = 600, check: bool = True, en
         os.chdir(ROOT)
         try:
             with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-                run_cli(config, main, list(args))
+                # as the script's __main__ block: with the recipe's flag-dependent defaults where it has them
+                run_cli(config, main, list(args), defaults=getattr(sys.modules[f"_recipe_{name}"], "defaults", None))
         except SystemExit as exc:
             code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
         finally:

@@ -16,6 +16,8 @@ gymnasium's vector env does, and steps in one trusted pass:
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import torch
 from tensordict import TensorDict, TensorDictBase
@@ -54,9 +56,11 @@ class BatchedPhysicsEnv(EnvBase):
         self.max_steps = max_steps
         # numpy on CPU, torch elsewhere: the same equations in whichever is faster
         self._xp = np if self.device.type == "cpu" else torch
-        self._columns = self._zeros(self.state_dim, num_envs, dtype="float64")  # one row per state variable
-        self._steps = self._zeros(num_envs, dtype="int64")  # steps of the current episodes
-        self._returns = self._zeros(num_envs, dtype="float32")  # their returns so far (RewardSum's float32 sum)
+        # the mutable state lives in a plain namespace: EnvBase's __setattr__ costs ~15 µs a call
+        self._sim = SimpleNamespace()
+        self._sim.columns = self._zeros(self.state_dim, num_envs, dtype="float64")  # one row per state variable
+        self._sim.steps = self._zeros(num_envs, dtype="int64")  # steps of the current episodes
+        self._sim.returns = self._zeros(num_envs, dtype="float32")  # their returns so far (RewardSum's float32 sum)
         shape = self.batch_size
         limit = max_steps if max_steps is not None else torch.iinfo(torch.int64).max
         self.observation_spec = Composite(
@@ -111,24 +115,28 @@ class BatchedPhysicsEnv(EnvBase):
         if self._xp is torch:
             rows = torch.as_tensor(rows, device=self.device)
             draws = torch.as_tensor(draws, device=self.device)
-        self._columns[:, rows] = draws
-        self._steps[rows] = 0
-        self._returns[rows] = 0
+        self._sim.columns[:, rows] = draws
+        self._sim.steps[rows] = 0
+        self._sim.returns[rows] = 0
 
-    def _tensor(self, array, dtype: torch.dtype, shape) -> torch.Tensor:
-        """A new contiguous tensor (never a view of the env's state) from a numpy array or a tensor."""
+    def _tensor(self, array, dtype: torch.dtype, shape, fresh: bool = False) -> torch.Tensor:
+        """A contiguous tensor that is never a view of the env's state, from a numpy array or a tensor
+        (``fresh``: ``array`` is a new array of the right dtype that nothing else holds, so it is not copied)."""
         if self._xp is np:
-            return torch.from_numpy(np.array(array, dtype=_NUMPY[dtype], order="C")).reshape(shape)
+            out = array if fresh else np.array(array, dtype=_NUMPY[dtype], order="C")
+            return torch.from_numpy(out).reshape(shape)
+        if fresh:
+            return array.reshape(shape)
         return array.to(dtype=dtype, memory_format=torch.contiguous_format, copy=True).reshape(shape)
 
     def _td(self, done, terminated, truncated) -> TensorDictBase:
         """What a step or a reset returns, from the current state."""
         flag = (*self.batch_size, 1)
-        obs = self.observe(self._columns, self._xp)
+        obs = self.observe(self._sim.columns, self._xp)
         return TensorDict._new_unsafe(source={
             "observation": self._tensor(obs, torch.float32, (*self.batch_size, obs.shape[-1])),
-            "step_count": self._tensor(self._steps, torch.int64, flag),
-            "episode_reward": self._tensor(self._returns, torch.float32, flag),
+            "step_count": self._tensor(self._sim.steps, torch.int64, flag),
+            "episode_reward": self._tensor(self._sim.returns, torch.float32, flag),
             "done": done, "terminated": terminated, "truncated": truncated,
         }, batch_size=self.batch_size, device=self.device)
 
@@ -145,13 +153,13 @@ class BatchedPhysicsEnv(EnvBase):
         action = tensordict.get("action").detach().reshape(self.num_envs, *self.action_shape)
         if self._xp is np:
             action = action.cpu().numpy()
-        self._columns, reward, terminated = self.physics(self._columns, action, self._xp)
+        self._sim.columns, reward, terminated = self.physics(self._sim.columns, action, self._xp)
         reward = self._tensor(reward, torch.float32, (self.num_envs,))
-        self._steps = self._steps + 1
-        self._returns = self._returns + (reward.numpy() if self._xp is np else reward)
+        self._sim.steps = self._sim.steps + 1
+        self._sim.returns = self._sim.returns + (reward.numpy() if self._xp is np else reward)
         flag = (*self.batch_size, 1)
-        terminated = self._tensor(terminated, torch.bool, flag)
-        truncated = (self._tensor(self._steps >= self.max_steps, torch.bool, flag)
+        terminated = self._tensor(terminated, torch.bool, flag, fresh=True)
+        truncated = (self._tensor(self._sim.steps >= self.max_steps, torch.bool, flag, fresh=True)
                      if self.max_steps is not None else torch.zeros_like(terminated))
         td = self._td(terminated | truncated, terminated, truncated)
         td._set_str("reward", reward.reshape(flag), validated=True, inplace=False, non_blocking=False)
@@ -178,7 +186,7 @@ class BatchedPhysicsEnv(EnvBase):
     @property
     def state(self) -> torch.Tensor:
         """The float64 physical state, ``[num_envs, state_dim]`` (a copy)."""
-        return self._tensor(self._columns.T, torch.float64, (self.num_envs, self.state_dim))
+        return self._tensor(self._sim.columns.T, torch.float64, (self.num_envs, self.state_dim))
 
     def set_state(self, state: torch.Tensor) -> None:
         """Overwrite the physical state (for tests and for starting from chosen states); a non-finite one is
@@ -186,23 +194,23 @@ class BatchedPhysicsEnv(EnvBase):
         state = torch.as_tensor(state, dtype=torch.float64).reshape(self.num_envs, self.state_dim)
         if not bool(torch.isfinite(state).all()):
             bad = (~torch.isfinite(state)).any(-1).nonzero().flatten().tolist()
-            steps = self._tensor(self._steps, torch.int64, (self.num_envs,))[bad].tolist()
+            steps = self._tensor(self._sim.steps, torch.int64, (self.num_envs,))[bad].tolist()
             raise ValueError(f"{self.env_id}: non-finite state at step {steps} in sub-env {bad}: "
                              f"{state[bad].tolist()} (NaN/inf observations are never passed to a policy)")
         columns = state.T.contiguous()
-        self._columns = columns.numpy().copy() if self._xp is np else columns.to(self.device)
+        self._sim.columns = columns.numpy().copy() if self._xp is np else columns.to(self.device)
 
     def env_state_dict(self) -> dict:
         """What a resumed run needs: the physical state, step counts, returns and every copy's reset RNG."""
         as_tensor = lambda a, dtype: self._tensor(a, dtype, (self.num_envs,))  # noqa: E731
-        return {"state": self.state, "steps": as_tensor(self._steps, torch.int64),
-                "returns": as_tensor(self._returns, torch.float32), "rngs": [g.bit_generator.state for g in self._rngs]}
+        return {"state": self.state, "steps": as_tensor(self._sim.steps, torch.int64),
+                "returns": as_tensor(self._sim.returns, torch.float32), "rngs": [g.bit_generator.state for g in self._rngs]}
 
     def load_env_state_dict(self, state: dict) -> None:
         """Restore :meth:`env_state_dict`'s output."""
         self.set_state(state["state"])
         for name, dtype in (("steps", torch.int64), ("returns", torch.float32)):
             value = torch.as_tensor(state[name], dtype=dtype)
-            setattr(self, f"_{name}", value.numpy().copy() if self._xp is np else value.to(self.device))
+            setattr(self._sim, name, value.numpy().copy() if self._xp is np else value.to(self.device))
         for g, s in zip(self._rngs, state["rngs"]):
             g.bit_generator.state = s
