@@ -33,6 +33,8 @@ import torch
 from pipeline.algos import a2c
 from pipeline.algos.protocol import EVAL_SEED, TEST_SEED
 
+from timing import collector_frames_per_second  # benchmarks/timing.py
+
 THRESHOLD, EVERY, EVAL_EPISODES, IN_A_ROW, TEST_EPISODES = 475.0, 10_000, 20, 3, 100
 PEERS = ("ours", "sb3_a2c", "sb3_ppo")
 
@@ -122,14 +124,7 @@ def collector_fps(num_envs: int, policy: str, seconds: float = 2.0, track_traj_i
     fpb = num_envs * max(1, 1000 // num_envs)
     collector = Collector(env, module, frames_per_batch=fpb, total_frames=-1, device="cpu",
                           auto_register_policy_transforms=False, track_traj_ids=track_traj_ids)
-    it = iter(collector)
-    next(it)
-    frames, t = 0, time.perf_counter()
-    while time.perf_counter() - t < seconds:
-        frames += next(it).numel()
-    dt = time.perf_counter() - t
-    collector.shutdown()
-    return frames / dt
+    return collector_frames_per_second(collector, seconds)
 
 
 def collector_floor(num_envs: int = 256, seconds: float = 2.0) -> float:
@@ -156,15 +151,9 @@ def collector_floor(num_envs: int = 256, seconds: float = 2.0) -> float:
             return torch.zeros(observation.shape[:-1], dtype=torch.int64)
 
     collector = Collector(env, TensorDictModule(Constant(), ["observation"], ["action"]), frames_per_batch=num_envs * 3,
-                          total_frames=-1, device="cpu", auto_register_policy_transforms=False, track_traj_ids=False)
-    it = iter(collector)
-    next(it)
-    frames, t = 0, time.perf_counter()
-    while time.perf_counter() - t < seconds:
-        frames += next(it).numel()
-    dt = time.perf_counter() - t
-    collector.shutdown()
-    return frames / dt
+                          total_frames=-1, device="cpu", auto_register_policy_transforms=False, track_traj_ids=False,
+                          trust_policy=True)
+    return collector_frames_per_second(collector, seconds)
 
 
 def table(rows: dict) -> None:

@@ -17,6 +17,8 @@ from pipeline.envs import make_env
 from pipeline.analysis.evaluation import evaluate
 from pipeline.modules.policies import cartpole_policy
 
+from timing import collector_frames_per_second  # benchmarks/timing.py
+
 
 def lecture_heuristic(obs):
     x, x_dot, theta, theta_dot = obs
@@ -74,14 +76,7 @@ def collector_speed(n: int, backend: str, seconds: float = 1.5) -> float:
     fpb = n * max(1, 1000 // n) if n < 1000 else n
     collector = Collector(env, cartpole_policy("angle_velocity"), frames_per_batch=fpb, total_frames=-1,
                           auto_register_policy_transforms=False)
-    it = iter(collector)
-    next(it)
-    frames, t = 0, time.perf_counter()
-    while time.perf_counter() - t < seconds:
-        frames += next(it).numel()
-    dt = time.perf_counter() - t
-    collector.shutdown()
-    return frames / dt
+    return collector_frames_per_second(collector, seconds)
 
 
 def bench_collector(sizes=(1, 8, 64, 256)) -> None:
