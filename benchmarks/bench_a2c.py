@@ -104,7 +104,7 @@ def run_sb3(algo: str, seed: int) -> dict:
 
 def run_ours(seed: int, out: Path) -> dict:
     cfg = a2c.Config(seed=seed, eval_every=EVERY, eval_episodes=EVAL_EPISODES, early_stop=IN_A_ROW,
-                     test_episodes=TEST_EPISODES, out=out, overwrite=True, progress=False)
+                     test_episodes=TEST_EPISODES, out=out, overwrite=True, progress=False, device="cpu")  # as SB3's
     s = a2c.train(cfg).summary
     return {"frames": s["frames"], "train_seconds": s["train_seconds"], "test_mean": s["test"]["mean"],
             "evals": [{"frames": e["frames"], "mean": e["mean"]} for e in s["evaluations"]]}

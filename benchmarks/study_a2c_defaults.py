@@ -1,4 +1,5 @@
-"""The study behind A2C's CartPole-v1 defaults: time to a solved model under the early-stop protocol.
+"""The studies behind A2C's defaults: CartPole-v1's (time to a solved model under the early-stop protocol) and
+Pendulum-v1's (``--study pendulum``: the 100-play test mean after the budget, a2c.ENV_DEFAULTS).
 
 Protocol (as the main job runs it): greedy 20-episode evaluation every 10,000 frames off the clock, stop
 after 3 in a row >= 475 (or at the 500,000-frame budget), then the 100-play test of the model at the stop;
@@ -8,6 +9,7 @@ run it on a quiet machine, one worker per core at most (``--workers``).
 
     python benchmarks/study_a2c_defaults.py --workers 2        # writes docs/study_a2c/results.jsonl
     python benchmarks/study_a2c_defaults.py --report           # the tables from those results
+    python benchmarks/study_a2c_defaults.py --study pendulum --workers 2   # docs/study_a2c/pendulum.jsonl
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "study_a2c" / "results.jsonl"
+PENDULUM_RESULTS = RESULTS.with_name("pendulum.jsonl")
 
 # name -> the Config fields that differ from a2c.Config's
 CONFIGS = {
@@ -32,6 +35,44 @@ CONFIGS = {
     "64 envs, RMSprop 4e-3 linear, normalised advantages": {"num_envs": 64, "steps": 5, "lr": 4e-3,
                                                             "normalize_advantage": True},
 }
+
+
+# Pendulum: overrides of a2c.config_for("Pendulum-v1") (64 envs x 8 steps, gamma 0.9, lambda 0.9, Adam, reward x 0.1)
+PENDULUM = {
+    "lr 1e-3, 1M frames, location unbounded": {"lr": 1e-3, "frames": 1_000_000, "loc_bound": None},
+    "the same + normalised advantages, grad-norm 10": {"lr": 1e-3, "frames": 1_000_000, "loc_bound": None,
+                                                       "normalize_advantage": True, "max_grad_norm": 10.0},
+    "lr 1e-3, 3M frames (slower anneal), unbounded": {"lr": 1e-3, "frames": 3_000_000, "loc_bound": None},
+    "lr 5e-4, 1M frames, unbounded": {"lr": 5e-4, "frames": 1_000_000, "loc_bound": None},
+    "lr 1e-3, 1M frames, location bounded at 2.5": {"lr": 1e-3, "frames": 1_000_000, "loc_bound": 2.5},
+    "lr 1e-3, 2M frames, bounded at 2.5 (the defaults)": {},
+}
+PENDULUM_SEEDS = {"the same + normalised advantages, grad-norm 10": [0], "lr 1e-3, 3M frames (slower anneal), unbounded": [0, 1],
+                  "lr 5e-4, 1M frames, unbounded": [2], "lr 1e-3, 2M frames, bounded at 2.5 (the defaults)": [0, 1]}
+
+
+def run_pendulum(name: str, seed: int) -> dict:
+    import torch
+
+    from pipeline.algos import a2c
+
+    torch.set_num_threads(1)
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = a2c.config_for("Pendulum-v1", seed=seed, out=Path(tmp) / "run", progress=False, **PENDULUM[name])
+        s = a2c.train(cfg).summary
+    return {"config": name, "seed": seed, "frames": s["frames"], "train_seconds": s["train_seconds"],
+            "last_eval": s["evaluations"][-1]["mean"], "test_mean": s["test"]["mean"]}
+
+
+def report_pendulum(rows: list[dict]) -> None:
+    print("| setting | seeds | last evaluation (20 episodes) | 100-play test mean | training s |")
+    print("|---|---|---|---|---|")
+    for name in PENDULUM:
+        rs = sorted((r for r in rows if r["config"] == name), key=lambda r: r["seed"])
+        if rs:
+            cell = lambda key, fmt: " / ".join(format(r[key], fmt) for r in rs)  # noqa: E731
+            print(f"| {name} | {cell('seed', 'd')} | {cell('last_eval', ',.0f')} | {cell('test_mean', ',.1f')} | "
+                  f"{cell('train_seconds', '.0f')} |")
 
 
 def run_one(name: str, seed: int) -> dict:
@@ -64,24 +105,32 @@ def report(rows: list[dict]) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--seeds", type=int, nargs="+", default=list(range(200, 210)))
-    parser.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
+    parser.add_argument("--study", choices=("cartpole", "pendulum"), default="cartpole")
+    parser.add_argument("--seeds", type=int, nargs="+", default=None,
+                        help="default: 200-209 (cartpole); 0-2, fewer for some settings (pendulum)")
+    parser.add_argument("--configs", nargs="+", default=None, help="default: all of the study's")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--report", action="store_true", help="only print the tables of the stored results")
     args = parser.parse_args()
-    done = [json.loads(line) for line in RESULTS.read_text().splitlines()] if RESULTS.exists() else []
+    pendulum = args.study == "pendulum"
+    configs, results = (PENDULUM, PENDULUM_RESULTS) if pendulum else (CONFIGS, RESULTS)
+    names = args.configs or list(configs)
+    if set(names) - set(configs):
+        parser.error(f"--configs must be among {list(configs)}")
+    seeds_of = (lambda n: args.seeds or PENDULUM_SEEDS.get(n, [0, 1, 2])) if pendulum else (  # noqa: E731
+        lambda n: args.seeds or list(range(200, 210)))
+    done = [json.loads(line) for line in results.read_text().splitlines()] if results.exists() else []
     if not args.report:
-        todo = [(n, s) for n in args.configs for s in args.seeds
-                if not any(r["config"] == n and r["seed"] == s for r in done)]
-        RESULTS.parent.mkdir(parents=True, exist_ok=True)
-        with ProcessPoolExecutor(args.workers) as pool, RESULTS.open("a") as out:
-            for row in pool.map(run_one, *zip(*todo)) if todo else ():
+        todo = [(n, s) for n in names for s in seeds_of(n) if not any(r["config"] == n and r["seed"] == s for r in done)]
+        results.parent.mkdir(parents=True, exist_ok=True)
+        with ProcessPoolExecutor(args.workers) as pool, results.open("a") as out:
+            for row in pool.map(run_pendulum if pendulum else run_one, *zip(*todo)) if todo else ():
                 out.write(json.dumps(row) + "\n")
                 out.flush()
                 done.append(row)
                 print(f"{row['config']} seed {row['seed']}: {row['frames']:,} frames, {row['train_seconds']:.1f} s, "
                       f"test {row['test_mean']:.1f}", flush=True)
-    report(done)
+    (report_pendulum if pendulum else report)(done)
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ def main(cfg: Config) -> dict:
 
 def defaults(argv) -> Config:
     # the env id's own defaults (a2c.ENV_DEFAULTS: Pendulum-v1's differ from CartPole's)
-    return a2c.config_for(flag_value(argv, "--env-id") or Config.env_id)
+    return a2c.config_for(flag_value(argv, "--env-id", "--env_id") or Config.env_id)
 
 
 if __name__ == "__main__":

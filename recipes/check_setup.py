@@ -16,7 +16,8 @@ from torchrl.data import Categorical
 from torchrl.envs.utils import check_env_specs
 
 from pipeline.run.cli import run_cli
-from pipeline.envs import CartPoleEnv, check_env_id, make_env
+from pipeline.envs import check_env_id, make_env
+from pipeline.envs.batched import BatchedPhysicsEnv
 from pipeline.analysis.evaluation import evaluate
 from pipeline.modules.exploration import epsilon_greedy
 from pipeline.modules.policies import cartpole_policy, random_policy
@@ -148,8 +149,8 @@ def evaluation(s: Setup) -> str:
 
 def finite_check(s: Setup) -> str:
     env = make_env(s.env_id, seed=s.seed)
-    if isinstance(env, CartPoleEnv):  # the torch CartPole refuses a non-finite state itself
-        env.set_state(torch.full((1, 4), float("nan")))
+    if isinstance(env, BatchedPhysicsEnv):  # the torch envs refuse a non-finite state themselves
+        env.set_state(torch.full((1, env.state_dim), float("nan")))
         return "unreachable"
     td = env.reset()
     td["action"] = env.action_spec.zero()

@@ -30,7 +30,7 @@ from torchrl.objectives.value import GAE
 from pipeline.algos import protocol
 from pipeline.algos.protocol import ProtocolConfig, last_and_best_plays, validate_protocol
 from pipeline.algos.record import TrainingRecord
-from pipeline.envs import action_kind, make_env, require_vector_observation, reward_threshold, with_transform
+from pipeline.envs import action_kind, make_env, require_vector_observation, reward_threshold
 from pipeline.modules.actor_critic import ACTIVATIONS, make_actor_critic
 from pipeline.run.checkpoint import (StopRequest, collector_carrier, env_state, load_checkpoint, load_env_state,
                                      restore_rng, save_checkpoint)
@@ -62,7 +62,9 @@ class Config(ProtocolConfig):
     normalize_advantage: bool = False
     """Standardise each batch's advantages (GAE's ``average_gae``); A2C's classic form does not."""
     lr: float = 4e-3
-    """Learning rate (4e-3 with 64 envs on CartPole: the study in docs/benchmarks.md; other ids: ENV_DEFAULTS)."""
+    """Learning rate (4e-3 with 64 envs on CartPole: the study in docs/benchmarks.md). Config's defaults are
+    CartPole's (Acrobot runs them too, untuned); the recipe's --env-id brings ENV_DEFAULTS (in Python:
+    config_for(env_id))."""
     lr_schedule: str = "linear"
     """constant, or linear: annealed to 0 at the end of the budget (in the budget's unit, frames or episodes)."""
     optimizer: str = "rmsprop"
@@ -84,16 +86,18 @@ class Config(ProtocolConfig):
     shared: bool = False
     """One trunk for actor and critic."""
     reward_scale: float = 1.0
-    """The learner sees reward x this (TorchRL's RewardScaling after the episode sums: returns are reported
+    """The learner sees reward x this (TorchRL's RewardScaling on each batch: returns are reported
     unscaled)."""
     log_std_init: float = 0.0
     """Continuous actions: the initial log of the TanhNormal's state-independent scale."""
-    loc_bound: float = 2.5
-    """Continuous actions: the TanhNormal's location before the squash stays within +-this (tanh_loc)."""
+    loc_bound: float | None = 2.5
+    """Continuous actions: the TanhNormal's location before the squash stays within +-this (TorchRL's tanh_loc;
+    None: unbounded, as runs made before it existed)."""
     compile: bool = False
     """torch.compile the actor and critic networks (forward and backward: collection, GAE and loss all use
     them), as TorchRL's sota A2C script compiles its update. Off by default: on 2 CPU cores it gains nothing
-    and costs seconds of compiling (docs/benchmarks.md). A compile that fails warns and runs eager."""
+    and costs seconds of compiling (docs/benchmarks.md). A compile that fails at build time (a warm-up forward
+    and backward) warns and runs eager; one that fails later, at a first call of another shape, raises."""
     log_every: int = 10
     """Log the training scalars every this many updates: their means over those updates (1: every update)."""
     checkpoint_every: int = 500
@@ -104,7 +108,7 @@ class Config(ProtocolConfig):
 
 # Defaults that differ per env id, from the studies in docs/benchmarks.md (CartPole's are Config's own)
 ENV_DEFAULTS = {
-    "Pendulum-v1": {"num_envs": 64, "steps": 8, "gamma": 0.9, "gae_lambda": 0.9, "optimizer": "adam", "lr": 1e-3,
+    "Pendulum-v1": {"steps": 8, "gamma": 0.9, "gae_lambda": 0.9, "optimizer": "adam", "lr": 1e-3,
                     "reward_scale": 0.1, "frames": 2_000_000, "eval_every": 100_000},
 }
 
@@ -151,7 +155,8 @@ def validate(cfg: Config) -> None:
     require_vector_observation(cfg.env_id, "A2C's networks")
     if cfg.shared and action_kind(cfg.env_id) == "continuous":
         raise ConfigError(f"--shared is for discrete actions; {cfg.env_id!r} has continuous ones")
-    if not 0 < cfg.reward_scale < float("inf") or not -20 <= cfg.log_std_init <= 5 or not 0 < cfg.loc_bound <= 20:
+    if (not 0 < cfg.reward_scale < float("inf") or not -20 <= cfg.log_std_init <= 5
+            or not (cfg.loc_bound is None or 0 < cfg.loc_bound <= 20)):
         raise ConfigError(f"--reward-scale must be finite and > 0, --log-std-init in [-20, 5] and --loc-bound in "
                           f"(0, 20], got {cfg.reward_scale}, {cfg.log_std_init}, {cfg.loc_bound}")
     if not cfg.hidden or min(cfg.hidden) < 1:
@@ -168,7 +173,8 @@ def resumed_config(run_dir: Path) -> Config:
     except (json.JSONDecodeError, KeyError, TypeError):
         raise ConfigError(f"--resume {str(run_dir)!r}: config.json is not a run config") from None
     fields = {f.name for f in dataclasses.fields(Config)}
-    stored = {k: v for k, v in stored.items() if k in fields}
+    # fields a run made by an earlier version did not have keep that version's behaviour
+    stored = {"loc_bound": None, "log_every": 1, **{k: v for k, v in stored.items() if k in fields}}
     stored["hidden"] = tuple(stored.get("hidden", (64, 64)))
     stored["out"], stored["resume"] = Path(run_dir), Path(run_dir)
     return Config(**stored)
@@ -196,6 +202,7 @@ class Parts:
     optim: torch.optim.Optimizer
     collector: Collector
     record: TrainingRecord
+    reward_scaling: RewardScaling | None = None
 
     @property
     def params(self) -> list:
@@ -220,7 +227,8 @@ def compile_networks(modules: list[torch.nn.Module], device) -> bool:
 
 def build(cfg: Config, device: torch.device) -> Parts:
     """Create env, models, advantage, loss, optimiser and collector for ``cfg``."""
-    rng, cuda_rng = torch.get_rng_state(), torch.cuda.get_rng_state_all() if torch.cuda.is_available() else None
+    rng = torch.get_rng_state() if cfg.compile else None
+    cuda_rng = torch.cuda.get_rng_state_all() if cfg.compile and torch.cuda.is_available() else None
     parts = _build(cfg, device)
     if cfg.compile and not compile_networks([parts.actor, parts.critic], device):
         parts.env.close(raise_if_closed=False), parts.eval_env.close(raise_if_closed=False)
@@ -237,8 +245,6 @@ def _build(cfg: Config, device: torch.device) -> Parts:
     env = make_env(cfg.env_id, num_envs=cfg.num_envs, seed=cfg.seed, device=device, backend=cfg.backend)
     eval_env = make_env(cfg.env_id, num_envs=cfg.eval_episodes, device=device, backend=cfg.backend)
     # Create models
-    if cfg.reward_scale != 1.0:
-        env = with_transform(env, RewardScaling(loc=0.0, scale=cfg.reward_scale))
     actor, critic = make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared, device=device,
                                       log_std_init=cfg.log_std_init, loc_bound=cfg.loc_bound)
     # Create advantage and loss
@@ -256,11 +262,16 @@ def _build(cfg: Config, device: torch.device) -> Parts:
     collector = Collector(env, actor, frames_per_batch=cfg.num_envs * cfg.steps, total_frames=-1,
                           device=device, auto_register_policy_transforms=False, track_traj_ids=False)
     record = TrainingRecord(threshold=reward_threshold(cfg.env_id), early_stop=cfg.early_stop)
-    return Parts(env, eval_env, actor, critic, advantage, loss_module, optim, collector, record)
+    # the learner's reward scale: TorchRL's RewardScaling on each batch (on the env it would make a torch env a
+    # TransformedEnv, stepped by TorchRL's generic path); the episode returns stay unscaled
+    scaling = RewardScaling(loc=0.0, scale=cfg.reward_scale, in_keys=[("next", "reward")]) if cfg.reward_scale != 1 else None
+    return Parts(env, eval_env, actor, critic, advantage, loss_module, optim, collector, record, scaling)
 
 
 def update(parts: Parts, data, cfg: Config) -> dict:
     """One A2C update on a collected batch: GAE, loss, clipped gradient step. Returns the metrics."""
+    if parts.reward_scaling is not None:
+        parts.reward_scaling(data)
     with torch.no_grad():
         parts.advantage(data)
     losses = parts.loss_module(data)

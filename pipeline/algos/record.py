@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import torch
 
 RECENT = 100  # episodes in the "recent" window (reward variance, progress bar)
-COUNTERS = ("train/episodes", "time/wall", "time/fps")  # logged as their last value, not a mean
+LAST_VALUE = ("train/episodes", "time/wall", "time/fps", "train/lr")  # logged as their window's last value
 
 
 @dataclass
@@ -76,8 +76,9 @@ class TrainingRecord:
             entry[2] = float(value)
 
     def window_flush(self) -> dict:
-        """The window's metrics (means over its updates; counters: their last value), and a new window."""
-        out = {name: last if name in COUNTERS else total / count
+        """The window's metrics (means over its updates of the per-update values; counts, clocks and the rate:
+        their last value), and a new window."""
+        out = {name: last if name in LAST_VALUE else total / count
                for name, (total, count, last) in self.log_window.items()}
         self.log_window = {}
         return out

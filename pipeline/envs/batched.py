@@ -41,6 +41,7 @@ class BatchedPhysicsEnv(EnvBase):
     """
 
     batch_locked = True
+    _STEP_KEYS = ("observation", "step_count", "episode_reward", "done", "terminated", "truncated")
     state_dim: int  # the physical state's width
     action_shape: tuple = ()  # one copy's action shape
     env_id: str = "?"
@@ -55,7 +56,7 @@ class BatchedPhysicsEnv(EnvBase):
         self.num_envs = num_envs
         self.max_steps = max_steps
         # numpy on CPU, torch elsewhere: the same equations in whichever is faster
-        self._xp = np if self.device.type == "cpu" else torch
+        self._on_numpy = self.device.type == "cpu"
         # the mutable state lives in a plain namespace: EnvBase's __setattr__ costs ~15 µs a call
         self._sim = SimpleNamespace()
         self._sim.columns = self._zeros(self.state_dim, num_envs, dtype="float64")  # one row per state variable
@@ -97,6 +98,18 @@ class BatchedPhysicsEnv(EnvBase):
         raise NotImplementedError
 
     # the machinery
+    @property
+    def _xp(self):
+        """The array module of the state: ``numpy`` on CPU, ``torch`` elsewhere (a property, so the env pickles)."""
+        return np if self._on_numpy else torch
+
+    def to(self, device):
+        """The env on ``device``: only its own (the state lives there); make another env for another device."""
+        if torch.device(device) != self.device:
+            raise ValueError(f"{self.env_id}: this env keeps its state on {self.device}; make one on {device} "
+                             f"instead (make_env(..., device={str(device)!r}))")
+        return self
+
     def _zeros(self, *shape, dtype: str):
         if self._xp is np:
             return np.zeros(shape, dtype=dtype)
@@ -153,7 +166,10 @@ class BatchedPhysicsEnv(EnvBase):
         action = tensordict.get("action").detach().reshape(self.num_envs, *self.action_shape)
         if self._xp is np:
             action = action.cpu().numpy()
-        self._sim.columns, reward, terminated = self.physics(self._sim.columns, action, self._xp)
+        columns, reward, terminated = self.physics(self._sim.columns, action, self._xp)
+        if not bool(self._xp.isfinite(columns).all()):  # a NaN or inf action: refused before any policy sees it
+            self._refuse_non_finite(self._tensor(columns.T, torch.float64, (self.num_envs, self.state_dim)), "after step")
+        self._sim.columns = columns
         reward = self._tensor(reward, torch.float32, (self.num_envs,))
         self._sim.steps = self._sim.steps + 1
         self._sim.returns = self._sim.returns + (reward.numpy() if self._xp is np else reward)
@@ -168,19 +184,27 @@ class BatchedPhysicsEnv(EnvBase):
     def step_and_maybe_reset(self, tensordict: TensorDictBase) -> tuple[TensorDictBase, TensorDictBase]:
         """Step, then TorchRL's ``step_mdp`` and the reset of the finished copies, in one trusted pass.
 
-        Returns ``(tensordict with "next", the tensordict of the next step)`` exactly as
-        :meth:`EnvBase.step_and_maybe_reset` does for this env (tested), without its generic machinery.
+        Returns ``(tensordict with "next", the tensordict of the next step)`` as
+        :meth:`EnvBase.step_and_maybe_reset` does for this env (tested, with other root keys and a preset
+        ``"next"`` entry too), without its generic machinery: the next step's root keeps the input's other
+        root keys (``step_mdp``'s ``keep_other``) and takes the env's keys from the new step or the reset.
         """
+        if tensordict.device != self.device:
+            tensordict = tensordict.to(self.device)
+        preset = tensordict.get("next", None)
         next_td = self._step(tensordict)
+        if preset is not None:  # entries a caller wrote into "next" before the step are kept, as EnvBase.step does
+            next_td.update(preset.exclude(*next_td.keys()))
         tensordict.set("next", next_td)
         finished = next_td.get("done").reshape(self.num_envs).cpu().numpy().nonzero()[0]
         if len(finished):
             self._reset_rows(finished)
             # the copies still running are not done either, so every flag of the next step is False
-            root = self._td(self._falses(), self._falses(), self._falses())
+            fresh = self._td(self._falses(), self._falses(), self._falses())
         else:
-            root = next_td.exclude("reward")
-        root.set("action", tensordict.get("action"))
+            fresh = next_td.select(*self._STEP_KEYS)
+        root = tensordict.exclude("next")
+        root.update(fresh)
         return tensordict, root
 
     @property
@@ -190,15 +214,18 @@ class BatchedPhysicsEnv(EnvBase):
 
     def set_state(self, state: torch.Tensor) -> None:
         """Overwrite the physical state (for tests and for starting from chosen states); a non-finite one is
-        refused, so that no NaN or inf ever reaches a policy (the physics keeps a finite state finite)."""
+        refused, as is a step that makes one (a NaN action), so that no NaN or inf ever reaches a policy."""
         state = torch.as_tensor(state, dtype=torch.float64).reshape(self.num_envs, self.state_dim)
         if not bool(torch.isfinite(state).all()):
-            bad = (~torch.isfinite(state)).any(-1).nonzero().flatten().tolist()
-            steps = self._tensor(self._sim.steps, torch.int64, (self.num_envs,))[bad].tolist()
-            raise ValueError(f"{self.env_id}: non-finite state at step {steps} in sub-env {bad}: "
-                             f"{state[bad].tolist()} (NaN/inf observations are never passed to a policy)")
+            self._refuse_non_finite(state, "given to set_state")
         columns = state.T.contiguous()
-        self._sim.columns = columns.numpy().copy() if self._xp is np else columns.to(self.device)
+        self._sim.columns = columns.numpy().copy() if self._xp is np else columns.to(self.device, copy=True)
+
+    def _refuse_non_finite(self, state: torch.Tensor, when: str) -> None:
+        bad = (~torch.isfinite(state.cpu())).any(-1).nonzero().flatten().tolist()
+        steps = self._tensor(self._sim.steps, torch.int64, (self.num_envs,)).cpu()[bad].tolist()
+        raise ValueError(f"{self.env_id}: non-finite state {when} at step {steps} in sub-env {bad}: "
+                         f"{state.cpu()[bad].tolist()} (NaN/inf observations are never passed to a policy)")
 
     def env_state_dict(self) -> dict:
         """What a resumed run needs: the physical state, step counts, returns and every copy's reset RNG."""
@@ -208,9 +235,12 @@ class BatchedPhysicsEnv(EnvBase):
 
     def load_env_state_dict(self, state: dict) -> None:
         """Restore :meth:`env_state_dict`'s output."""
+        if not {"state", "steps", "returns", "rngs"} <= set(state):
+            raise ConfigError(f"{self.env_id}: the saved env state has {sorted(state)}, not this version's "
+                              "state, steps, returns and rngs (a checkpoint of an earlier pipeline): start a new run")
         self.set_state(state["state"])
         for name, dtype in (("steps", torch.int64), ("returns", torch.float32)):
             value = torch.as_tensor(state[name], dtype=dtype)
-            setattr(self._sim, name, value.numpy().copy() if self._xp is np else value.to(self.device))
+            setattr(self._sim, name, value.numpy().copy() if self._xp is np else value.to(self.device, copy=True))
         for g, s in zip(self._rngs, state["rngs"]):
             g.bit_generator.state = s

@@ -52,8 +52,6 @@ TAU = 0.02
 THETA_THRESHOLD = 12 * 2 * math.pi / 360
 X_THRESHOLD = 2.4
 RESET_BOUND = 0.05
-TIME_LIMITS = {"CartPole-v0": 200, "CartPole-v1": 500}
-REWARD_THRESHOLDS = {"CartPole-v0": 195.0, "CartPole-v1": 475.0}
 
 
 def physics_step(columns, action, xp=np):

@@ -1,4 +1,5 @@
-"""``make_env``: a gymnasium id as a seeded ``TransformedEnv`` with TorchRL's standard transforms."""
+"""``make_env``: a gymnasium id as a seeded env that writes ``step_count`` and ``episode_reward``: a
+``TransformedEnv`` with TorchRL's standard transforms over gymnasium, or one of the batched torch envs."""
 
 from __future__ import annotations
 
@@ -167,13 +168,13 @@ def make_env(
     device: torch.device | str | None = None,
     max_episode_steps: int | None = None,
     backend: str = "auto",
-) -> TransformedEnv:
+) -> EnvBase:
     """A seeded env that writes ``observation``, ``step_count`` and ``episode_reward`` (the return so far).
 
     The gym backend is a ``TransformedEnv``: gymnasium through ``GymWrapper``, with TorchRL's ``StepCounter``,
     ``DoubleToFloat``, ``RewardSum`` and a finiteness check. The torch backend is a
     :class:`~pipeline.envs.batched.BatchedPhysicsEnv` (CartPole, Pendulum), which keeps the same keys and
-    refuses a non-finite state, so its step needs no transform (:func:`with_transform` adds one to either).
+    refuses a non-finite state, so its step needs no transform.
 
     Args:
         env_id: any gymnasium id with a discrete action space.
@@ -225,17 +226,6 @@ def make_env(
     if seed is not None:
         seed_env(env, seed)
     return env
-
-
-def with_transform(env: EnvBase, transform) -> TransformedEnv:
-    """``env`` with ``transform`` appended: a :func:`make_env` env of either backend (the torch one has no
-    transform of its own, so it is wrapped)."""
-    if isinstance(env, TransformedEnv):
-        env.append_transform(transform)
-        return env
-    wrapped = TransformedEnv(env, transform)
-    wrapped.env_id = getattr(env, "env_id", None)
-    return wrapped
 
 
 def seed_env(env: EnvBase, seed: int) -> None:

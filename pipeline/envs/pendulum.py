@@ -40,7 +40,6 @@ DT = 0.05
 MAX_SPEED = 8.0
 MAX_TORQUE = 2.0
 START_HIGH = np.array([math.pi, 1.0])
-TIME_LIMITS = {"Pendulum-v1": 200}
 
 
 def angle_normalize(x, xp=np):

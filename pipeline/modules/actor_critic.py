@@ -21,7 +21,7 @@ def _sizes(env: EnvBase) -> tuple[int, int]:
 
 
 def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activation: str = "tanh",
-                      shared: bool = False, device=None, log_std_init: float = 0.0, loc_bound: float = 2.5
+                      shared: bool = False, device=None, log_std_init: float = 0.0, loc_bound: float | None = 2.5
                       ) -> tuple[ProbabilisticActor, ValueOperator]:
     """A categorical ``ProbabilisticActor`` and a ``ValueOperator`` for ``env``.
 
@@ -32,8 +32,9 @@ def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activati
         shared: one trunk for both heads (``ActorValueOperator``) instead of two networks (discrete only).
         log_std_init: a bounded continuous action spec gets a ``TanhNormal`` actor; its initial log-scale.
         loc_bound: the ``TanhNormal``'s location before the squash is kept within +-this (TorchRL's
-            ``tanh_loc`` with ``upscale``), so that it cannot drift into tanh's flat tails, where the
-            gradient vanishes and the actor stays at full torque (what stalled A2C on Pendulum).
+            ``tanh_loc`` with ``upscale``: ``loc = bound * tanh(loc / bound)``), so the greedy action stays off
+            the bounds and the location cannot run away to where every sample is squashed onto a bound (the
+            seeds of A2C on Pendulum that collapsed to ~-1,500 without it); ``None``: unbounded.
 
     Returns:
         ``(actor, critic)``: the actor writes ``logits``, ``action`` and ``action_log_prob``;
@@ -80,7 +81,7 @@ def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activati
 
 
 def _tanh_normal_actor(env: EnvBase, obs_dim: int, act_dim: int, hidden, act, device, log_std_init: float = 0.0,
-                       loc_bound: float = 2.5):
+                       loc_bound: float | None = 2.5):
     """A ``TanhNormal`` actor for a bounded continuous action spec: an MLP gives the location, a learned
     state-independent log-std (``AddStateIndependentNormalScale``) the scale, and the distribution is squashed
     into the spec's ``[low, high]``."""
@@ -92,7 +93,7 @@ def _tanh_normal_actor(env: EnvBase, obs_dim: int, act_dim: int, hidden, act, de
     return ProbabilisticActor(module, in_keys=["loc", "scale"], out_keys=["action"], spec=spec,
                               distribution_class=TanhNormal,
                               distribution_kwargs={"low": spec.space.low, "high": spec.space.high,
-                                                   "tanh_loc": True, "upscale": loc_bound},
+                                                   **({"tanh_loc": True, "upscale": loc_bound} if loc_bound else {})},
                               return_log_prob=True)
 
 

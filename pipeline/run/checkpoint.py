@@ -71,8 +71,8 @@ class StopRequest:
 
 
 def env_state(env) -> dict | None:
-    """The state a resumed run needs of a torch CartPole base env (None for gymnasium ones, which
-    cannot be restored mid-episode)."""
+    """The state a resumed run needs of a torch env (``BatchedPhysicsEnv``: CartPole, Pendulum), under any
+    transforms; None for gymnasium ones, which cannot be restored mid-episode."""
     base = getattr(env, "base_env", env)
     return base.env_state_dict() if hasattr(base, "env_state_dict") else None
 

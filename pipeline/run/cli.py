@@ -61,15 +61,18 @@ def _parse(config_cls, argv, default=None):
         return tyro.cli(config_cls, args=argv, default=default)
 
 
-def flag_value(argv: list[str] | None, flag: str) -> str | None:
-    """The value of ``--flag value`` or ``--flag=value`` in ``argv`` (``sys.argv[1:]`` if ``None``), or ``None``."""
+def flag_value(argv: list[str] | None, *flags: str) -> str | None:
+    """The value tyro would take for an option spelled any of ``flags`` (``--env-id`` and ``--env_id``, as
+    ``--flag value`` or ``--flag=value``): the last one given, or ``None``. ``argv``: ``sys.argv[1:]`` if ``None``."""
     args = sys.argv[1:] if argv is None else argv
+    value = None
     for i, arg in enumerate(args):
-        if arg == flag and i + 1 < len(args):
-            return args[i + 1]
-        if arg.startswith(flag + "="):
-            return arg.split("=", 1)[1]
-    return None
+        for flag in flags:
+            if arg == flag and i + 1 < len(args):
+                value = args[i + 1]
+            elif arg.startswith(flag + "="):
+                value = arg.split("=", 1)[1]
+    return value
 
 
 def run_cli(config_cls: type[C], main: Callable[[C], Any], argv: list[str] | None = None,

@@ -96,7 +96,11 @@ def test_an_env_id_brings_its_own_defaults_and_flags_still_win():
     seen = []
     run_cli(a2c.Config, seen.append, argv=["--env-id=Pendulum-v1", "--gamma", "0.95"], defaults=recipe.defaults)
     run_cli(a2c.Config, seen.append, argv=["--seed", "4"], defaults=recipe.defaults)
-    pendulum, cartpole = seen
+    run_cli(a2c.Config, seen.append, argv=["--env_id", "Pendulum-v1"], defaults=recipe.defaults)  # tyro's other spelling
+    run_cli(a2c.Config, seen.append, argv=["--env-id", "Pendulum-v1", "--env-id", "Acrobot-v1"], defaults=recipe.defaults)
+    pendulum, cartpole, underscored, last_wins = seen
+    assert underscored == a2c.config_for("Pendulum-v1")
+    assert last_wins == a2c.config_for("Acrobot-v1") == a2c.Config(env_id="Acrobot-v1")
     assert pendulum.env_id == "Pendulum-v1" and pendulum.gamma == 0.95  # the flag
     assert (pendulum.steps, pendulum.lr, pendulum.reward_scale, pendulum.frames) == (8, 1e-3, 0.1, 2_000_000)
     assert cartpole == a2c.Config(seed=4)  # CartPole: Config's own defaults

@@ -114,7 +114,7 @@ class _TorchArrays(CartPoleEnv):
     """The path a GPU takes (the state in torch tensors), run on CPU."""
 
     def _zeros(self, *shape, dtype):
-        self._xp = torch
+        self._on_numpy = False
         return super()._zeros(*shape, dtype=dtype)
 
 

@@ -65,7 +65,7 @@ def test_nan_observation_names_env_and_step():
 def test_the_torch_cartpole_refuses_a_non_finite_state_before_any_policy_sees_it():
     env = make_env("CartPole-v1", num_envs=2, seed=0, backend="torch")
     before = env.state
-    with pytest.raises(ValueError, match=r"CartPole-v1: non-finite state at step \[0\] in sub-env \[1\]"):
+    with pytest.raises(ValueError, match=r"CartPole-v1: non-finite state given to set_state at step \[0\] in sub-env \[1\]"):
         env.set_state(torch.tensor([[0.0, 0, 0, 0], [float("inf"), 0, 0, 0]]))
     assert torch.equal(env.state, before)  # the refused state left the env as it was
 

@@ -93,3 +93,51 @@ def test_the_fast_step_equals_torchrl_generic_path_and_the_transform_chain():
     for key in fast.keys(True, True):
         assert torch.equal(fast[key], generic[key]), key
         assert torch.equal(fast[key], chained[key]), key
+
+
+@pytest.mark.parametrize("make", [lambda: make_env("CartPole-v1", num_envs=3, seed=2, max_episode_steps=4),
+                                  lambda: make_env("Pendulum-v1", num_envs=3, seed=2, max_episode_steps=4)])
+def test_the_fast_step_keeps_other_root_keys_and_a_preset_next_as_the_generic_path_does(make):
+    fast, generic = make(), make()
+    td_fast, td_generic = fast.reset(), generic.reset()
+    for t in range(6):  # through a time limit: the reset branch and the plain one
+        for td in (td_fast, td_generic):
+            td["action"] = fast.action_spec.zero()
+            td["extra"] = torch.full((3, 2), float(t))  # a policy output or recurrent state at the root
+            td["next", "hidden"] = torch.full((3, 5), -float(t))  # something written into "next" beforehand
+        out_fast, td_fast = fast.step_and_maybe_reset(td_fast)
+        out_generic, td_generic = EnvBase.step_and_maybe_reset(generic, td_generic)
+        for a, b in ((out_fast, out_generic), (td_fast, td_generic)):
+            assert set(a.keys(True, True)) == set(b.keys(True, True)), t
+            for key in a.keys(True, True):
+                assert torch.equal(a[key], b[key]), (t, key)
+
+
+def test_a_nan_torque_is_refused_at_the_step_and_the_state_round_trips():
+    env = make_env("Pendulum-v1", num_envs=2, seed=0)
+    td = env.reset()
+    td["action"] = torch.tensor([[0.5], [float("nan")]])
+    with pytest.raises(ValueError, match=r"Pendulum-v1: non-finite state after step at step \[0\] in sub-env \[1\]"):
+        env.step(td)
+    # env_state_dict / load_env_state_dict: a copy continues exactly as the original, sharing no memory
+    env.rollout(7, _policy(), break_when_any_done=False)
+    saved = env.env_state_dict()
+    other = make_env("Pendulum-v1", num_envs=2, seed=99)
+    other.load_env_state_dict(saved)
+    a = env.rollout(250, _policy(), break_when_any_done=False, auto_reset=False, tensordict=env._td(*[env._falses()] * 3))
+    b = other.rollout(250, _policy(), break_when_any_done=False, auto_reset=False,
+                      tensordict=other._td(*[other._falses()] * 3))
+    assert torch.equal(a["next", "observation"], b["next", "observation"])
+    assert torch.equal(a["next", "episode_reward"], b["next", "episode_reward"])
+    assert torch.equal(saved["steps"], torch.full((2,), 7))  # the dict was not written through
+
+
+def test_an_env_pickles_and_stays_on_its_device():
+    import pickle
+
+    env = make_env("CartPole-v1", num_envs=2, seed=0)
+    clone = pickle.loads(pickle.dumps(env))
+    assert torch.equal(clone.reset()["observation"], make_env("CartPole-v1", num_envs=2, seed=0).reset()["observation"])
+    assert env.to("cpu") is env
+    with pytest.raises(ValueError, match="make one on meta instead"):
+        env.to("meta")

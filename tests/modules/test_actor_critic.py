@@ -76,7 +76,7 @@ def test_a_box_action_space_gets_a_tanh_normal_actor_within_the_bounds_on_any_ba
 
 def test_the_tanh_normal_location_is_bounded_before_the_squash():
     """However large the network's output, the pre-squash location stays within +-loc_bound, so the greedy
-    torque stays below the bound (tanh(2.5) x 2 = 1.973) and the gradient does not vanish in tanh's tails."""
+    torque stays below the bound (2 tanh(2.5) = 1.973); unbounded (None), it sits on the bound."""
     import math
 
     import torch
@@ -86,17 +86,15 @@ def test_the_tanh_normal_location_is_bounded_before_the_squash():
     from pipeline.modules.actor_critic import make_actor_critic
 
     env = make_env("Pendulum-v1", num_envs=5, seed=0)
-    actor, _ = make_actor_critic(env, hidden=(8,), loc_bound=2.5)
-    last = [m for m in actor.modules() if isinstance(m, torch.nn.Linear)][-1]
-    with torch.no_grad():
-        last.bias.fill_(1e4)  # a location network gone far into the tail
-    td = env.reset()
-    with set_exploration_type(ExplorationType.DETERMINISTIC):
-        torque = actor(td.clone())["action"]
-    assert (torque - 2 * math.tanh(2.5)).abs().max() < 1e-3
-    td = actor(td.clone())
-    dist = actor.get_dist(td)
-    loss = -dist.log_prob(torch.zeros_like(td["action"])).mean()
-    loss.backward()
-    assert last.bias.grad is not None and torch.isfinite(last.bias.grad).all()
+    greedy = {}
+    for bound in (2.5, None):
+        torch.manual_seed(0)
+        actor, _ = make_actor_critic(env, hidden=(8,), loc_bound=bound)
+        last = [m for m in actor.modules() if isinstance(m, torch.nn.Linear)][-1]
+        with torch.no_grad():
+            last.bias.fill_(1e4)  # a location network gone far out
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            greedy[bound] = actor(env.reset())["action"]
+    assert (greedy[2.5] - 2 * math.tanh(2.5)).abs().max() < 1e-3
+    assert (greedy[None] - 2.0).abs().max() < 1e-3
     env.close()

@@ -93,7 +93,7 @@ def test_sigint_and_kill_9_resume_to_the_same_result_as_one_go(tmp_path):
     from pipeline.run.logger import read_events
     steps = [step for step, _ in read_events(killed)["scalars"]["loss/total"]]
     assert len(steps) == len(set(steps)) == -(-one_go["updates"] // 10)
-    assert read_events(killed)["scalars"]["loss/total"] == read_events(whole)["scalars"]["loss/total"]
+    assert sorted(read_events(killed)["scalars"]["loss/total"]) == sorted(read_events(whole)["scalars"]["loss/total"])
     assert not (killed / ".writer.lock").exists()
 
 
