@@ -32,7 +32,7 @@ from pipeline.algos.protocol import ProtocolConfig, last_and_best_plays, validat
 from pipeline.algos.record import TrainingRecord
 from pipeline.envs import action_kind, make_env, require_vector_observation, reward_threshold
 from pipeline.modules.actor_critic import ACTIVATIONS, make_actor_critic
-from pipeline.run.checkpoint import (StopRequest, collector_carrier, env_state, load_checkpoint, load_env_state,
+from pipeline.run.checkpoint import (StopRequest, env_state, load_checkpoint, load_env_state,
                                      restore_rng, save_checkpoint)
 from pipeline.run.config import Run, config_dict, start_run
 from pipeline.run.errors import ConfigError
@@ -155,10 +155,12 @@ def validate(cfg: Config) -> None:
     require_vector_observation(cfg.env_id, "A2C's networks")
     if cfg.shared and action_kind(cfg.env_id) == "continuous":
         raise ConfigError(f"--shared is for discrete actions; {cfg.env_id!r} has continuous ones")
-    if (not 0 < cfg.reward_scale < float("inf") or not -20 <= cfg.log_std_init <= 5
-            or not (cfg.loc_bound is None or 0 < cfg.loc_bound <= 20)):
-        raise ConfigError(f"--reward-scale must be finite and > 0, --log-std-init in [-20, 5] and --loc-bound in "
-                          f"(0, 20], got {cfg.reward_scale}, {cfg.log_std_init}, {cfg.loc_bound}")
+    if not 0 < cfg.reward_scale < float("inf"):
+        raise ConfigError(f"--reward-scale must be finite and > 0, got {cfg.reward_scale}")
+    if not -20 <= cfg.log_std_init <= 5:
+        raise ConfigError(f"--log-std-init must be in [-20, 5], got {cfg.log_std_init}")
+    if not (cfg.loc_bound is None or 0 < cfg.loc_bound <= 20):
+        raise ConfigError(f"--loc-bound must be in (0, 20] or None (unbounded), got {cfg.loc_bound}")
     if not cfg.hidden or min(cfg.hidden) < 1:
         raise ConfigError(f"--hidden must be positive widths, got {list(cfg.hidden)}")
 
@@ -295,8 +297,7 @@ def save_state(parts: Parts, run_dir: Path) -> None:
     """Checkpoint everything a resumed run needs to finish equal to one go."""
     save_checkpoint(run_dir, {
         "loss_module": parts.loss_module.state_dict(), "optimizer": parts.optim.state_dict(),
-        "collector": parts.collector.state_dict(), "carrier": collector_carrier(parts.collector).clone(),
-        "env": env_state(parts.env), "record": parts.record.state(),
+        "collector": parts.collector.state_dict(), "env": env_state(parts.env), "record": parts.record.state(),
     })
 
 
@@ -308,7 +309,7 @@ def read_state(run_dir: Path) -> dict:
         raise
     except Exception as err:  # a truncated or foreign file: torch raises many kinds
         raise ConfigError(f"--resume {str(run_dir)!r}: checkpoint.pt is unreadable ({type(err).__name__})") from None
-    needed = {"loss_module", "optimizer", "collector", "carrier", "record", "torch_rng"}
+    needed = {"loss_module", "optimizer", "collector", "env", "record", "torch_rng"}
     if not isinstance(ckpt, dict) or needed - set(ckpt):
         raise ConfigError(f"--resume {str(run_dir)!r}: checkpoint.pt is not an A2C checkpoint")
     return ckpt
@@ -319,8 +320,7 @@ def load_state(parts: Parts, ckpt: dict) -> None:
     parts.loss_module.load_state_dict(ckpt["loss_module"])
     parts.optim.load_state_dict(ckpt["optimizer"])
     parts.collector.load_state_dict(ckpt["collector"])
-    collector_carrier(parts.collector).update(ckpt["carrier"])
-    load_env_state(parts.env, ckpt["env"])
+    load_env_state(parts.env, ckpt["env"], parts.collector)
     parts.record = TrainingRecord.from_state(ckpt["record"])
     restore_rng(ckpt)
 

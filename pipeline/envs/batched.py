@@ -80,7 +80,8 @@ class BatchedPhysicsEnv(EnvBase):
     # what a subclass gives
     def physics(self, columns, action, xp):
         """``(next columns, reward [N], terminated [N])`` from ``columns [state_dim, N]`` and ``action``
-        (``[N, *action_shape]``), in the array module ``xp``."""
+        (``[N, *action_shape]``), in the array module ``xp``; ``terminated`` must be a new boolean array (it is
+        handed out without a copy)."""
         raise NotImplementedError
 
     def observe(self, columns, xp):
@@ -156,10 +157,15 @@ class BatchedPhysicsEnv(EnvBase):
     def _falses(self) -> torch.Tensor:
         return torch.zeros(*self.batch_size, 1, dtype=torch.bool, device=self.device)
 
-    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
-        mask = None if tensordict is None else tensordict.get("_reset", None)
-        rows = np.arange(self.num_envs) if mask is None else mask.reshape(self.num_envs).cpu().numpy().nonzero()[0]
-        self._reset_rows(rows)
+    def _reset(self, tensordict: TensorDictBase | None = None, keep_state: bool = False, **kwargs) -> TensorDictBase:
+        """New episodes for the copies in ``"_reset"`` (all without it); ``env.reset(keep_state=True)`` starts
+        none and returns the current state as the next step's root instead: how a run resumed from
+        :meth:`load_env_state_dict` continues its episodes (``Collector.reset(keep_state=True)`` passes it on)."""
+        if not keep_state:
+            mask = None if tensordict is None else tensordict.get("_reset", None)
+            rows = (np.arange(self.num_envs) if mask is None
+                    else mask.reshape(self.num_envs).cpu().numpy().nonzero()[0])
+            self._reset_rows(rows)
         return self._td(self._falses(), self._falses(), self._falses())
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:

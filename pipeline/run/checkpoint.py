@@ -77,16 +77,11 @@ def env_state(env) -> dict | None:
     return base.env_state_dict() if hasattr(base, "env_state_dict") else None
 
 
-def load_env_state(env, state: dict | None) -> None:
+def load_env_state(env, state: dict | None, collector=None) -> None:
+    """Restore :func:`env_state`'s output; with ``collector``, also make it start its next batch from that state
+    (TorchRL's public ``Collector.reset``, passing the torch env's ``keep_state``), so a resumed run continues its
+    episodes exactly where the checkpoint left them."""
     if state is not None:
         getattr(env, "base_env", env).load_env_state_dict(state)
-
-
-def collector_carrier(collector):
-    """The collector's current step (observation, step count, episode reward of every env copy).
-
-    TorchRL 0.15's ``Collector.state_dict()`` holds the policy, transforms and frame counters but
-    not this TensorDict, which the next batch starts from; without it a resumed run would start new
-    episodes and differ from one go. This is the one place that reads the private attribute.
-    """
-    return collector._carrier
+        if collector is not None:
+            collector.reset(keep_state=True)

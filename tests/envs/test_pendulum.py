@@ -141,3 +141,15 @@ def test_an_env_pickles_and_stays_on_its_device():
     assert env.to("cpu") is env
     with pytest.raises(ValueError, match="make one on meta instead"):
         env.to("meta")
+
+
+def test_a_reset_that_keeps_the_state_continues_the_episodes():
+    env = make_env("Pendulum-v1", num_envs=3, seed=1)
+    env.rollout(17, _policy(), break_when_any_done=False)
+    before = env.state
+    kept = env.reset(keep_state=True)
+    assert torch.equal(env.state, before)  # no new episode drawn
+    assert kept["step_count"].flatten().tolist() == [17, 17, 17] and not kept["done"].any()
+    assert torch.equal(kept["observation"][:, 2], before[:, 1].float())  # theta_dot of the kept state
+    fresh = env.reset()
+    assert fresh["step_count"].flatten().tolist() == [0, 0, 0]

@@ -20,6 +20,8 @@ CASES = [
     ("a2c_cartpole", ["--env-id", "Bogus-v0"]), ("a2c_cartpole", ["--num-envs", "0"]),
     ("a2c_cartpole", ["--gamma", "1.5"]), ("a2c_cartpole", ["--hidden", "0"]), ("a2c_cartpole", ["--episodes", "0"]),
     ("a2c_cartpole", ["--device", "tpu"]), ("a2c_cartpole", ["--frames", "ten"]), ("a2c_cartpole", ["--bogus-flag"]),
+    ("a2c_cartpole", ["--loc-bound", "-1"]), ("a2c_cartpole", ["--log-every", "0"]),
+    ("a2c_cartpole", ["--env-id", "Pendulum-v1", "--reward-scale", "0"]), ("a2c_cartpole", ["--env-id=Pendulum-v1", "--shared"]),
     # the maze
     ("qmaze_tabular", ["--sizes", "3"]), ("qmaze_tabular", ["--sizes", "10001"]), ("qmaze_tabular", ["--planning", "-1"]),
     ("qmaze_tabular", ["--rule", "td_lambda"]), ("qmaze_tabular", ["--init", "nan"]), ("qmaze_tabular", ["--bonus", "-1"]),
