@@ -222,8 +222,8 @@ def compile_networks(modules: list[torch.nn.Module], device) -> bool:
             net.zero_grad(set_to_none=True)
         return True
     except Exception as err:  # a missing C++ compiler, an unsupported op or backend: any of many kinds
-        warnings.warn(f"--compile: torch.compile failed ({type(err).__name__}: {str(err).splitlines()[0][:200]}); "
-                      "running eager", stacklevel=2)
+        first = (str(err).splitlines() or [""])[0][:200]
+        warnings.warn(f"--compile: torch.compile failed ({type(err).__name__}: {first}); running eager", stacklevel=2)
         return False
 
 
