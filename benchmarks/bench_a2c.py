@@ -29,12 +29,11 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
+from timing import collector_frames_per_second  # benchmarks/timing.py
 
 from pipeline.algos import a2c
 from pipeline.algos.protocol import EVAL_SEED, TEST_SEED
 from pipeline.run.launch import run_recipe
-
-from timing import collector_frames_per_second  # benchmarks/timing.py
 
 THRESHOLD, EVERY, EVAL_EPISODES, IN_A_ROW, TEST_EPISODES = 475.0, 10_000, 20, 3, 100
 PEERS = ("ours", "sb3_a2c", "sb3_ppo")
@@ -90,25 +89,54 @@ def run_sb3(algo: str, seed: int) -> dict:
     if algo == "sb3_a2c":
         model, budget = A2C("MlpPolicy", env, ent_coef=0.0, seed=seed, device="cpu", verbose=0), 500_000
     else:
-        model = PPO("MlpPolicy", env, n_steps=32, batch_size=256, gae_lambda=0.8, gamma=0.98, n_epochs=20,
-                    ent_coef=0.0, learning_rate=linear(1e-3), clip_range=linear(0.2), seed=seed, device="cpu",
-                    verbose=0)
+        model = PPO(
+            "MlpPolicy",
+            env,
+            n_steps=32,
+            batch_size=256,
+            gae_lambda=0.8,
+            gamma=0.98,
+            n_epochs=20,
+            ent_coef=0.0,
+            learning_rate=linear(1e-3),
+            clip_range=linear(0.2),
+            seed=seed,
+            device="cpu",
+            verbose=0,
+        )
         budget = 100_000
     cb = Protocol()
     t = time.perf_counter()
     model.learn(budget, callback=cb)
     train = time.perf_counter() - t - cb.off
     test = greedy_returns(model, TEST_EPISODES, TEST_SEED)
-    return {"frames": int(model.num_timesteps), "train_seconds": train, "test_mean": float(test.mean()),
-            "evals": cb.evals}
+    return {
+        "frames": int(model.num_timesteps),
+        "train_seconds": train,
+        "test_mean": float(test.mean()),
+        "evals": cb.evals,
+    }
 
 
 def run_ours(seed: int, out: Path) -> dict:
-    cfg = a2c.Config(seed=seed, eval_every=EVERY, eval_episodes=EVAL_EPISODES, early_stop=IN_A_ROW,
-                     test_episodes=TEST_EPISODES, out=out, overwrite=True, progress=False, device="cpu")  # as SB3's
+    cfg = a2c.Config(
+        seed=seed,
+        eval_every=EVERY,
+        eval_episodes=EVAL_EPISODES,
+        early_stop=IN_A_ROW,
+        test_episodes=TEST_EPISODES,
+        out=out,
+        overwrite=True,
+        progress=False,
+        device="cpu",
+    )  # as SB3's
     s = run_recipe("a2c_cartpole", cfg)  # the recipe as a command: its start-up is not in train_seconds
-    return {"frames": s["frames"], "train_seconds": s["train_seconds"], "test_mean": s["test"]["mean"],
-            "evals": [{"frames": e["frames"], "mean": e["mean"]} for e in s["evaluations"]]}
+    return {
+        "frames": s["frames"],
+        "train_seconds": s["train_seconds"],
+        "test_mean": s["test"]["mean"],
+        "evals": [{"frames": e["frames"], "mean": e["mean"]} for e in s["evaluations"]],
+    }
 
 
 def collector_fps(num_envs: int, policy: str, seconds: float = 2.0, track_traj_ids: bool = True) -> float:
@@ -123,8 +151,15 @@ def collector_fps(num_envs: int, policy: str, seconds: float = 2.0, track_traj_i
     env = make_env("CartPole-v1", num_envs=num_envs, seed=0)
     module = cartpole_policy("angle_velocity") if policy == "heuristic" else make_actor_critic(env)[0]
     fpb = num_envs * max(1, 1000 // num_envs)
-    collector = Collector(env, module, frames_per_batch=fpb, total_frames=-1, device="cpu",
-                          auto_register_policy_transforms=False, track_traj_ids=track_traj_ids)
+    collector = Collector(
+        env,
+        module,
+        frames_per_batch=fpb,
+        total_frames=-1,
+        device="cpu",
+        auto_register_policy_transforms=False,
+        track_traj_ids=track_traj_ids,
+    )
     return collector_frames_per_second(collector, seconds)
 
 
@@ -151,15 +186,21 @@ def collector_floor(num_envs: int = 256, seconds: float = 2.0) -> float:
         def forward(self, observation):
             return torch.zeros(observation.shape[:-1], dtype=torch.int64)
 
-    collector = Collector(env, TensorDictModule(Constant(), ["observation"], ["action"]), frames_per_batch=num_envs * 3,
-                          total_frames=-1, device="cpu", auto_register_policy_transforms=False, track_traj_ids=False,
-                          trust_policy=True)
+    collector = Collector(
+        env,
+        TensorDictModule(Constant(), ["observation"], ["action"]),
+        frames_per_batch=num_envs * 3,
+        total_frames=-1,
+        device="cpu",
+        auto_register_policy_transforms=False,
+        track_traj_ids=False,
+        trust_policy=True,
+    )
     return collector_frames_per_second(collector, seconds)
 
 
 def table(rows: dict) -> None:
-    print("\n| peer | solved | median training s | slowest s | slowest / median | median frames | "
-          "median frames/s |")
+    print("\n| peer | solved | median training s | slowest s | slowest / median | median frames | median frames/s |")
     print("|---|---|---|---|---|---|---|")
     med = {}
     for name, rs in rows.items():
@@ -168,16 +209,20 @@ def table(rows: dict) -> None:
         secs = [r["train_seconds"] for r in rs]
         med[name] = statistics.median(secs)
         fps = statistics.median(r["frames"] / r["train_seconds"] for r in rs)
-        print(f"| {name} | {sum(r['test_mean'] >= THRESHOLD for r in rs)}/{len(rs)} | {med[name]:.1f} | "
-              f"{max(secs):.1f} | {max(secs) / med[name]:.2f} | {statistics.median(r['frames'] for r in rs):,.0f} | "
-              f"{fps:,.0f} |")
+        print(
+            f"| {name} | {sum(r['test_mean'] >= THRESHOLD for r in rs)}/{len(rs)} | {med[name]:.1f} | "
+            f"{max(secs):.1f} | {max(secs) / med[name]:.2f} | {statistics.median(r['frames'] for r in rs):,.0f} | "
+            f"{fps:,.0f} |"
+        )
     if "ours" in med:
         for peer in ("sb3_a2c", "sb3_ppo"):
             if peer in med:
                 ours = statistics.median(r["frames"] / r["train_seconds"] for r in rows["ours"])
                 theirs = statistics.median(r["frames"] / r["train_seconds"] for r in rows[peer])
-                print(f"ours / {peer}: median training time {med['ours'] / med[peer]:.2f}, "
-                      f"throughput {ours / theirs:.2f}x")
+                print(
+                    f"ours / {peer}: median training time {med['ours'] / med[peer]:.2f}, "
+                    f"throughput {ours / theirs:.2f}x"
+                )
 
 
 def main() -> None:
@@ -198,8 +243,11 @@ def main() -> None:
             for name in rows:
                 r = run_ours(seed, Path(tmp) / f"s{seed}") if name == "ours" else run_sb3(name, seed)
                 rows[name].append({"seed": seed, **r})
-                print(f"| {name} | {seed} | {r['frames']:,} | {r['train_seconds']:.1f} | "
-                      f"{r['frames'] / r['train_seconds']:,.0f} | {r['test_mean']:.1f} |", flush=True)
+                print(
+                    f"| {name} | {seed} | {r['frames']:,} | {r['train_seconds']:.1f} | "
+                    f"{r['frames'] / r['train_seconds']:,.0f} | {r['test_mean']:.1f} |",
+                    flush=True,
+                )
     if rows:
         table(rows)
     if args.json:
@@ -209,9 +257,16 @@ def main() -> None:
     print("\n| envs | heuristic, Collector defaults | heuristic, no trajectory ids | A2C actor, no trajectory ids |")
     print("|---|---|---|---|")
     for n in (1, 8, 64, 256):
-        print(f"| {n} | {collector_fps(n, 'heuristic'):,.0f} | {collector_fps(n, 'heuristic', track_traj_ids=False):,.0f} | "
-              f"{collector_fps(n, 'actor', track_traj_ids=False):,.0f} |", flush=True)
-    print(f"\nthe Collector's own floor at 256 envs (an env and a policy that do nothing): {collector_floor():,.0f} frames/s")
+        print(
+            f"| {n} | {collector_fps(n, 'heuristic'):,.0f} | "
+            f"{collector_fps(n, 'heuristic', track_traj_ids=False):,.0f} | "
+            f"{collector_fps(n, 'actor', track_traj_ids=False):,.0f} |",
+            flush=True,
+        )
+    print(
+        "\nthe Collector's own floor at 256 envs (an env and a policy that do nothing): "
+        f"{collector_floor():,.0f} frames/s"
+    )
 
 
 if __name__ == "__main__":

@@ -11,13 +11,12 @@ import time
 import gymnasium as gym
 import numpy as np
 import torch
+from timing import collector_frames_per_second  # benchmarks/timing.py
 from torchrl.collectors import Collector
 
-from pipeline.envs import make_env
 from pipeline.analysis.evaluation import evaluate
+from pipeline.envs import make_env
 from pipeline.modules.policies import cartpole_policy
-
-from timing import collector_frames_per_second  # benchmarks/timing.py
 
 
 def lecture_heuristic(obs):
@@ -47,16 +46,21 @@ def bench_evaluate(episodes: int = 1000, seed: int = 0) -> None:
     policy = cartpole_policy("angle_velocity")
     evaluate("CartPole-v1", policy, 10, seed)  # warm-up
     rows = []
-    t = time.perf_counter(); ref = plain_loop(episodes, seed); t_plain = time.perf_counter() - t
+    t = time.perf_counter()
+    ref = plain_loop(episodes, seed)
+    t_plain = time.perf_counter() - t
     for backend in ("torch", "gym"):
-        t = time.perf_counter(); out = evaluate("CartPole-v1", policy, episodes, seed, backend=backend)
+        t = time.perf_counter()
+        out = evaluate("CartPole-v1", policy, episodes, seed, backend=backend)
         rows.append((backend, time.perf_counter() - t, out["returns"].numpy()))
     print(f"## evaluate: {episodes} CartPole-v1 episodes of the lecture heuristic")
     print(f"plain gymnasium loop: {t_plain:.2f} s ({ref.sum() / t_plain:,.0f} steps/s), mean return {ref.mean():.1f}")
     for backend, dt, returns in rows:
         same = np.array_equal(returns, ref)
-        print(f"evaluate backend={backend}: {dt:.2f} s, {t_plain / dt:.1f}x the plain loop, "
-              f"returns identical to the plain loop: {same}")
+        print(
+            f"evaluate backend={backend}: {dt:.2f} s, {t_plain / dt:.1f}x the plain loop, "
+            f"returns identical to the plain loop: {same}"
+        )
 
 
 def bare_vector_env(n: int, seconds: float = 1.5) -> float:
@@ -74,8 +78,13 @@ def bare_vector_env(n: int, seconds: float = 1.5) -> float:
 def collector_speed(n: int, backend: str, seconds: float = 1.5) -> float:
     env = make_env("CartPole-v1", num_envs=n, seed=0, backend=backend)
     fpb = n * max(1, 1000 // n) if n < 1000 else n
-    collector = Collector(env, cartpole_policy("angle_velocity"), frames_per_batch=fpb, total_frames=-1,
-                          auto_register_policy_transforms=False)
+    collector = Collector(
+        env,
+        cartpole_policy("angle_velocity"),
+        frames_per_batch=fpb,
+        total_frames=-1,
+        auto_register_policy_transforms=False,
+    )
     return collector_frames_per_second(collector, seconds)
 
 

@@ -22,8 +22,8 @@ import torch
 
 from pipeline.algos import tabular
 from pipeline.envs.maze import MazeModel
-from pipeline.run.launch import run_recipe
 from pipeline.envs.maze_layout import prim_maze
+from pipeline.run.launch import run_recipe
 from pipeline.tabular.dp import maze_model, policy_evaluation, value_iteration
 
 
@@ -32,7 +32,7 @@ def plain_loop(layout, episodes: int, alpha: float, gamma: float, decay: float, 
     nxt, rew, term = model.next_state.numpy(), model.reward.numpy(), model.terminal.numpy()
     hits = model.hits_wall.numpy()
     entrances = model.entrances.numpy()
-    cap = 10 * model.size ** 2
+    cap = 10 * model.size**2
     rng = np.random.default_rng(seed)
     Q = np.zeros((model.num_states, 4))
     eps, steps, rewards = 1.0, [], []
@@ -74,26 +74,39 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for engine in ("fused", "collector"):
             # the coursework report's setting: plain Q-learning, alpha 0.1, gamma 0.9, decay 0.999
-            cfg = tabular.Config(preset="coursework", sizes=(args.size,), episodes=args.episodes,
-                                 num_envs=args.num_envs, engine=engine, out=Path(tmp) / engine, overwrite=True,
-                                 progress=False)
+            cfg = tabular.Config(
+                preset="coursework",
+                sizes=(args.size,),
+                episodes=args.episodes,
+                num_envs=args.num_envs,
+                engine=engine,
+                out=Path(tmp) / engine,
+                overwrite=True,
+                progress=False,
+            )
             runs[engine] = run_recipe("qmaze_tabular", cfg)["runs"][0]
     plain_sps = steps.sum() / seconds
     print(f"\n## QMaze size {args.size}, {args.episodes} episodes (layout seed 0), B = {args.num_envs} envs")
     print("| run | wall s | steps/episode | env steps/s | greedy value from the start | V* |")
     print("|---|---|---|---|---|---|")
-    print(f"| plain Python loop, one env, NumPy table | {seconds:.1f} | {steps.mean():.0f} | {plain_sps:,.0f} | "
-          f"{plain_value:.3f} | {runs['fused']['optimal_value']:.3f} |")
+    print(
+        f"| plain Python loop, one env, NumPy table | {seconds:.1f} | {steps.mean():.0f} | {plain_sps:,.0f} | "
+        f"{plain_value:.3f} | {runs['fused']['optimal_value']:.3f} |"
+    )
     names = {"fused": "recipe, fused engine (compiled scan)", "collector": "recipe, TorchRL Collector + TD loss + SGD"}
     for engine, r in runs.items():
-        print(f"| {names[engine]} | {r['train_seconds']:.1f} | {r['avg_steps_per_episode']:.0f} | "
-              f"{r['steps_per_second']:,.0f} | {r['greedy_value']:.3f} | {r['optimal_value']:.3f} |")
+        print(
+            f"| {names[engine]} | {r['train_seconds']:.1f} | {r['avg_steps_per_episode']:.0f} | "
+            f"{r['steps_per_second']:,.0f} | {r['greedy_value']:.3f} | {r['optimal_value']:.3f} |"
+        )
     print(f"\nfused engine compile (one-off, not in its wall s): {runs['fused']['compile_seconds']:.1f} s")
     for engine, r in runs.items():
-        print(f"{engine}: per {args.episodes} episodes {seconds / r['train_seconds']:.1f}x the plain loop, "
-              f"per env step {r['steps_per_second'] / plain_sps:.1f}x; greedy success {r['greedy_success_rate']:.1%}, "
-              f"gap {r['normalised_gap']:.3f}, expected steps {tabular.steps_text(r['greedy_expected_steps'])} "
-              f"vs fewest {r['optimal_expected_steps']:.1f}")
+        print(
+            f"{engine}: per {args.episodes} episodes {seconds / r['train_seconds']:.1f}x the plain loop, "
+            f"per env step {r['steps_per_second'] / plain_sps:.1f}x; greedy success {r['greedy_success_rate']:.1%}, "
+            f"gap {r['normalised_gap']:.3f}, expected steps {tabular.steps_text(r['greedy_expected_steps'])} "
+            f"vs fewest {r['optimal_expected_steps']:.1f}"
+        )
 
 
 if __name__ == "__main__":

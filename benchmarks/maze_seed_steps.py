@@ -1,4 +1,6 @@
-"""Can anything reproduce the coursework report's steps per episode (28.5 / 43.9 / 79.3 / 113.8 at sizes 15 / 20 / 30 / 40)?
+"""Can anything reproduce the coursework report's steps per episode?
+
+(28.5 / 43.9 / 79.3 / 113.8 at sizes 15 / 20 / 30 / 40.)
 
 Prints, per size, over Prim's layouts with seeds 0-4 (exact solvers, no sampling): the shortest
 path from the entrances with no slip (the fewest steps any agent can take in the plain Maze) and
@@ -21,8 +23,10 @@ SEED_STEPS = {15: 28.5, 20: 43.9, 30: 79.3, 40: 113.8}
 
 def main() -> None:
     torch.set_num_threads(1)
-    print("| size | report's avg steps/episode | shortest path, no slip: mean [min, max] over 5 layouts | "
-          "fewest expected steps, slip 0.6: mean [min, max] |")
+    print(
+        "| size | report's avg steps/episode | shortest path, no slip: mean [min, max] over 5 layouts | "
+        "fewest expected steps, slip 0.6: mean [min, max] |"
+    )
     print("|---|---|---|---|")
     for size, seed_steps in SEED_STEPS.items():
         plain, slippery = [], []

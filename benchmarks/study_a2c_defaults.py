@@ -30,25 +30,42 @@ CONFIGS = {
     "64 envs, RMSprop 2e-3 linear": {"num_envs": 64, "steps": 5, "lr": 2e-3},
     "64 envs, RMSprop 4e-3 linear": {"num_envs": 64, "steps": 5, "lr": 4e-3},
     "128 envs, RMSprop 4e-3 linear": {"num_envs": 128, "steps": 5, "lr": 4e-3},
-    "32 envs, RMSprop 2e-3 linear, normalised advantages": {"num_envs": 32, "steps": 5, "lr": 2e-3,
-                                                            "normalize_advantage": True},
-    "64 envs, RMSprop 4e-3 linear, normalised advantages": {"num_envs": 64, "steps": 5, "lr": 4e-3,
-                                                            "normalize_advantage": True},
+    "32 envs, RMSprop 2e-3 linear, normalised advantages": {
+        "num_envs": 32,
+        "steps": 5,
+        "lr": 2e-3,
+        "normalize_advantage": True,
+    },
+    "64 envs, RMSprop 4e-3 linear, normalised advantages": {
+        "num_envs": 64,
+        "steps": 5,
+        "lr": 4e-3,
+        "normalize_advantage": True,
+    },
 }
 
 
 # Pendulum: overrides of a2c.config_for("Pendulum-v1") (64 envs x 8 steps, gamma 0.9, lambda 0.9, Adam, reward x 0.1)
 PENDULUM = {
     "lr 1e-3, 1M frames, location unbounded": {"lr": 1e-3, "frames": 1_000_000, "loc_bound": None},
-    "the same + normalised advantages, grad-norm 10": {"lr": 1e-3, "frames": 1_000_000, "loc_bound": None,
-                                                       "normalize_advantage": True, "max_grad_norm": 10.0},
+    "the same + normalised advantages, grad-norm 10": {
+        "lr": 1e-3,
+        "frames": 1_000_000,
+        "loc_bound": None,
+        "normalize_advantage": True,
+        "max_grad_norm": 10.0,
+    },
     "lr 1e-3, 3M frames (slower anneal), unbounded": {"lr": 1e-3, "frames": 3_000_000, "loc_bound": None},
     "lr 5e-4, 1M frames, unbounded": {"lr": 5e-4, "frames": 1_000_000, "loc_bound": None},
     "lr 1e-3, 1M frames, location bounded at 2.5": {"lr": 1e-3, "frames": 1_000_000, "loc_bound": 2.5},
     "lr 1e-3, 2M frames, bounded at 2.5 (the defaults)": {},
 }
-PENDULUM_SEEDS = {"the same + normalised advantages, grad-norm 10": [0], "lr 1e-3, 3M frames (slower anneal), unbounded": [0, 1],
-                  "lr 5e-4, 1M frames, unbounded": [2], "lr 1e-3, 2M frames, bounded at 2.5 (the defaults)": [0, 1]}
+PENDULUM_SEEDS = {
+    "the same + normalised advantages, grad-norm 10": [0],
+    "lr 1e-3, 3M frames (slower anneal), unbounded": [0, 1],
+    "lr 5e-4, 1M frames, unbounded": [2],
+    "lr 1e-3, 2M frames, bounded at 2.5 (the defaults)": [0, 1],
+}
 
 
 def run_pendulum(name: str, seed: int) -> dict:
@@ -61,8 +78,14 @@ def run_pendulum(name: str, seed: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         cfg = a2c.config_for("Pendulum-v1", seed=seed, out=Path(tmp) / "run", progress=False, **PENDULUM[name])
         s = run_recipe("a2c_cartpole", cfg)
-    return {"config": name, "seed": seed, "frames": s["frames"], "train_seconds": s["train_seconds"],
-            "last_eval": s["evaluations"][-1]["mean"], "test_mean": s["test"]["mean"]}
+    return {
+        "config": name,
+        "seed": seed,
+        "frames": s["frames"],
+        "train_seconds": s["train_seconds"],
+        "last_eval": s["evaluations"][-1]["mean"],
+        "test_mean": s["test"]["mean"],
+    }
 
 
 def report_pendulum(rows: list[dict]) -> None:
@@ -71,9 +94,11 @@ def report_pendulum(rows: list[dict]) -> None:
     for name in PENDULUM:
         rs = sorted((r for r in rows if r["config"] == name), key=lambda r: r["seed"])
         if rs:
-            cell = lambda key, fmt: " / ".join(format(r[key], fmt) for r in rs)  # noqa: E731
-            print(f"| {name} | {cell('seed', 'd')} | {cell('last_eval', ',.0f')} | {cell('test_mean', ',.1f')} | "
-                  f"{cell('train_seconds', '.0f')} |")
+            cell = lambda key, fmt, rs=rs: " / ".join(format(r[key], fmt) for r in rs)  # noqa: E731
+            print(
+                f"| {name} | {cell('seed', 'd')} | {cell('last_eval', ',.0f')} | {cell('test_mean', ',.1f')} | "
+                f"{cell('train_seconds', '.0f')} |"
+            )
 
 
 def run_one(name: str, seed: int) -> dict:
@@ -86,9 +111,16 @@ def run_one(name: str, seed: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         cfg = a2c.Config(seed=seed, out=Path(tmp) / "run", progress=False, **CONFIGS[name])
         s = run_recipe("a2c_cartpole", cfg)
-    return {"config": name, "seed": seed, "frames": s["frames"], "train_seconds": s["train_seconds"],
-            "fps": s["frames"] / s["train_seconds"], "test_mean": s["test"]["mean"],
-            "solved": s["test"]["mean"] >= 475.0, "stopped_early": s["frames"] < 500_000}
+    return {
+        "config": name,
+        "seed": seed,
+        "frames": s["frames"],
+        "train_seconds": s["train_seconds"],
+        "fps": s["frames"] / s["train_seconds"],
+        "test_mean": s["test"]["mean"],
+        "solved": s["test"]["mean"] >= 475.0,
+        "stopped_early": s["frames"] < 500_000,
+    }
 
 
 def report(rows: list[dict]) -> None:
@@ -101,15 +133,22 @@ def report(rows: list[dict]) -> None:
         frames = [r["frames"] for r in rs]
         secs = [r["train_seconds"] for r in rs]
         med = statistics.median(frames)
-        print(f"| {name} | {sum(r['solved'] for r in rs)}/{len(rs)} | {med:,.0f} | {max(frames) / med:.2f} | "
-              f"{statistics.median(secs):.1f} | {max(secs):.1f} | {statistics.median(r['fps'] for r in rs):,.0f} |")
+        print(
+            f"| {name} | {sum(r['solved'] for r in rs)}/{len(rs)} | {med:,.0f} | {max(frames) / med:.2f} | "
+            f"{statistics.median(secs):.1f} | {max(secs):.1f} | {statistics.median(r['fps'] for r in rs):,.0f} |"
+        )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--study", choices=("cartpole", "pendulum"), default="cartpole")
-    parser.add_argument("--seeds", type=int, nargs="+", default=None,
-                        help="default: 200-209 (cartpole); 0-2, fewer for some settings (pendulum)")
+    parser.add_argument(
+        "--seeds",
+        type=int,
+        nargs="+",
+        default=None,
+        help="default: 200-209 (cartpole); 0-2, fewer for some settings (pendulum)",
+    )
     parser.add_argument("--configs", nargs="+", default=None, help="default: all of the study's")
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--report", action="store_true", help="only print the tables of the stored results")
@@ -119,19 +158,28 @@ def main() -> None:
     names = args.configs or list(configs)
     if set(names) - set(configs):
         parser.error(f"--configs must be among {list(configs)}")
-    seeds_of = (lambda n: args.seeds or PENDULUM_SEEDS.get(n, [0, 1, 2])) if pendulum else (  # noqa: E731
-        lambda n: args.seeds or list(range(200, 210)))
+    seeds_of = (
+        (lambda n: args.seeds or PENDULUM_SEEDS.get(n, [0, 1, 2]))
+        if pendulum
+        # noqa: E731
+        else (lambda n: args.seeds or list(range(200, 210)))
+    )
     done = [json.loads(line) for line in results.read_text().splitlines()] if results.exists() else []
     if not args.report:
-        todo = [(n, s) for n in names for s in seeds_of(n) if not any(r["config"] == n and r["seed"] == s for r in done)]
+        todo = [
+            (n, s) for n in names for s in seeds_of(n) if not any(r["config"] == n and r["seed"] == s for r in done)
+        ]
         results.parent.mkdir(parents=True, exist_ok=True)
         with ProcessPoolExecutor(args.workers) as pool, results.open("a") as out:
-            for row in pool.map(run_pendulum if pendulum else run_one, *zip(*todo)) if todo else ():
+            for row in pool.map(run_pendulum if pendulum else run_one, *zip(*todo, strict=False)) if todo else ():
                 out.write(json.dumps(row) + "\n")
                 out.flush()
                 done.append(row)
-                print(f"{row['config']} seed {row['seed']}: {row['frames']:,} frames, {row['train_seconds']:.1f} s, "
-                      f"test {row['test_mean']:.1f}", flush=True)
+                print(
+                    f"{row['config']} seed {row['seed']}: {row['frames']:,} frames, {row['train_seconds']:.1f} s, "
+                    f"test {row['test_mean']:.1f}",
+                    flush=True,
+                )
     (report_pendulum if pendulum else report)(done)
 
 

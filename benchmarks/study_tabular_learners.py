@@ -42,8 +42,9 @@ def run(size: int, learner: str, seed: int, max_seconds: float) -> dict:
     init, bonus, planning = LEARNERS[learner]
     init = float(mdp.reward.max()) if init == "max" else init
     table = torch.full((mdp.num_states, 4), init)
-    engine = TabularEngine(mdp, table, num_envs=100, alpha=0.1, gamma=0.99, bonus=bonus, planning=planning,
-                           seed=seed, steps_per_call=256)
+    engine = TabularEngine(
+        mdp, table, num_envs=100, alpha=0.1, gamma=0.99, bonus=bonus, planning=planning, seed=seed, steps_per_call=256
+    )
     compile_s = engine.compile_now()
     train, frames, row = 0.0, 0, {}
     for rung in LADDER:
@@ -52,9 +53,19 @@ def run(size: int, learner: str, seed: int, max_seconds: float) -> dict:
             frames += int(engine.run_call(rung)["frames"])
         train += time.perf_counter() - t
         s = score_policy(mdp, opt, table.argmax(-1), 0.99)
-        row = {"size": size, "learner": learner, "seed": seed, "episodes": engine.finished, "seconds": train,
-               "frames": frames, "success": s["greedy_success_rate"], "gap": s["normalised_gap"],
-               "steps": s["greedy_expected_steps"], "fewest": opt.optimal_expected_steps, "compile": compile_s}
+        row = {
+            "size": size,
+            "learner": learner,
+            "seed": seed,
+            "episodes": engine.finished,
+            "seconds": train,
+            "frames": frames,
+            "success": s["greedy_success_rate"],
+            "gap": s["normalised_gap"],
+            "steps": s["greedy_expected_steps"],
+            "fewest": opt.optimal_expected_steps,
+            "compile": compile_s,
+        }
         row["met"] = row["success"] >= 0.99 and row["steps"] <= 1.1 * row["fewest"]
         if row["met"] or train >= max_seconds:
             break
@@ -78,27 +89,35 @@ def main() -> None:
             for seed in args.seeds:
                 r = run(size, learner, seed, args.max_seconds)
                 rows.append(r)
-                print(f"| {size} | {learner} | {seed} | {'yes' if r['met'] else 'no'} | {r['episodes']:,} | "
-                      f"{r['seconds']:.1f} | {r['success']:.1%} | {r['gap']:.3f} | "
-                      f"{r['steps']:,.1f} / {r['fewest']:.1f} |", flush=True)
-    print("\n| size | learner | seeds meeting both aims | median episodes there | median train s there | "
-          "worst E[steps] / fewest |")
+                print(
+                    f"| {size} | {learner} | {seed} | {'yes' if r['met'] else 'no'} | {r['episodes']:,} | "
+                    f"{r['seconds']:.1f} | {r['success']:.1%} | {r['gap']:.3f} | "
+                    f"{r['steps']:,.1f} / {r['fewest']:.1f} |",
+                    flush=True,
+                )
+    print(
+        "\n| size | learner | seeds meeting both aims | median episodes there | median train s there | "
+        "worst E[steps] / fewest |"
+    )
     print("|---|---|---|---|---|---|")
     for size in args.sizes:
         for learner in args.learners:
             rs = [r for r in rows if r["size"] == size and r["learner"] == learner]
             met = [r for r in rs if r["met"]]
-            med = (lambda k: f"{statistics.median(r[k] for r in met):,.1f}" if met else "-")  # noqa: E731
+            med = lambda k, met=met: f"{statistics.median(r[k] for r in met):,.1f}" if met else "-"  # noqa: E731
             worst = max(r["steps"] / r["fewest"] for r in rs)
-            print(f"| {size} | {learner} | {len(met)}/{len(rs)} | {med('episodes')} | {med('seconds')} | "
-                  f"{worst:.2f} |")
+            print(f"| {size} | {learner} | {len(met)}/{len(rs)} | {med('episodes')} | {med('seconds')} | {worst:.2f} |")
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for learner in args.learners:
         xs = [r["size"] for r in rows if r["learner"] == learner]
         ys = [r["seconds"] if r["met"] else float("nan") for r in rows if r["learner"] == learner]
         ax.plot(xs, ys, "o", alpha=0.7, label=learner)
-    ax.set(xlabel="maze size", ylabel="training seconds to both aims (missing: not met)", yscale="log",
-           title="QMaze: time to a near-shortest policy, per learner and seed")
+    ax.set(
+        xlabel="maze size",
+        ylabel="training seconds to both aims (missing: not met)",
+        yscale="log",
+        title="QMaze: time to a near-shortest policy, per learner and seed",
+    )
     ax.legend(fontsize=7)
     fig.savefig("study_tabular_learners.png", dpi=120, bbox_inches="tight")
 

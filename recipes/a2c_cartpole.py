@@ -52,12 +52,18 @@ def main(cfg: Config) -> dict:
         actor, critic = a2c.make_models(env, cfg, device)
 
         # Create advantage: GAE; lambda 1 is A2C's n-step advantage sum_k gamma^k r_t+k + gamma^n V(s_t+n) - V(s_t)
-        advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic,
-                        average_gae=cfg.normalize_advantage)
+        advantage = GAE(
+            gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic, average_gae=cfg.normalize_advantage
+        )
 
         # Create loss: -log pi(a|s) A + critic_coef (V - target)^2 - entropy_coef H(pi)
-        loss_module = A2CLoss(actor, critic, entropy_coeff=cfg.entropy_coef, critic_coeff=cfg.critic_coef,
-                              loss_critic_type=cfg.critic_loss)
+        loss_module = A2CLoss(
+            actor,
+            critic,
+            entropy_coeff=cfg.entropy_coef,
+            critic_coeff=cfg.critic_coef,
+            loss_critic_type=cfg.critic_loss,
+        )
         reward_scaling = a2c.make_reward_scaling(cfg)  # None at scale 1
 
         # Create optimiser
@@ -65,8 +71,15 @@ def main(cfg: Config) -> dict:
         params = list(loss_module.parameters())
 
         # Create collector: batches of num_envs x steps frames from the current policy
-        collector = Collector(env, actor, frames_per_batch=cfg.num_envs * cfg.steps, total_frames=-1, device=device,
-                              auto_register_policy_transforms=False, track_traj_ids=False)
+        collector = Collector(
+            env,
+            actor,
+            frames_per_batch=cfg.num_envs * cfg.steps,
+            total_frames=-1,
+            device=device,
+            auto_register_policy_transforms=False,
+            track_traj_ids=False,
+        )
 
         # Create logger (TensorBoard under <run>/tb) and the record of the run; a resumed run picks both up
         record = TrainingRecord(threshold=reward_threshold(cfg.env_id), early_stop=cfg.early_stop)
@@ -82,7 +95,7 @@ def main(cfg: Config) -> dict:
         bar = a2c.progress_bar(cfg, record)
         tick = time.perf_counter()
         finished_already = a2c.out_of_budget(cfg, record) or record.should_stop()  # a resumed run that had ended
-        for data in (collector if not finished_already else ()):
+        for data in collector if not finished_already else ():
             # Update: advantage, loss, one clipped gradient step
             if reward_scaling is not None:
                 reward_scaling(data)
@@ -106,7 +119,9 @@ def main(cfg: Config) -> dict:
             if record.updates % cfg.log_every == 0:
                 a2c.log_window(record, logger)
             bar.update(len(finished) if cfg.episodes else data.numel())
-            bar.set_postfix(ret=f"{record.recent_mean():.0f}", fps=f"{record.frames / max(record.train_seconds, 1e-9):,.0f}")
+            bar.set_postfix(
+                ret=f"{record.recent_mean():.0f}", fps=f"{record.frames / max(record.train_seconds, 1e-9):,.0f}"
+            )
 
             # Evaluate: greedy, on fixed seeds, off the training clock
             if cfg.eval_every and record.frames >= record.next_eval(cfg.eval_every):
@@ -123,8 +138,10 @@ def main(cfg: Config) -> dict:
             a2c.save_state(run.dir, loss_module, optim, collector, env, record)
             collector.shutdown()
             logger.experiment.close()
-            print(f"{'SIGINT' if stop.signum == 2 else 'SIGTERM'}: stopped after {record.frames:,} frames; "
-                  f"checkpoint saved. Resume with:\n  python recipes/a2c_cartpole.py --resume {run.dir}")
+            print(
+                f"{'SIGINT' if stop.signum == 2 else 'SIGTERM'}: stopped after {record.frames:,} frames; "
+                f"checkpoint saved. Resume with:\n  python recipes/a2c_cartpole.py --resume {run.dir}"
+            )
             raise SystemExit(130 if stop.signum == 2 else 143)
         if record.log_window:
             a2c.log_window(record, logger)
@@ -151,8 +168,9 @@ def main(cfg: Config) -> dict:
 
 def defaults(argv) -> Config:
     # the preset's values and the env id's own defaults (a2c.PRESETS, a2c.ENV_DEFAULTS); flags given beside them win
-    return a2c.config_for(flag_value(argv, "--env-id", "--env_id") or Config.env_id,
-                          flag_value(argv, "--preset") or Config.preset)
+    return a2c.config_for(
+        flag_value(argv, "--env-id", "--env_id") or Config.env_id, flag_value(argv, "--preset") or Config.preset
+    )
 
 
 if __name__ == "__main__":

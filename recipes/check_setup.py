@@ -1,11 +1,12 @@
 """Experiments 01 + 09: check the installation and every piece of the pipeline; PASS/FAIL each.
 
-    python recipes/check_setup.py                  # exp01: ends with ALL TESTS PASSED, exit status 1 otherwise
-    python recipes/check_setup.py --experiments    # exp09: also runs exp02-exp08 quickly and checks their outputs
+python recipes/check_setup.py                  # exp01: ends with ALL TESTS PASSED, exit status 1 otherwise
+python recipes/check_setup.py --experiments    # exp09: also runs exp02-exp08 quickly and checks their outputs
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import sys
 import traceback
@@ -16,14 +17,14 @@ from tensordict import TensorDict
 from torchrl.data import Categorical
 from torchrl.envs.utils import check_env_specs
 
-from pipeline.run.cli import run_cli
+from pipeline.analysis.evaluation import evaluate
+from pipeline.analysis.returns import discounted_returns
 from pipeline.envs import check_env_id, make_env
 from pipeline.envs.batched import BatchedPhysicsEnv
-from pipeline.analysis.evaluation import evaluate
 from pipeline.modules.exploration import epsilon_greedy
 from pipeline.modules.policies import cartpole_policy, random_policy
+from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, start_run
-from pipeline.analysis.returns import discounted_returns
 from pipeline.run.rundir import write_json
 
 
@@ -158,8 +159,11 @@ def finite_check(s: Setup) -> str:
         return "unreachable"
     td = env.reset()
     td["action"] = env.action_spec.zero()
-    env.transform[-1](TensorDict(observation=torch.full_like(td["observation"], float("nan")),
-                                 step_count=torch.ones(1, dtype=torch.int64)))
+    env.transform[-1](
+        TensorDict(
+            observation=torch.full_like(td["observation"], float("nan")), step_count=torch.ones(1, dtype=torch.int64)
+        )
+    )
     return "unreachable"
 
 
@@ -176,8 +180,11 @@ def _experiment(out, name: str, argv: list[str]):
     """Run one lecture experiment's recipe as a command into ``out/name``; its summary and directory."""
     from pipeline.run.launch import run_command
 
-    return run_command(name.split(":")[0], [*argv, "--out", str(out / name.replace(":", "_")), "--overwrite"],
-                       out / name.replace(":", "_")), out / name.replace(":", "_")
+    return run_command(
+        name.split(":")[0],
+        [*argv, "--out", str(out / name.replace(":", "_")), "--overwrite"],
+        out / name.replace(":", "_"),
+    ), out / name.replace(":", "_")
 
 
 def experiment_checks(out) -> list:
@@ -186,8 +193,13 @@ def experiment_checks(out) -> list:
 
     def exp02():
         s, d = _experiment(out, "rl_basics", ["--episodes", "20"])
-        require(len(s["returns"]) == 20 and min(s["lengths"]) >= 1 and s["terminated_fraction"] + s["truncated_fraction"]
-                <= 1 and 5 <= s["mean_return"] <= 100, "20 random episodes with returns of a random policy")
+        require(
+            len(s["returns"]) == 20
+            and min(s["lengths"]) >= 1
+            and s["terminated_fraction"] + s["truncated_fraction"] <= 1
+            and 5 <= s["mean_return"] <= 100,
+            "20 random episodes with returns of a random policy",
+        )
         require((d / "episodes.json").exists() and (d / "returns_hist.png").exists(), "episodes.json and the histogram")
         return f"20 random episodes, mean return {s['mean_return']:.1f}; episodes.json, returns_hist.png"
 
@@ -199,10 +211,14 @@ def experiment_checks(out) -> list:
         return f"G_0 {five['0.9']:.3f} / {five['0.99']:.3f} (lecture 4.095 / 4.901), recursion exact"
 
     def exp04_07():
-        s, d = _experiment(out, "policy_comparison:exp04", ["--preset", "exp04", "--episodes", "20", "--tags", "lecture"])
+        s, d = _experiment(
+            out, "policy_comparison:exp04", ["--preset", "exp04", "--episodes", "20", "--tags", "lecture"]
+        )
         p = s["policies"]
-        require(len(p) == 6 and p["angle_velocity"]["mean"] > p["egreedy_angle_velocity_0.4"]["mean"] > p["random"]["mean"],
-                "heuristic > epsilon 0.4 > random")
+        require(
+            len(p) == 6 and p["angle_velocity"]["mean"] > p["egreedy_angle_velocity_0.4"]["mean"] > p["random"]["mean"],
+            "heuristic > epsilon 0.4 > random",
+        )
         tags = read_events(d)["scalars"]
         require(all(f"EpisodeReturn/{n}" in tags and f"MeanReturn/{n}" in tags for n in p), "the lecture's tags")
         return f"6 policies ranked heuristic > eps 0.4 > random; TensorBoard with the lecture's tags ({len(tags)})"
@@ -216,19 +232,33 @@ def experiment_checks(out) -> list:
     def exp08():
         s, d = _experiment(out, "sample_size", ["--pilot", "10"])
         curve = [p for _, p in s["power_curve"]]
-        require(all(a <= b + 1e-9 for a, b in zip(curve, curve[1:])) and (d / "power_curve.png").exists(), "power curve")
+        require(
+            all(a <= b + 1e-9 for a, b in itertools.pairwise(curve)) and (d / "power_curve.png").exists(),
+            "power curve",
+        )
         return f"pilot d {s['pilot_d']:.2f}: {s['episodes_needed']} episodes per policy for 80% power"
 
-    return [("exp02 random-policy episodes", exp02), ("exp03 returns and discounting", exp03),
-            ("exp04 + exp07 exploration, TensorBoard", exp04_07), ("exp06 heuristics", exp06),
-            ("exp08 statistics and power", exp08)]
+    return [
+        ("exp02 random-policy episodes", exp02),
+        ("exp03 returns and discounting", exp03),
+        ("exp04 + exp07 exploration, TensorBoard", exp04_07),
+        ("exp06 heuristics", exp06),
+        ("exp08 statistics and power", exp08),
+    ]
 
 
-CHECKS = [("environment specs", env_specs), ("spaces", spaces), ("reset/step API", reset_step),
-        ("seeding reproducibility", seeding), ("torch backend equals gymnasium", backends_agree),
-        ("discounted returns", returns), ("policy batch shapes", policy_shapes),
-        ("epsilon-greedy rate", exploration), ("paired evaluation", evaluation),
-        ("finite-observation check", finite)]
+CHECKS = [
+    ("environment specs", env_specs),
+    ("spaces", spaces),
+    ("reset/step API", reset_step),
+    ("seeding reproducibility", seeding),
+    ("torch backend equals gymnasium", backends_agree),
+    ("discounted returns", returns),
+    ("policy batch shapes", policy_shapes),
+    ("epsilon-greedy rate", exploration),
+    ("paired evaluation", evaluation),
+    ("finite-observation check", finite),
+]
 
 
 def main(cfg: Config) -> dict:

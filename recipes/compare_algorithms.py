@@ -29,8 +29,8 @@ from pipeline.modules.policies import heuristic_policy
 from pipeline.modules.policy_set import bases_for
 from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, config_dict, start_run
-from pipeline.run.launch import run_recipe
 from pipeline.run.errors import ConfigError
+from pipeline.run.launch import run_recipe
 from pipeline.run.logger import log_metadata, open_logger
 from pipeline.run.progress import progress
 from pipeline.run.rundir import save_figure, write_json
@@ -64,35 +64,52 @@ def validate(cfg: Config) -> None:
         raise ConfigError(f"--env-id must be one of {ENVS}, got {cfg.env_id!r}")
     unknown = [a for a in cfg.algorithms if a not in ALGORITHMS]
     if unknown or len(set(cfg.algorithms)) < 2 or len(set(cfg.algorithms)) != len(cfg.algorithms):
-        raise ConfigError(f"--algorithms must be at least two different ones of {ALGORITHMS}, got {list(cfg.algorithms)}")
+        raise ConfigError(
+            f"--algorithms must be at least two different ones of {ALGORITHMS}, got {list(cfg.algorithms)}"
+        )
     if cfg.seeds < 2 or cfg.eval_every < 1 or cfg.frames < cfg.eval_every:
-        raise ConfigError(f"--seeds must be >= 2 and --frames >= --eval-every >= 1, got {cfg.seeds}, {cfg.frames}, "
-                          f"{cfg.eval_every}")
+        raise ConfigError(
+            f"--seeds must be >= 2 and --frames >= --eval-every >= 1, got {cfg.seeds}, {cfg.frames}, {cfg.eval_every}"
+        )
     if cfg.eval_episodes < 1 or cfg.test_episodes < 2:
-        raise ConfigError(f"--eval-episodes must be >= 1 and --test-episodes >= 2, got {cfg.eval_episodes}, "
-                          f"{cfg.test_episodes}")
+        raise ConfigError(
+            f"--eval-episodes must be >= 1 and --test-episodes >= 2, got {cfg.eval_episodes}, {cfg.test_episodes}"
+        )
 
 
 def train_run(cfg: Config, algorithm: str, seed: int, out, device) -> dict:
     """One learner on one seed under the shared protocol: its evaluations and its test."""
-    common = dict(env_id=cfg.env_id, seed=seed, frames=cfg.frames, eval_every=cfg.eval_every, early_stop=0,
-                  eval_episodes=cfg.eval_episodes, test_episodes=cfg.test_episodes, progress=False,
-                  device=cfg.device)
+    common = dict(
+        env_id=cfg.env_id,
+        seed=seed,
+        frames=cfg.frames,
+        eval_every=cfg.eval_every,
+        early_stop=0,
+        eval_episodes=cfg.eval_episodes,
+        test_episodes=cfg.test_episodes,
+        progress=False,
+        device=cfg.device,
+    )
     if algorithm == "a2c":  # each recipe run as a command: its chain is defined in its file only
         s = run_recipe("a2c_cartpole", a2c.Config(**common, out=out, overwrite=True))
     else:
         baseline = algorithm.endswith("baseline")
         rcfg = reinforce.Config(**common, seeds=1, baseline="with" if baseline else "without", out=out, overwrite=True)
         s = run_recipe("reinforce_linear", rcfg, summary=f"{reinforce.run_name(baseline, seed)}/summary.json")
-    return {"evaluations": s["evaluations"], "test": s["test"]["mean"], "frames": s["frames"],
-            "train_seconds": s["train_seconds"]}
+    return {
+        "evaluations": s["evaluations"],
+        "test": s["test"]["mean"],
+        "frames": s["frames"],
+        "train_seconds": s["train_seconds"],
+    }
 
 
 def best_heuristic(cfg: Config) -> tuple[str, dict]:
     """The heuristic with the highest mean on the evaluation seeds (first on ties), and its test."""
     names = bases_for(cfg.env_id)[0]
-    scores = {n: evaluate(cfg.env_id, heuristic_policy(cfg.env_id, n), 100, EVAL_SEED)["returns"].mean().item()
-              for n in names}
+    scores = {
+        n: evaluate(cfg.env_id, heuristic_policy(cfg.env_id, n), 100, EVAL_SEED)["returns"].mean().item() for n in names
+    }
     name = max(names, key=lambda n: scores[n])
     policy = heuristic_policy(cfg.env_id, name)
     evals = evaluate(cfg.env_id, policy, cfg.eval_episodes, EVAL_SEED)["returns"].mean().item()
@@ -121,7 +138,9 @@ def main(cfg: Config) -> dict:
     runs = {a: [] for a in cfg.algorithms}
     jobs = [(a, cfg.seed + k) for a in cfg.algorithms if a != "heuristic" for k in range(cfg.seeds)]
     for algorithm, seed in progress(jobs, desc="training", unit="run"):
-        runs[algorithm].append(train_run(cfg, algorithm, seed, run.dir / "runs" / f"{algorithm}_seed{seed}", run.device))
+        runs[algorithm].append(
+            train_run(cfg, algorithm, seed, run.dir / "runs" / f"{algorithm}_seed{seed}", run.device)
+        )
     heuristic = None
     if "heuristic" in cfg.algorithms:
         heuristic, h = best_heuristic(cfg)
@@ -133,27 +152,47 @@ def main(cfg: Config) -> dict:
     final = {a: aggregate.iqm_interval(s, seed=cfg.seed) for a, s in scores.items()}
     # tests between learners only: the heuristic has one measurement, not K runs (its K copies are not samples)
     pairs = aggregate.pairwise({a: s for a, s in scores.items() if a != "heuristic"}, seed=cfg.seed)
-    versus = ({a: aggregate.probability_of_improvement(s, scores["heuristic"], seed=cfg.seed)
-               for a, s in scores.items() if a != "heuristic"} if "heuristic" in scores else {})
+    versus = (
+        {
+            a: aggregate.probability_of_improvement(s, scores["heuristic"], seed=cfg.seed)
+            for a, s in scores.items()
+            if a != "heuristic"
+        }
+        if "heuristic" in scores
+        else {}
+    )
     everything = np.concatenate([np.asarray(s) for s in scores.values()])
-    taus = np.linspace(min(everything.min(), 0.0) if cfg.env_id.startswith("CartPole") else everything.min(),
-                       time_limit(cfg.env_id) if cfg.env_id.startswith("CartPole") else everything.max(), 51)
+    taus = np.linspace(
+        min(everything.min(), 0.0) if cfg.env_id.startswith("CartPole") else everything.min(),
+        time_limit(cfg.env_id) if cfg.env_id.startswith("CartPole") else everything.max(),
+        51,
+    )
     profiles = {a: aggregate.performance_profile(s, taus, seed=cfg.seed) for a, s in scores.items()}
     wall = time.perf_counter() - t0
 
     logger = open_logger(run.dir)
     log_metadata(logger, run.record, config_dict(cfg))
     for a in cfg.algorithms:
-        for p, y in zip(points, curves[a]["estimate"]):
+        for p, y in zip(points, curves[a]["estimate"], strict=False):
             logger.log_scalar(f"eval/{a}/iqm_return", y, step=p)
         logger.log_scalar(f"test/{a}/iqm_return", final[a]["iqm"], step=cfg.frames)
     logger.experiment.close()
     plot(cfg, points, curves, final, profiles, run.dir)
-    summary = {"env_id": cfg.env_id, "frames": cfg.frames, "seeds": cfg.seeds, "heuristic": heuristic,
-               "success_level": success_level(cfg.env_id), "scores": scores, "final": final, "pairs": pairs,
-               "versus_heuristic": versus,
-               "curves": {"frames": points, **curves}, "profiles": profiles, "wall_seconds": wall,
-               "train_seconds": {a: [r.get("train_seconds", 0.0) for r in rs] for a, rs in runs.items()}}
+    summary = {
+        "env_id": cfg.env_id,
+        "frames": cfg.frames,
+        "seeds": cfg.seeds,
+        "heuristic": heuristic,
+        "success_level": success_level(cfg.env_id),
+        "scores": scores,
+        "final": final,
+        "pairs": pairs,
+        "versus_heuristic": versus,
+        "curves": {"frames": points, **curves},
+        "profiles": profiles,
+        "wall_seconds": wall,
+        "train_seconds": {a: [r.get("train_seconds", 0.0) for r in rs] for a, rs in runs.items()},
+    }
     write_json(run.dir / "summary.json", summary)
     print(report(summary, cfg))
     print(f"wall time {wall:.0f} s; run directory: {run.dir}")
@@ -161,22 +200,30 @@ def main(cfg: Config) -> dict:
 
 
 def report(s: dict, cfg: Config) -> str:
-    lines = [f"{s['env_id']}, {s['seeds']} seeds x {s['frames']:,} frames; score = 100-play test mean of the last model"
-             + (f"; heuristic: {s['heuristic']}" if s["heuristic"] else ""),
-             f"{'algorithm':<20} {'IQM':>7} {'95% CI':>18} {'mean':>7} {'min':>7} {'max':>7}"]
+    lines = [
+        f"{s['env_id']}, {s['seeds']} seeds x {s['frames']:,} frames; score = 100-play test mean of the last model"
+        + (f"; heuristic: {s['heuristic']}" if s["heuristic"] else ""),
+        f"{'algorithm':<20} {'IQM':>7} {'95% CI':>18} {'mean':>7} {'min':>7} {'max':>7}",
+    ]
     for a, f in s["final"].items():
         x = np.asarray(s["scores"][a])
-        lines.append(f"{a:<20} {f['iqm']:>7.1f} [{f['ci_low']:>7.1f}, {f['ci_high']:>7.1f}] {x.mean():>7.1f} "
-                     f"{x.min():>7.1f} {x.max():>7.1f}")
+        lines.append(
+            f"{a:<20} {f['iqm']:>7.1f} [{f['ci_low']:>7.1f}, {f['ci_high']:>7.1f}] {x.mean():>7.1f} "
+            f"{x.min():>7.1f} {x.max():>7.1f}"
+        )
     lines.append(f"\n{'pair (a vs b)':<42} {'P(a > b) [95% CI]':<20} {'mean diff':>10} {'Welch p':>9} {'Holm p':>9}")
     for p in s["pairs"]:
         pi = p["prob_improvement"]
         cell = f"{pi['estimate']:.2f} [{pi['ci_low']:.2f}, {pi['ci_high']:.2f}]"
-        lines.append(f"{p['a'] + ' vs ' + p['b']:<42} {cell:<20} {p['mean_difference']:>+10.1f} {p['welch_p']:>9.2g} "
-                     f"{p['p_holm']:>9.2g}")
+        lines.append(
+            f"{p['a'] + ' vs ' + p['b']:<42} {cell:<20} {p['mean_difference']:>+10.1f} {p['welch_p']:>9.2g} "
+            f"{p['p_holm']:>9.2g}"
+        )
     for a, pi in s["versus_heuristic"].items():
-        lines.append(f"{a + ' vs the heuristic':<42} {pi['estimate']:.2f} [{pi['ci_low']:.2f}, {pi['ci_high']:.2f}]"
-                     f"   (no test: the heuristic has one measurement, not {s['seeds']} runs)")
+        lines.append(
+            f"{a + ' vs the heuristic':<42} {pi['estimate']:.2f} [{pi['ci_low']:.2f}, {pi['ci_high']:.2f}]"
+            f"   (no test: the heuristic has one measurement, not {s['seeds']} runs)"
+        )
     return "\n".join(lines)
 
 
@@ -185,8 +232,11 @@ def plot(cfg: Config, points, curves, final, profiles, run_dir) -> None:
     for a, c in curves.items():
         ax.plot(points, c["estimate"], label=a)
         ax.fill_between(points, c["ci_low"], c["ci_high"], alpha=0.2)
-    ax.set(xlabel="frames", ylabel="greedy evaluation return (IQM over seeds)",
-           title=f"Sample efficiency on {cfg.env_id}: IQM with 95% bootstrap bands")
+    ax.set(
+        xlabel="frames",
+        ylabel="greedy evaluation return (IQM over seeds)",
+        title=f"Sample efficiency on {cfg.env_id}: IQM with 95% bootstrap bands",
+    )
     ax.legend()
     save_figure(fig, run_dir / "sample_efficiency.png")
     fig, ax = plt.subplots(figsize=(6, 0.6 * len(final) + 1.5))
@@ -195,7 +245,9 @@ def plot(cfg: Config, points, curves, final, profiles, run_dir) -> None:
         f = final[a]
         ax.errorbar(f["iqm"], i, xerr=[[f["iqm"] - f["ci_low"]], [f["ci_high"] - f["iqm"]]], fmt="o", capsize=4)
     ax.set_yticks(range(len(names)), names)
-    ax.set(xlabel="final test return: IQM over seeds, 95% bootstrap CI", title=f"{cfg.seeds} seeds, {cfg.frames:,} frames")
+    ax.set(
+        xlabel="final test return: IQM over seeds, 95% bootstrap CI", title=f"{cfg.seeds} seeds, {cfg.frames:,} frames"
+    )
     save_figure(fig, run_dir / "final_iqm.png")
     fig, ax = plt.subplots(figsize=(7, 4))
     for a, p in profiles.items():

@@ -19,15 +19,15 @@ import torch
 from tensordict.nn import TensorDictSequential
 from torchrl.data import Categorical
 
-from pipeline.run.cli import run_cli
-from pipeline.run.errors import ConfigError
 from pipeline.analysis.evaluation import evaluate
+from pipeline.analysis.stats import adjust, compare, summarize
 from pipeline.modules.exploration import ScheduledEpsilonGreedy, epsilon_schedule
 from pipeline.modules.policies import CARTPOLE_HEURISTICS, cartpole_policy
+from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, config_dict, start_run
-from pipeline.run.rundir import save_figure, write_json
-from pipeline.analysis.stats import adjust, compare, summarize
+from pipeline.run.errors import ConfigError
 from pipeline.run.logger import log_metadata, open_logger
+from pipeline.run.rundir import save_figure, write_json
 
 
 @dataclass(frozen=True)
@@ -60,15 +60,20 @@ def validate(cfg: Config) -> None:
     if cfg.episodes < 4:
         raise ConfigError(f"--episodes must be >= 4, got {cfg.episodes}")
     if not 0 <= cfg.eps_end <= cfg.eps_init <= 1 or not 0 < cfg.exp_decay <= 1:
-        raise ConfigError(f"need 0 <= --eps-end <= --eps-init <= 1 and 0 < --exp-decay <= 1, got "
-                          f"{cfg.eps_end}, {cfg.eps_init}, {cfg.exp_decay}")
+        raise ConfigError(
+            f"need 0 <= --eps-end <= --eps-init <= 1 and 0 < --exp-decay <= 1, got "
+            f"{cfg.eps_end}, {cfg.eps_init}, {cfg.exp_decay}"
+        )
 
 
 def main(cfg: Config) -> dict:
     validate(cfg)
     run = start_run(cfg, "epsilon_decay")
-    schedules = {"constant": ("constant", cfg.episodes), "linear": ("linear", cfg.episodes),
-                 "exponential": ("exponential", cfg.exp_decay)}
+    schedules = {
+        "constant": ("constant", cfg.episodes),
+        "linear": ("linear", cfg.episodes),
+        "exponential": ("exponential", cfg.exp_decay),
+    }
     results, eps_curves = {}, {}
     index = torch.arange(cfg.episodes)
     for name, (kind, decay) in schedules.items():
@@ -78,23 +83,32 @@ def main(cfg: Config) -> dict:
         eps_curves[name] = epsilon_schedule(index, kind, cfg.eps_init, cfg.eps_end, decay)
 
     late = slice(cfg.episodes // 2, None)
-    table = {n: {"all": summarize(r, seed=cfg.seed), "second_half": summarize(r[late], seed=cfg.seed),
-                 "mean_epsilon": eps_curves[n].mean().item(), "returns": r.tolist()} for n, r in results.items()}
-    comparisons = [{"a": n, "b": "constant", **compare(results[n], results["constant"], seed=cfg.seed)}
-                   for n in ("linear", "exponential")]
-    for c, p in zip(comparisons, adjust([c["welch_p"] for c in comparisons], "holm")):
+    table = {
+        n: {
+            "all": summarize(r, seed=cfg.seed),
+            "second_half": summarize(r[late], seed=cfg.seed),
+            "mean_epsilon": eps_curves[n].mean().item(),
+            "returns": r.tolist(),
+        }
+        for n, r in results.items()
+    }
+    comparisons = [
+        {"a": n, "b": "constant", **compare(results[n], results["constant"], seed=cfg.seed)}
+        for n in ("linear", "exponential")
+    ]
+    for c, p in zip(comparisons, adjust([c["welch_p"] for c in comparisons], "holm"), strict=False):
         c["p_holm"] = p
 
     logger = open_logger(run.dir)
     log_metadata(logger, run.record, config_dict(cfg))
     for name, r in results.items():
-        for i, (value, eps) in enumerate(zip(r.tolist(), eps_curves[name].tolist())):
+        for i, (value, eps) in enumerate(zip(r.tolist(), eps_curves[name].tolist(), strict=False)):
             logger.log_scalar(f"train/{name}/episode_return", value, step=i)
             logger.log_scalar(f"train/{name}/epsilon", eps, step=i)
     logger.experiment.close()
 
     fig, axes = plt.subplots(len(results), 1, figsize=(8, 2.6 * len(results)), sharex=True)
-    for ax, (name, r) in zip(axes, results.items()):
+    for ax, (name, r) in zip(axes, results.items(), strict=False):
         ax.plot(r.numpy(), ".", ms=3, color="tab:blue", label="return")
         window = max(1, cfg.episodes // 20)
         smooth = torch.nn.functional.avg_pool1d(r[None, None], window, 1).flatten()
@@ -113,12 +127,17 @@ def main(cfg: Config) -> dict:
     print(f"{'schedule':<12} {'mean eps':>8} {'mean return':>12} {'95% CI':>18} {'2nd half mean':>14}")
     for name, t in table.items():
         a = t["all"]
-        print(f"{name:<12} {t['mean_epsilon']:>8.3f} {a['mean']:>12.1f} [{a['ci_low']:>7.1f}, {a['ci_high']:>7.1f}] "
-              f"{t['second_half']['mean']:>14.1f}")
+        print(
+            f"{name:<12} {t['mean_epsilon']:>8.3f} {a['mean']:>12.1f} [{a['ci_low']:>7.1f}, {a['ci_high']:>7.1f}] "
+            f"{t['second_half']['mean']:>14.1f}"
+        )
     for c in comparisons:
-        print(f"{c['a']} vs constant: paired difference {c['paired_difference']:+.1f} "
-              f"[{c['paired_ci_low']:+.1f}, {c['paired_ci_high']:+.1f}], Holm p {c['p_holm']:.2g}, d {c['cohens_d']:.2f}, "
-              f"P(better) {c['prob_improvement']:.2f}")
+        print(
+            f"{c['a']} vs constant: paired difference {c['paired_difference']:+.1f} "
+            f"[{c['paired_ci_low']:+.1f}, {c['paired_ci_high']:+.1f}], Holm p {c['p_holm']:.2g}, "
+            f"d {c['cohens_d']:.2f}, "
+            f"P(better) {c['prob_improvement']:.2f}"
+        )
     print(f"run directory: {run.dir}")
     return summary
 

@@ -20,23 +20,34 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from pipeline.run.cli import run_cli
-from pipeline.envs import reward_threshold, time_limit
-from pipeline.run.errors import ConfigError
 from pipeline.analysis.evaluation import evaluate
-from pipeline.modules.policy_set import EPSILONS, bases_for, policy_set
-from pipeline.run.config import RunConfig, config_dict, start_run
-from pipeline.run.rundir import save_figure, write_json
 from pipeline.analysis.stats import adjust, compare, episodes_needed, summarize
+from pipeline.envs import reward_threshold, time_limit
+from pipeline.modules.policy_set import EPSILONS, bases_for, policy_set
+from pipeline.run.cli import run_cli
+from pipeline.run.config import RunConfig, config_dict, start_run
+from pipeline.run.errors import ConfigError
 from pipeline.run.logger import log_metadata, open_logger
+from pipeline.run.rundir import save_figure, write_json
 
 # the lecture's "Performance Benchmarks" (CartPole-v1): mean, its +-, success rate
-LECTURE = {"random": (22, 18, 0.0), "angle_velocity": (480, 45, 0.85),
-           "egreedy_angle_velocity_0.1": (430, 60, 0.75), "egreedy_angle_velocity_0.2": (350, 80, 0.60)}
-# The lecture's experiments as policy sets (CartPole): exp04's exploration rates around its heuristic, exp06's heuristics
+LECTURE = {
+    "random": (22, 18, 0.0),
+    "angle_velocity": (480, 45, 0.85),
+    "egreedy_angle_velocity_0.1": (430, 60, 0.75),
+    "egreedy_angle_velocity_0.2": (350, 80, 0.60),
+}
+# The lecture's experiments as policy sets (CartPole):
+# exp04's exploration rates around its heuristic, exp06's heuristics
 PRESETS = {
-    "exp04": ("random", "angle_velocity", "egreedy_angle_velocity_0.0", "egreedy_angle_velocity_0.1",
-              "egreedy_angle_velocity_0.2", "egreedy_angle_velocity_0.4"),
+    "exp04": (
+        "random",
+        "angle_velocity",
+        "egreedy_angle_velocity_0.0",
+        "egreedy_angle_velocity_0.1",
+        "egreedy_angle_velocity_0.2",
+        "egreedy_angle_velocity_0.4",
+    ),
     "exp06": ("random", "angle", "angle_velocity", "full_state", "tuned"),
 }
 
@@ -69,7 +80,9 @@ class Config(RunConfig):
 
 def validate(cfg: Config) -> None:
     if cfg.env_id not in ("CartPole-v0", "CartPole-v1", "MountainCar-v0", "Acrobot-v1"):
-        raise ConfigError(f"--env-id must be CartPole-v0, CartPole-v1, MountainCar-v0 or Acrobot-v1, got {cfg.env_id!r}")
+        raise ConfigError(
+            f"--env-id must be CartPole-v0, CartPole-v1, MountainCar-v0 or Acrobot-v1, got {cfg.env_id!r}"
+        )
     if cfg.episodes < 2:
         raise ConfigError(f"--episodes must be >= 2 for the tests, got {cfg.episodes}")
     if not 0 < cfg.alpha < 1 or not 0 < cfg.power < 1:
@@ -77,8 +90,10 @@ def validate(cfg: Config) -> None:
     if not 0 <= cfg.eval_seed < 2**31:
         raise ConfigError(f"--eval-seed must be in [0, 2**31), got {cfg.eval_seed}")
     if cfg.preset != "all" and not cfg.env_id.startswith("CartPole"):
-        raise ConfigError(f"--preset {cfg.preset} is the lecture's CartPole experiment; {cfg.env_id!r} has its own "
-                          "policies: use --preset all")
+        raise ConfigError(
+            f"--preset {cfg.preset} is the lecture's CartPole experiment; {cfg.env_id!r} has its own "
+            "policies: use --preset all"
+        )
     if cfg.preset != "all" and cfg.policies:
         raise ConfigError(f"give --preset {cfg.preset} or --policies, not both")
 
@@ -96,7 +111,11 @@ def chosen_policies(cfg: Config) -> dict:
 
 
 def tag(cfg: Config, kind: str, policy: str) -> str:
-    lecture = {"episode_return": "EpisodeReturn", "mean_return": "MeanReturn", "return_distribution": "ReturnDistribution"}
+    lecture = {
+        "episode_return": "EpisodeReturn",
+        "mean_return": "MeanReturn",
+        "return_distribution": "ReturnDistribution",
+    }
     return f"{lecture[kind]}/{policy}" if cfg.tags == "lecture" else f"eval/{policy}/{kind}"
 
 
@@ -128,7 +147,7 @@ def main(cfg: Config) -> dict:
     others = [n for n in policies if n != reference]
     comparisons = [{"a": reference, "b": n, **compare(returns[reference], returns[n], seed=cfg.seed)} for n in others]
     for method in ("holm", "bonferroni"):
-        for c, p in zip(comparisons, adjust([c["welch_p"] for c in comparisons], method)):
+        for c, p in zip(comparisons, adjust([c["welch_p"] for c in comparisons], method), strict=False):
             c[f"p_{method}"] = p
     power = {f"{c['a']} vs {c['b']}": episodes_needed(c["cohens_d"], cfg.alpha, cfg.power) for c in comparisons}
 
@@ -144,10 +163,17 @@ def main(cfg: Config) -> dict:
 
     plot_distributions(returns, run.dir / "return_distributions.png", cfg.env_id)
     plot_epsilon(table, cfg.env_id, run.dir / "return_vs_epsilon.png")
-    summary = {"env_id": cfg.env_id, "episodes": cfg.episodes, "success": success_text,
-               "eval_seconds": eval_seconds, "episodes_per_second": cfg.episodes * len(policies) / eval_seconds,
-               "policies": table, "comparisons": comparisons, "power": power,
-               "lecture": lecture_check(table, cfg.episodes) if cfg.env_id == "CartPole-v1" else None}
+    summary = {
+        "env_id": cfg.env_id,
+        "episodes": cfg.episodes,
+        "success": success_text,
+        "eval_seconds": eval_seconds,
+        "episodes_per_second": cfg.episodes * len(policies) / eval_seconds,
+        "policies": table,
+        "comparisons": comparisons,
+        "power": power,
+        "lecture": lecture_check(table, cfg.episodes) if cfg.env_id == "CartPole-v1" else None,
+    }
     write_json(run.dir / "summary.json", summary)
     report(cfg, summary, reference)
     print(f"run directory: {run.dir}")
@@ -173,30 +199,47 @@ def lecture_check(table: dict, episodes: int) -> dict:
         miss = max(got["ci_low"] - mean, mean - got["ci_high"], 0.0)
         wins = round(got["success_rate"] * episodes)
         rate_ci = binomtest(wins, episodes).proportion_ci(0.95, method="wilson")
-        checks = {"mean": miss == 0.0, "spread": pm / 2 <= got["std"] <= 2 * pm,
-                  "success": bool(rate_ci.low <= success <= rate_ci.high)}
-        out[name] = {"lecture_mean": mean, "lecture_pm": pm, "lecture_success": success,
-                     "measured_mean": got["mean"], "measured_ci": [got["ci_low"], got["ci_high"]],
-                     "measured_std": got["std"], "measured_success": got["success_rate"],
-                     "success_ci": [float(rate_ci.low), float(rate_ci.high)], "mean_miss": miss, "checks": checks,
-                     "reproduced": all(checks.values())}
+        checks = {
+            "mean": miss == 0.0,
+            "spread": pm / 2 <= got["std"] <= 2 * pm,
+            "success": bool(rate_ci.low <= success <= rate_ci.high),
+        }
+        out[name] = {
+            "lecture_mean": mean,
+            "lecture_pm": pm,
+            "lecture_success": success,
+            "measured_mean": got["mean"],
+            "measured_ci": [got["ci_low"], got["ci_high"]],
+            "measured_std": got["std"],
+            "measured_success": got["success_rate"],
+            "success_ci": [float(rate_ci.low), float(rate_ci.high)],
+            "mean_miss": miss,
+            "checks": checks,
+            "reproduced": all(checks.values()),
+        }
     return out
 
 
-def lecture_line(name: str, l: dict) -> str:
+def lecture_line(name: str, fig: dict) -> str:
     """One sentence per lecture figure: which checks fail and by how much."""
-    if l["reproduced"]:
-        return (f"  {name}: reproduced (lecture mean {l['lecture_mean']} inside [{l['measured_ci'][0]:.1f}, "
-                f"{l['measured_ci'][1]:.1f}], spread and success rate consistent)")
+    if fig["reproduced"]:
+        return (
+            f"  {name}: reproduced (lecture mean {fig['lecture_mean']} inside [{fig['measured_ci'][0]:.1f}, "
+            f"{fig['measured_ci'][1]:.1f}], spread and success rate consistent)"
+        )
     parts = []
-    if not l["checks"]["mean"]:
-        parts.append(f"the lecture's mean {l['lecture_mean']} lies {l['mean_miss']:.1f} outside the measured 95% "
-                     f"interval of the mean [{l['measured_ci'][0]:.1f}, {l['measured_ci'][1]:.1f}]")
-    if not l["checks"]["spread"]:
-        parts.append(f"the std {l['measured_std']:.1f} is not within a factor 2 of its ± {l['lecture_pm']}")
-    if not l["checks"]["success"]:
-        parts.append(f"its success rate {l['lecture_success']:.0%} lies outside the measured "
-                     f"[{l['success_ci'][0]:.1%}, {l['success_ci'][1]:.1%}] (Wilson, 95%)")
+    if not fig["checks"]["mean"]:
+        parts.append(
+            f"the lecture's mean {fig['lecture_mean']} lies {fig['mean_miss']:.1f} outside the measured 95% "
+            f"interval of the mean [{fig['measured_ci'][0]:.1f}, {fig['measured_ci'][1]:.1f}]"
+        )
+    if not fig["checks"]["spread"]:
+        parts.append(f"the std {fig['measured_std']:.1f} is not within a factor 2 of its ± {fig['lecture_pm']}")
+    if not fig["checks"]["success"]:
+        parts.append(
+            f"its success rate {fig['lecture_success']:.0%} lies outside the measured "
+            f"[{fig['success_ci'][0]:.1%}, {fig['success_ci'][1]:.1%}] (Wilson, 95%)"
+        )
     return f"  {name}: NOT reproduced: " + "; ".join(parts)
 
 
@@ -207,21 +250,25 @@ def report(cfg: Config, s: dict, reference: str) -> None:
     for name, t in s["policies"].items():
         lec = ""
         if s["lecture"] and name in s["lecture"]:
-            l = s["lecture"][name]
-            verdict = "reproduced" if l["reproduced"] else "NOT reproduced"
-            lec = f"{l['lecture_mean']} ± {l['lecture_pm']}, {l['lecture_success']:.0%}: {verdict}"
-        print(f"{name:<30} {t['mean']:>8.1f} ± {t['std']:>5.1f} [{t['ci_low']:>7.1f}, {t['ci_high']:>7.1f}] "
-              f"{t['iqm']:>7.1f} {t['success_rate']:>8.0%}   {lec}")
+            fig = s["lecture"][name]
+            verdict = "reproduced" if fig["reproduced"] else "NOT reproduced"
+            lec = f"{fig['lecture_mean']} ± {fig['lecture_pm']}, {fig['lecture_success']:.0%}: {verdict}"
+        print(
+            f"{name:<30} {t['mean']:>8.1f} ± {t['std']:>5.1f} [{t['ci_low']:>7.1f}, {t['ci_high']:>7.1f}] "
+            f"{t['iqm']:>7.1f} {t['success_rate']:>8.0%}   {lec}"
+        )
     if s["lecture"]:
         print("\nthe lecture's figures, judged by the 95% interval of the mean, the spread and the success rate:")
-        for n, l in s["lecture"].items():
-            print(lecture_line(n, l))
+        for n, fig in s["lecture"].items():
+            print(lecture_line(n, fig))
     print(f"\nagainst {reference} (Welch p adjusted by Holm and Bonferroni over {len(s['comparisons'])} comparisons)")
     print(f"{'policy':<30} {'diff':>8} {'p Holm':>9} {'p Bonf':>9} {'d':>7} {'P(ref better)':>13} {'n for power':>11}")
     for c in s["comparisons"]:
         n = s["power"][f"{c['a']} vs {c['b']}"]
-        print(f"{c['b']:<30} {c['mean_difference']:>8.1f} {c['p_holm']:>9.2g} {c['p_bonferroni']:>9.2g} "
-              f"{c['cohens_d']:>7.2f} {c['prob_improvement']:>13.2f} {str(n) if n else 'never':>11}")
+        print(
+            f"{c['b']:<30} {c['mean_difference']:>8.1f} {c['p_holm']:>9.2g} {c['p_bonferroni']:>9.2g} "
+            f"{c['cohens_d']:>7.2f} {c['prob_improvement']:>13.2f} {str(n) if n else 'never':>11}"
+        )
 
 
 def plot_distributions(returns: dict, path, env_id: str) -> None:
@@ -240,7 +287,10 @@ def plot_epsilon(table: dict, env_id: str, path) -> None:
         if len(names) < 2:
             continue
         means = [table[n]["mean"] for n in names]
-        err = [[table[n]["mean"] - table[n]["ci_low"] for n in names], [table[n]["ci_high"] - table[n]["mean"] for n in names]]
+        err = [
+            [table[n]["mean"] - table[n]["ci_low"] for n in names],
+            [table[n]["ci_high"] - table[n]["mean"] for n in names],
+        ]
         ax.errorbar([float(n.rsplit("_", 1)[1]) for n in names], means, yerr=err, marker="o", capsize=3, label=base)
     ax.set(xlabel="epsilon", ylabel="mean return (95% bootstrap CI)", title=f"Epsilon-greedy on {env_id}")
     ax.legend()

@@ -59,8 +59,9 @@ def train_collector(cfg: Config, task: tabular.Task, qmodule, log: tabular.Episo
     rng = torch.Generator().manual_seed(cfg.seed)
 
     # Create collector
-    collector = Collector(env, policy, frames_per_batch=cfg.num_envs * cfg.steps, total_frames=-1,
-                          auto_register_policy_transforms=False)
+    collector = Collector(
+        env, policy, frames_per_batch=cfg.num_envs * cfg.steps, total_frames=-1, auto_register_policy_transforms=False
+    )
 
     # Training loop: collect, update, plan, log
     frames = 0
@@ -81,8 +82,10 @@ def train_collector(cfg: Config, task: tabular.Task, qmodule, log: tabular.Episo
         frames += data.numel()
         done = data["next", "done"].squeeze(-1)
         if done.any():
-            log.add(data["next", "episode_reward"].squeeze(-1)[done].tolist(),
-                    data["next", "step_count"].squeeze(-1)[done].tolist())
+            log.add(
+                data["next", "episode_reward"].squeeze(-1)[done].tolist(),
+                data["next", "step_count"].squeeze(-1)[done].tolist(),
+            )
             policy[-1].step(int(done.sum()))
         log.logger.log_scalar(f"loss/{log.tag}/td_error", losses["td_error"].item(), step=frames)
         if log.done:
@@ -96,10 +99,22 @@ def train_fused(cfg: Config, task: tabular.Task, table: torch.Tensor, log: tabul
     """The same Q-learning on the fused engine (policy, step and update in one compiled scan); returns
     (frames, compile seconds, compiled?)."""
     # Create engine over the task's transition table, updating ``table`` in place
-    engine = TabularEngine(task.mdp, table, num_envs=cfg.num_envs, alpha=cfg.alpha, gamma=cfg.gamma,
-                           eps_init=cfg.eps_init, eps_end=cfg.eps_end, decay=cfg.eps_decay, bonus=cfg.bonus,
-                           planning=cfg.planning, model_slots=cfg.model_slots, seed=cfg.seed,
-                           steps_per_call=cfg.fused_steps, compile=cfg.compile)
+    engine = TabularEngine(
+        task.mdp,
+        table,
+        num_envs=cfg.num_envs,
+        alpha=cfg.alpha,
+        gamma=cfg.gamma,
+        eps_init=cfg.eps_init,
+        eps_end=cfg.eps_end,
+        decay=cfg.eps_decay,
+        bonus=cfg.bonus,
+        planning=cfg.planning,
+        model_slots=cfg.model_slots,
+        seed=cfg.seed,
+        steps_per_call=cfg.fused_steps,
+        compile=cfg.compile,
+    )
     compile_seconds = engine.compile_now()
     # Training loop: fused_steps steps per call, then log
     frames = 0
@@ -133,8 +148,9 @@ def main(cfg: Config) -> dict:
 
         # Create the Q table as a TensorDictModule
         init = tabular.initial_value(cfg, task)
-        qmodule = q_value_module(task.mdp.num_states, task.mdp.num_actions,
-                                 num_tables=2 if cfg.rule == "double_q" else 1, init=init)
+        qmodule = q_value_module(
+            task.mdp.num_states, task.mdp.num_actions, num_tables=2 if cfg.rule == "double_q" else 1, init=init
+        )
 
         # Train on the collector chain or the fused engine (train_seconds leaves out the one-off compile)
         tag = cfg.env_id or f"size{size}"
@@ -156,9 +172,14 @@ def main(cfg: Config) -> dict:
         score = score_policy(task.mdp, opt, greedy, cfg.gamma)
         for name in ("greedy_success_rate", "normalised_gap", "greedy_expected_steps"):
             logger.log_scalar(f"eval/{tag}/{name}", score[name], step=len(log.returns))
-        runs.append({**tabular.entry_of(cfg_size, task, opt, log, score, init, engine, frames, train_seconds,
-                                        compile_seconds),
-                     **tabular.exploration_of(cfg_size, task, opt, greedy, len(log.returns))})
+        runs.append(
+            {
+                **tabular.entry_of(
+                    cfg_size, task, opt, log, score, init, engine, frames, train_seconds, compile_seconds
+                ),
+                **tabular.exploration_of(cfg_size, task, opt, greedy, len(log.returns)),
+            }
+        )
         tabular.save_outputs(cfg, task, opt, qmodule, greedy, run.dir / tag)
         write_json(run.dir / tabular.PROGRESS, runs)  # a killed run resumes at the next size
     logger.experiment.close()

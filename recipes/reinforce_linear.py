@@ -51,9 +51,16 @@ def train_one(cfg: Config, seed: int, baseline: bool, run_dir: Path, device: tor
     params = [p for group in optim.param_groups for p in group["params"]]
 
     # Create collector: batches of complete episodes, polled 10 steps per copy at a time
-    collector = Collector(env, actor, frames_per_batch=cfg.batch_episodes * 10, total_frames=-1,
-                          trajs_per_batch=cfg.batch_episodes, traj_format="cat", device=device,
-                          auto_register_policy_transforms=False)
+    collector = Collector(
+        env,
+        actor,
+        frames_per_batch=cfg.batch_episodes * 10,
+        total_frames=-1,
+        trajs_per_batch=cfg.batch_episodes,
+        traj_format="cat",
+        device=device,
+        auto_register_policy_transforms=False,
+    )
 
     # Create logger and the record of the run
     logger = open_logger(run_dir)
@@ -61,8 +68,9 @@ def train_one(cfg: Config, seed: int, baseline: bool, run_dir: Path, device: tor
 
     # Training loop: collect, update, log, evaluate
     name = f"{'with' if baseline else 'without'} baseline, seed {seed}"
-    bar = progress(total=cfg.episodes or cfg.frames, desc=name, unit="ep" if cfg.episodes else "frames",
-                   enabled=cfg.progress)
+    bar = progress(
+        total=cfg.episodes or cfg.frames, desc=name, unit="ep" if cfg.episodes else "frames", enabled=cfg.progress
+    )
     tick = time.perf_counter()
     for data in collector:
         # Update: returns-to-go, advantage, loss, one gradient step
@@ -77,8 +85,14 @@ def train_one(cfg: Config, seed: int, baseline: bool, run_dir: Path, device: tor
         # Log
         finished = data["next", "episode_reward"][data["next", "done"].squeeze(-1)].squeeze(-1)
         critic_loss = losses["loss_value"] if baseline else torch.zeros(())
-        metrics = record.add_update(data.numel(), finished, {"loss_objective": losses["loss_actor"],
-                                                             "loss_critic": critic_loss}, loss, advantage, grad_norm)
+        metrics = record.add_update(
+            data.numel(),
+            finished,
+            {"loss_objective": losses["loss_actor"], "loss_critic": critic_loss},
+            loss,
+            advantage,
+            grad_norm,
+        )
         record.train_seconds += time.perf_counter() - tick
         bar.update(len(finished) if cfg.episodes else data.numel())
         for key, value in metrics.items():
@@ -101,8 +115,15 @@ def train_one(cfg: Config, seed: int, baseline: bool, run_dir: Path, device: tor
     save_torch(run_dir / "best_model.pt", record.best_state or last_state)
     logger.experiment.close()
     env.close(raise_if_closed=False), eval_env.close(raise_if_closed=False)
-    summary = {"seed": seed, "baseline": baseline, "run_dir": str(run_dir), **record.summary(),
-               "episode_returns": record.episode_returns, "test": test_last, "test_best": test_best}
+    summary = {
+        "seed": seed,
+        "baseline": baseline,
+        "run_dir": str(run_dir),
+        **record.summary(),
+        "episode_returns": record.episode_returns,
+        "test": test_last,
+        "test_best": test_best,
+    }
     write_json(run_dir / "summary.json", summary)
     return summary
 
@@ -116,8 +137,11 @@ def main(cfg: Config) -> dict:
     log_metadata(top, run.record, config_dict(cfg))
     top.experiment.close()
     # Every variant on every seed
-    runs = [train_one(cfg, seed, baseline, run.dir / reinforce.run_name(baseline, seed), run.device)
-            for baseline in reinforce.VARIANTS[cfg.baseline] for seed in range(cfg.seed, cfg.seed + cfg.seeds)]
+    runs = [
+        train_one(cfg, seed, baseline, run.dir / reinforce.run_name(baseline, seed), run.device)
+        for baseline in reinforce.VARIANTS[cfg.baseline]
+        for seed in range(cfg.seed, cfg.seed + cfg.seeds)
+    ]
     # Report: the table over seeds, the per-episode return bands, the evaluations
     summary = reinforce.aggregate(cfg, runs)
     reinforce.plot_returns(runs, run.dir / "episode_returns.png")

@@ -37,9 +37,12 @@ QUICK_GRID = {"num_envs": [12, 24], "lr": [0.001, 0.003], "hidden": [64, 128], "
 QUICK_OPTIM_STEPS = 5000
 LIFTED_CAP = 1000  # Fig 2.2's maze runs: episodes capped at 1,000 x size^2 steps, in effect none
 # --smoke: the smallest run through every step (the tests); its numbers judge nothing about the report
-SMOKE = {"maze": {"sizes": (7, 9), "episodes": 30, "num_envs": 5, "compile": False, "fused_steps": 64},
-         "grid": {"num_envs": [4], "lr": [0.001, 0.003], "hidden": [16], "episodes": [100]},
-         "optim_steps": 100, "test_episodes": 5}
+SMOKE = {
+    "maze": {"sizes": (7, 9), "episodes": 30, "num_envs": 5, "compile": False, "fused_steps": 64},
+    "grid": {"num_envs": [4], "lr": [0.001, 0.003], "hidden": [16], "episodes": [100]},
+    "optim_steps": 100,
+    "test_episodes": 5,
+}
 
 
 @dataclass(frozen=True)
@@ -71,18 +74,45 @@ def maze_runs(cfg: Config, out: Path, seeds: list[int], commands: list[str]) -> 
             # Fig 2.2's episodes run to 41,764 steps on average: past the project's cap of 10 x size^2, so its
             # runs lift the cap (the report had none) and its averages are not cut (docs/reproduction/maze.md)
             lifted = {"max_steps_factor": LIFTED_CAP} if preset == "fig2.2" else {}
-            maze = tabular.Config(preset=preset, seed=seed, out=out / "maze" / f"{preset}_seed{seed}", overwrite=True,
-                                  progress=False, device=cfg.device, **(SMOKE["maze"] if cfg.smoke else lifted))
+            maze = tabular.Config(
+                preset=preset,
+                seed=seed,
+                out=out / "maze" / f"{preset}_seed{seed}",
+                overwrite=True,
+                progress=False,
+                device=cfg.device,
+                **(SMOKE["maze"] if cfg.smoke else lifted),
+            )
             runs[preset].append(run_recipe("qmaze_tabular", maze)["runs"])
-        commands.append(shown_command("qmaze_tabular", ["--preset", preset, "--seed", str(seeds[0]),
-                                                        *(["--max-steps-factor", str(LIFTED_CAP)] if lifted else [])]))
+        commands.append(
+            shown_command(
+                "qmaze_tabular",
+                [
+                    "--preset",
+                    preset,
+                    "--seed",
+                    str(seeds[0]),
+                    *(["--max-steps-factor", str(LIFTED_CAP)] if lifted else []),
+                ],
+            )
+        )
     return runs
 
 
 def sweep(cfg: Config, out: Path, env_id: str, commands: list[str]) -> dict:
     """Task 3 (CartPole-v1) or Task 4's model (CartPole-v0): the report's grid with its A2C, on Ray."""
-    argv = ["--preset", "coursework", "--env-id", env_id, "--seeds", str(cfg.sweep_seeds), "--seed", str(cfg.seed),
-            "--device", cfg.device]
+    argv = [
+        "--preset",
+        "coursework",
+        "--env-id",
+        env_id,
+        "--seeds",
+        str(cfg.sweep_seeds),
+        "--seed",
+        str(cfg.seed),
+        "--device",
+        cfg.device,
+    ]
     if cfg.quick or cfg.smoke:
         argv += ["--grid", json.dumps(SMOKE["grid"] if cfg.smoke else QUICK_GRID)]
     if cfg.smoke:
@@ -101,14 +131,37 @@ def optimizer_pair(cfg: Config, out: Path, seeds: list[int], commands: list[str]
     for optimizer in ("adam", "rmsprop"):
         runs[optimizer] = []
         for seed in seeds:
-            run = a2c.config_for("CartPole-v1", "coursework", optimizer=optimizer, seed=seed, progress=False,
-                                 out=out / f"{optimizer}_seed{seed}", overwrite=True, device=cfg.device,
-                                 **({"vector_steps": SMOKE["optim_steps"], "test_episodes": SMOKE["test_episodes"]}
-                                    if cfg.smoke else {"vector_steps": QUICK_OPTIM_STEPS} if cfg.quick else {}))
+            run = a2c.config_for(
+                "CartPole-v1",
+                "coursework",
+                optimizer=optimizer,
+                seed=seed,
+                progress=False,
+                out=out / f"{optimizer}_seed{seed}",
+                overwrite=True,
+                device=cfg.device,
+                **(
+                    {"vector_steps": SMOKE["optim_steps"], "test_episodes": SMOKE["test_episodes"]}
+                    if cfg.smoke
+                    else {"vector_steps": QUICK_OPTIM_STEPS}
+                    if cfg.quick
+                    else {}
+                ),
+            )
             runs[optimizer].append(run_recipe("a2c_cartpole", run))
         steps = SMOKE["optim_steps"] if cfg.smoke else QUICK_OPTIM_STEPS if cfg.quick else None
-        commands.append(shown_command("a2c_cartpole", ["--preset", "coursework", "--optimizer", optimizer,
-                                                       *(["--vector-steps", str(steps)] if steps else [])]))
+        commands.append(
+            shown_command(
+                "a2c_cartpole",
+                [
+                    "--preset",
+                    "coursework",
+                    "--optimizer",
+                    optimizer,
+                    *(["--vector-steps", str(steps)] if steps else []),
+                ],
+            )
+        )
     return runs["adam"], runs["rmsprop"]
 
 
@@ -116,17 +169,25 @@ def run_lecture(cfg: Config, out: Path) -> tuple[list[dict], list[str], dict]:
     """exp01-exp09: the setup check, the random policy's episodes, the returns, the policy comparison (twice from
     the same seed: the reproducibility criterion). Returns the claims, the commands and the comparison."""
     episodes = "20" if cfg.smoke else "200" if cfg.quick else "1000"
-    jobs = [("check_setup", []), ("rl_basics", ["--episodes", episodes]), ("returns_discounting", []),
-            ("policy_comparison", ["--episodes", episodes, "--tags", "lecture"]),
-            ("policy_comparison", ["--episodes", episodes])]
+    jobs = [
+        ("check_setup", []),
+        ("rl_basics", ["--episodes", episodes]),
+        ("returns_discounting", []),
+        ("policy_comparison", ["--episodes", episodes, "--tags", "lecture"]),
+        ("policy_comparison", ["--episodes", episodes]),
+    ]
     done, commands = [], []
     for k, (name, argv) in enumerate(jobs):
         argv = [*argv, "--seed", str(cfg.seed), "--device", cfg.device]
         commands.append(shown_command(name, argv))
         done.append(run_command(name, [*argv, "--out", str(out / f"{k}_{name}"), "--overwrite"], out / f"{k}_{name}"))
     check, basics, disc, comp, again = done
-    entries = [*lecture.setup_claims(check), *lecture.returns_claims(disc), *lecture.random_policy_claims(basics),
-               *lecture.comparison_claims(comp, again, cfg.seed)]
+    entries = [
+        *lecture.setup_claims(check),
+        *lecture.returns_claims(disc),
+        *lecture.random_policy_claims(basics),
+        *lecture.comparison_claims(comp, again, cfg.seed),
+    ]
     return entries, commands, comp
 
 
@@ -148,34 +209,52 @@ def main(cfg: Config) -> dict:
     adam, rmsprop = optimizer_pair(cfg, out / "optimizers", seeds, commands)
     # Task 4: the sweep on CartPole-v0, each sweep's model by the report's rule, tested both ways
     sweep(cfg, out / "sweep_v0", "CartPole-v0", commands)
-    cross_argv = ["--v0-sweep", str(out / "sweep_v0"), "--v1-sweep", str(out / "sweep_v1"), "--rule", "report",
-                  *(["--plays", str(SMOKE["test_episodes"])] if cfg.smoke else [])]
+    cross_argv = [
+        "--v0-sweep",
+        str(out / "sweep_v0"),
+        "--v1-sweep",
+        str(out / "sweep_v1"),
+        "--rule",
+        "report",
+        *(["--plays", str(SMOKE["test_episodes"])] if cfg.smoke else []),
+    ]
     commands.append(shown_command("cross_eval", ["--v0-sweep", "V0", "--v1-sweep", "V1"]))
     cross = run_command("cross_eval", [*cross_argv, "--out", str(out / "cross"), "--overwrite"], out / "cross")
 
     # Judge: every number and testable claim of Tasks 1-4
     chosen = json.loads((Path(v1["best_by_report_rule"]["trial_dirs"][0]) / "summary.json").read_text())
-    entries = [*coursework.maze_claims(maze, tabular.REPORT_FIGURES),
-               *coursework.sweep_claims(v1["table"], at_report_budget=not (cfg.quick or cfg.smoke)),
-               *coursework.optimizer_claims(adam, rmsprop),
-               *coursework.cross_claims(cross, coursework.FIG9),
-               coursework.variance_growth_claim(chosen["evaluations"])]
+    entries = [
+        *coursework.maze_claims(maze, tabular.REPORT_FIGURES),
+        *coursework.sweep_claims(v1["table"], at_report_budget=not (cfg.quick or cfg.smoke)),
+        *coursework.optimizer_claims(adam, rmsprop),
+        *coursework.cross_claims(cross, coursework.FIG9),
+        coursework.variance_growth_claim(chosen["evaluations"]),
+    ]
     write_json(out / "claims.json", entries)
 
     # Report
     minutes = (time.perf_counter() - t0) / 60
-    for name, src in (("sweep_v1_metrics_vs_lr.png", out / "sweep_v1" / "metrics_vs_lr.png"),
-                      ("cross_test_rewards.png", out / "cross" / "test_rewards.png")):
+    for name, src in (
+        ("sweep_v1_metrics_vs_lr.png", out / "sweep_v1" / "metrics_vs_lr.png"),
+        ("cross_test_rewards.png", out / "cross" / "test_rewards.png"),
+    ):
         if src.exists():
             shutil.copyfile(src, out / name)
     write_text(out / "report.md", report_md(cfg, maze, v1, cross, entries, commands, minutes))
-    summary = {"document": cfg.document, "quick": cfg.quick, "minutes": minutes, "claims": len(entries),
-               **judged.counts(entries)}
+    summary = {
+        "document": cfg.document,
+        "quick": cfg.quick,
+        "minutes": minutes,
+        "claims": len(entries),
+        **judged.counts(entries),
+    }
     write_json(out / "summary.json", summary)
     release_lock(out)
     c = judged.counts(entries)
-    print(f"{len(entries)} claims: {c['reproduced']} reproduced, {c['not reproduced']} not reproduced, "
-          f"{c['not testable']} not testable; {minutes:.1f} minutes; {out / 'report.md'}")
+    print(
+        f"{len(entries)} claims: {c['reproduced']} reproduced, {c['not reproduced']} not reproduced, "
+        f"{c['not testable']} not testable; {minutes:.1f} minutes; {out / 'report.md'}"
+    )
     return summary
 
 
@@ -193,51 +272,104 @@ def main_lecture(cfg: Config) -> dict:
             shutil.copyfile(src, run.dir / name)
     kind = "smoke" if cfg.smoke else "quick" if cfg.quick else "full"
     episodes = {"smoke": 20, "quick": 200, "full": 1000}[kind]
-    lines = [f"# The lecture, reproduced ({kind} run)", "",
-             f"Made by `python recipes/reproduce.py lecture{'' if kind == 'full' else ' --' + kind}` in {minutes:.1f} "
-             f"minutes (seed {cfg.seed}): {episodes} episodes per policy on CartPole-v1, every policy on the same "
-             "starts (episode i from seed i). The lecture's \"mean +- x\" is read as the mean and the episodes' "
-             "standard deviation, each held against its 95% bootstrap interval; a success rate against its 95% "
-             "Wilson interval; a range it states (\"15-30\") must hold our number.", "",
-             "## The commands", "", *[f"- `{c}`" for c in commands], "",
-             "## The policies", "", "| policy | mean | std | 95% CI of the mean | success |", "|---|---|---|---|---|",
-             *[f"| {n} | {t['mean']:.1f} | {t['std']:.1f} | [{t['ci_low']:.1f}, {t['ci_high']:.1f}] | "
-               f"{t['success_rate']:.0%} |" for n, t in comp["policies"].items()], "",
-             "![returns](return_distributions.png)", "", "![epsilon](return_vs_epsilon.png)", "",
-             "## Every claim", "", judged.markdown(entries), ""]
+    lines = [
+        f"# The lecture, reproduced ({kind} run)",
+        "",
+        f"Made by `python recipes/reproduce.py lecture{'' if kind == 'full' else ' --' + kind}` in {minutes:.1f} "
+        f"minutes (seed {cfg.seed}): {episodes} episodes per policy on CartPole-v1, every policy on the same "
+        "starts (episode i from seed i). The lecture's \"mean +- x\" is read as the mean and the episodes' "
+        "standard deviation, each held against its 95% bootstrap interval; a success rate against its 95% "
+        'Wilson interval; a range it states ("15-30") must hold our number.',
+        "",
+        "## The commands",
+        "",
+        *[f"- `{c}`" for c in commands],
+        "",
+        "## The policies",
+        "",
+        "| policy | mean | std | 95% CI of the mean | success |",
+        "|---|---|---|---|---|",
+        *[
+            f"| {n} | {t['mean']:.1f} | {t['std']:.1f} | [{t['ci_low']:.1f}, {t['ci_high']:.1f}] | "
+            f"{t['success_rate']:.0%} |"
+            for n, t in comp["policies"].items()
+        ],
+        "",
+        "![returns](return_distributions.png)",
+        "",
+        "![epsilon](return_vs_epsilon.png)",
+        "",
+        "## Every claim",
+        "",
+        judged.markdown(entries),
+        "",
+    ]
     write_text(run.dir / "report.md", "\n".join(lines))
-    summary = {"document": "lecture", "quick": cfg.quick, "minutes": minutes, "claims": len(entries),
-               **judged.counts(entries)}
+    summary = {
+        "document": "lecture",
+        "quick": cfg.quick,
+        "minutes": minutes,
+        "claims": len(entries),
+        **judged.counts(entries),
+    }
     write_json(run.dir / "summary.json", summary)
     release_lock(run.dir)
     c = judged.counts(entries)
-    print(f"{len(entries)} claims: {c['reproduced']} reproduced, {c['not reproduced']} not reproduced, "
-          f"{c['not testable']} not testable; {minutes:.1f} minutes; {run.dir / 'report.md'}")
+    print(
+        f"{len(entries)} claims: {c['reproduced']} reproduced, {c['not reproduced']} not reproduced, "
+        f"{c['not testable']} not testable; {minutes:.1f} minutes; {run.dir / 'report.md'}"
+    )
     return summary
 
 
-def report_md(cfg: Config, maze: dict, v1: dict, cross: dict, entries: list[dict], commands: list[str],
-              minutes: float) -> str:
-    budget = ("**A smoke run (--smoke)**: the smallest budgets through every step; its numbers judge nothing."
-              if cfg.smoke else f"**Reduced budgets (--quick):** the maze at the report's settings on {len(maze['coursework'])} seeds; "
-              f"each sweep on the corner {json.dumps(QUICK_GRID)} of the report's grid (budgets in vector steps, a "
-              f"twentieth of its 50,000 / 100,000), {cfg.sweep_seeds} seed per configuration; the Adam/RMSprop pair "
-              f"at {QUICK_OPTIM_STEPS:,} vector steps. Fig 5's rows need the full budgets and are marked not testable."
-              if cfg.quick else f"The report's settings throughout; sweeps with {cfg.sweep_seeds} seed(s) per "
-                                f"configuration, the maze and the optimiser pair on {len(maze['coursework'])} seeds.")
+def report_md(
+    cfg: Config, maze: dict, v1: dict, cross: dict, entries: list[dict], commands: list[str], minutes: float
+) -> str:
+    budget = (
+        "**A smoke run (--smoke)**: the smallest budgets through every step; its numbers judge nothing."
+        if cfg.smoke
+        else f"**Reduced budgets (--quick):** the maze at the report's settings on {len(maze['coursework'])} seeds; "
+        f"each sweep on the corner {json.dumps(QUICK_GRID)} of the report's grid (budgets in vector steps, a "
+        f"twentieth of its 50,000 / 100,000), {cfg.sweep_seeds} seed per configuration; the Adam/RMSprop pair "
+        f"at {QUICK_OPTIM_STEPS:,} vector steps. Fig 5's rows need the full budgets and are marked not testable."
+        if cfg.quick
+        else f"The report's settings throughout; sweeps with {cfg.sweep_seeds} seed(s) per "
+        f"configuration, the maze and the optimiser pair on {len(maze['coursework'])} seeds."
+    )
     kind = "smoke" if cfg.smoke else "quick" if cfg.quick else "full"
-    lines = [f"# The coursework report, reproduced ({kind} run)", "",
-             f"Made by `python recipes/reproduce.py coursework{'' if kind == 'full' else ' --' + kind}` in {minutes:.0f} "
-             f"minutes (seed {cfg.seed}). {budget}", "",
-             "Every verdict follows from its entry's rule (`within`: the report's number inside the interval; `sign`: "
-             "the measured sign is the report's; `at_least` / `at_most`: against the report's or the stated bound), "
-             "and `pipeline.analysis.claims.verdict` recomputes it from `claims.json`.", "",
-             "## The commands", "", *[f"- `{c}`" for c in commands], "",
-             "## Task 4: Fig 9 beside ours", "", "```", coursework.fig9_table(cross["matrix"]), "```", "",
-             "Selected by the report's rule on CartPole-v1: " + ", ".join(
-                 f"{h} {v1['best_by_report_rule'][h]}" for h in ("num_envs", "lr", "hidden", "episodes")) + ".", "",
-             "![cross-test](cross_test_rewards.png)", "", "![sweep](sweep_v1_metrics_vs_lr.png)", "",
-             "## Every claim", "", judged.markdown(entries), ""]
+    lines = [
+        f"# The coursework report, reproduced ({kind} run)",
+        "",
+        f"Made by `python recipes/reproduce.py coursework{'' if kind == 'full' else ' --' + kind}` in {minutes:.0f} "
+        f"minutes (seed {cfg.seed}). {budget}",
+        "",
+        "Every verdict follows from its entry's rule (`within`: the report's number inside the interval; `sign`: "
+        "the measured sign is the report's; `at_least` / `at_most`: against the report's or the stated bound), "
+        "and `pipeline.analysis.claims.verdict` recomputes it from `claims.json`.",
+        "",
+        "## The commands",
+        "",
+        *[f"- `{c}`" for c in commands],
+        "",
+        "## Task 4: Fig 9 beside ours",
+        "",
+        "```",
+        coursework.fig9_table(cross["matrix"]),
+        "```",
+        "",
+        "Selected by the report's rule on CartPole-v1: "
+        + ", ".join(f"{h} {v1['best_by_report_rule'][h]}" for h in ("num_envs", "lr", "hidden", "episodes"))
+        + ".",
+        "",
+        "![cross-test](cross_test_rewards.png)",
+        "",
+        "![sweep](sweep_v1_metrics_vs_lr.png)",
+        "",
+        "## Every claim",
+        "",
+        judged.markdown(entries),
+        "",
+    ]
     return "\n".join(lines)
 
 

@@ -1,6 +1,6 @@
 """Experiment 03: discounted returns G_t for several gammas on real episodes.
 
-    python recipes/returns_discounting.py --episodes 10 --seed 0
+python recipes/returns_discounting.py --episodes 10 --seed 0
 """
 
 from __future__ import annotations
@@ -13,15 +13,15 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import torch
 
-from pipeline.run.cli import run_cli
-from pipeline.envs import make_env, time_limit
 from pipeline.analysis.episodes import collect_episodes
-from pipeline.run.errors import ConfigError
-from pipeline.modules.policies import random_policy
-from pipeline.run.config import RunConfig, config_dict, start_run
 from pipeline.analysis.returns import discounted_returns
-from pipeline.run.rundir import save_figure, write_json
+from pipeline.envs import make_env, time_limit
+from pipeline.modules.policies import random_policy
+from pipeline.run.cli import run_cli
+from pipeline.run.config import RunConfig, config_dict, start_run
+from pipeline.run.errors import ConfigError
 from pipeline.run.logger import log_metadata, open_logger
+from pipeline.run.rundir import save_figure, write_json
 
 
 @dataclass(frozen=True)
@@ -76,11 +76,15 @@ def main(cfg: Config) -> dict:
     if worst > 1e-4:
         raise AssertionError(f"recursion G_t = r + gamma G_(t+1) violated by {worst}")
 
-    lecture = {str(g): discounted_returns(torch.ones(5), torch.tensor([0, 0, 0, 0, 1]).bool(), g)[0].item()
-               for g in (0.9, 0.99)}
+    lecture = {
+        str(g): discounted_returns(torch.ones(5), torch.tensor([0, 0, 0, 0, 1]).bool(), g)[0].item()
+        for g in (0.9, 0.99)
+    }
     summary = {
-        "env_id": cfg.env_id, "episodes": cfg.episodes,
-        "g0_by_gamma": g0, "recursion_max_error": errors,
+        "env_id": cfg.env_id,
+        "episodes": cfg.episodes,
+        "g0_by_gamma": g0,
+        "recursion_max_error": errors,
         "mean_length": episodes["length"][:, 0].float().mean().item(),
         "lecture_five_ones": lecture,
     }
@@ -103,8 +107,10 @@ def main(cfg: Config) -> dict:
     print(f"{'gamma':>6}  mean G_0 over {cfg.episodes} episodes   recursion error")
     for gamma in cfg.gammas:
         print(f"{gamma:>6}  {g0[str(gamma)]:>10.3f}                  {errors[str(gamma)]:.1e}")
-    print(f"five rewards of 1: G_0 = {lecture['0.9']:.3f} at 0.9 (lecture 4.095), "
-          f"{lecture['0.99']:.3f} at 0.99 (lecture 4.901)")
+    print(
+        f"five rewards of 1: G_0 = {lecture['0.9']:.3f} at 0.9 (lecture 4.095), "
+        f"{lecture['0.99']:.3f} at 0.99 (lecture 4.901)"
+    )
     print(f"run directory: {run.dir}")
     return summary
 

@@ -1,6 +1,6 @@
 """Experiment 02: episodes of the random policy — lengths, returns, terminated vs truncated.
 
-    python recipes/rl_basics.py --episodes 20 --seed 0
+python recipes/rl_basics.py --episodes 20 --seed 0
 """
 
 from __future__ import annotations
@@ -12,14 +12,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from pipeline.run.cli import run_cli
-from pipeline.envs import make_env, time_limit
 from pipeline.analysis.episodes import collect_episodes, episode_records, episode_summary
-from pipeline.run.errors import ConfigError
+from pipeline.envs import make_env, time_limit
 from pipeline.modules.policies import random_policy
+from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, config_dict, start_run
-from pipeline.run.rundir import save_figure, write_json
+from pipeline.run.errors import ConfigError
 from pipeline.run.logger import log_metadata, open_logger
+from pipeline.run.rundir import save_figure, write_json
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,7 @@ def main(cfg: Config) -> dict:
     # Log and plot
     logger = open_logger(run.dir)
     log_metadata(logger, run.record, config_dict(cfg))
-    for i, (r, n) in enumerate(zip(returns.tolist(), per_ep["lengths"].tolist())):
+    for i, (r, n) in enumerate(zip(returns.tolist(), per_ep["lengths"].tolist(), strict=False)):
         logger.log_scalar("eval/random/episode_return", r, step=i)
         logger.log_scalar("eval/random/episode_length", n, step=i)
     logger.log_histogram("eval/random/return_distribution", returns, step=0, bins="auto")
@@ -85,10 +85,14 @@ def main(cfg: Config) -> dict:
     write_json(run.dir / "summary.json", summary)
 
     print(f"{cfg.env_id}: {cfg.episodes} random episodes")
-    print(f"  return  {summary['mean_return']:.1f} ± {summary['std_return']:.1f} "
-          f"(min {summary['min_return']:.0f}, max {summary['max_return']:.0f}); lecture: 22 ± 20")
-    print(f"  length  {summary['mean_length']:.1f}; terminated {summary['terminated_fraction']:.0%}, "
-          f"truncated {summary['truncated_fraction']:.0%}")
+    print(
+        f"  return  {summary['mean_return']:.1f} ± {summary['std_return']:.1f} "
+        f"(min {summary['min_return']:.0f}, max {summary['max_return']:.0f}); lecture: 22 ± 20"
+    )
+    print(
+        f"  length  {summary['mean_length']:.1f}; terminated {summary['terminated_fraction']:.0%}, "
+        f"truncated {summary['truncated_fraction']:.0%}"
+    )
     print(f"  run directory: {run.dir}")
     return summary
 

@@ -13,17 +13,17 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
+from torchrl.data import Categorical
 
-from pipeline.envs import check_env_id
-from pipeline.run.cli import run_cli
-from pipeline.run.progress import progress
-from pipeline.run.errors import ConfigError
 from pipeline.analysis.evaluation import evaluate
+from pipeline.envs import check_env_id
 from pipeline.modules.exploration import epsilon_greedy
 from pipeline.modules.policies import CARTPOLE_HEURISTICS, linear_policy
+from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, start_run
+from pipeline.run.errors import ConfigError
+from pipeline.run.progress import progress
 from pipeline.run.rundir import write_json
-from torchrl.data import Categorical
 
 
 @dataclass(frozen=True)
@@ -54,8 +54,9 @@ def score(cfg: Config, weights: torch.Tensor, seed: int) -> float:
 def main(cfg: Config) -> dict:
     check_env_id(cfg.env_id)
     if not cfg.env_id.startswith("CartPole"):
-        raise ConfigError(f"--env-id must be CartPole-v0 or CartPole-v1 (the heuristic is CartPole's), got "
-                          f"{cfg.env_id!r}")
+        raise ConfigError(
+            f"--env-id must be CartPole-v0 or CartPole-v1 (the heuristic is CartPole's), got {cfg.env_id!r}"
+        )
     if cfg.generations < 1 or cfg.episodes < 1:
         raise ConfigError(f"--generations and --episodes must be >= 1, got {cfg.generations}, {cfg.episodes}")
     if not 0 <= cfg.noise_eps <= 1:
@@ -76,12 +77,17 @@ def main(cfg: Config) -> dict:
         scores = torch.tensor([score(cfg, w, seed) for w in candidates])
         elite = candidates[scores.argsort(descending=True)[: cfg.elite]]
         mean, std = elite.mean(0), elite.std(0) + 0.02
-        history.append({"generation": g, "best": scores.max().item(), "mean": scores.mean().item(),
-                        "centre": mean.tolist()})
-        print(f"gen {g}: best {scores.max():.1f}, mean {scores.mean():.1f}, centre {[round(x, 3) for x in mean.tolist()]}")
+        history.append(
+            {"generation": g, "best": scores.max().item(), "mean": scores.mean().item(), "centre": mean.tolist()}
+        )
+        print(
+            f"gen {g}: best {scores.max():.1f}, mean {scores.mean():.1f}, centre {[round(x, 3) for x in mean.tolist()]}"
+        )
     weights = (mean / mean[2]).tolist()  # the scale of a threshold policy is free: theta's weight = 1
     final = score(cfg, torch.tensor(weights), cfg.seed_base + cfg.generations * cfg.episodes)
-    lecture = score(cfg, torch.tensor(CARTPOLE_HEURISTICS["angle_velocity"]), cfg.seed_base + cfg.generations * cfg.episodes)
+    lecture = score(
+        cfg, torch.tensor(CARTPOLE_HEURISTICS["angle_velocity"]), cfg.seed_base + cfg.generations * cfg.episodes
+    )
     summary = {"weights": weights, "noisy_return": final, "lecture_noisy_return": lecture, "history": history}
     write_json(run.dir / "summary.json", summary)
     print(f"tuned coefficients [x, x_dot, theta, theta_dot]: {[round(w, 3) for w in weights]}")

@@ -29,8 +29,14 @@ def load_recipe(name: str):
     return sys.modules[key].Config, sys.modules[key].main
 
 
-def run_recipe(name: str, *args: str, timeout: int = 600, check: bool = True, env_extra: dict | None = None,
-               in_process: bool = True) -> subprocess.CompletedProcess:
+def run_recipe(
+    name: str,
+    *args: str,
+    timeout: int = 600,
+    check: bool = True,
+    env_extra: dict | None = None,
+    in_process: bool = True,
+) -> subprocess.CompletedProcess:
     """Run ``recipes/<name>.py`` with ``args`` through its command-line entry point: in this process
     (``run_cli``, output captured; ~5 s of imports saved per run) or, with ``in_process=False`` or an
     environment to add, as a subprocess from the repository root. Returns a ``CompletedProcess``."""
@@ -51,14 +57,23 @@ def run_recipe(name: str, *args: str, timeout: int = 600, check: bool = True, en
             os.chdir(cwd)
         proc = subprocess.CompletedProcess([name, *args], code, out.getvalue(), err.getvalue())
         if check and code != 0:
-            raise AssertionError(f"{name} exited {code}\nstdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-3000:]}")
+            raise AssertionError(
+                f"{name} exited {code}\nstdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-3000:]}"
+            )
         return proc
     env = dict(os.environ, PYTHONWARNINGS="ignore", OMP_NUM_THREADS="1", **(env_extra or {}))
-    proc = subprocess.run([sys.executable, str(ROOT / "recipes" / f"{name}.py"), *args],
-                          capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env)
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "recipes" / f"{name}.py"), *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=ROOT,
+        env=env,
+    )
     if check and proc.returncode != 0:
-        raise AssertionError(f"{name} exited {proc.returncode}\nstdout:\n{proc.stdout[-3000:]}\n"
-                             f"stderr:\n{proc.stderr[-3000:]}")
+        raise AssertionError(
+            f"{name} exited {proc.returncode}\nstdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-3000:]}"
+        )
     return proc
 
 
@@ -88,9 +103,14 @@ def processes_with_token(token: str) -> set[int]:
 
 # The longest tests of the default run, started first: with two xdist workers a long test collected last
 # (the notebooks sort after everything) would run alone at the end while the other worker idles.
-LONGEST_FIRST = ("test_notebooks.py", "test_sweep.py::test_quick_coursework_sweep",
-                 "test_a2c.py::test_sigint_and_kill_9", "test_qmaze.py::test_a_run_over_sizes_resumes",
-                 "test_compare_algorithms.py::test_quick", "test_comparison_recipes.py::test_policy_comparison_and")
+LONGEST_FIRST = (
+    "test_notebooks.py",
+    "test_sweep.py::test_quick_coursework_sweep",
+    "test_a2c.py::test_sigint_and_kill_9",
+    "test_qmaze.py::test_a_run_over_sizes_resumes",
+    "test_compare_algorithms.py::test_quick",
+    "test_comparison_recipes.py::test_policy_comparison_and",
+)
 
 
 def pytest_collection_modifyitems(config, items):

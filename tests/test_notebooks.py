@@ -8,8 +8,9 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.i
 
 
 def figures(nb) -> int:
-    return sum(1 for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
-               if "image/png" in o.get("data", {}))
+    return sum(
+        1 for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if "image/png" in o.get("data", {})
+    )
 
 
 def test_the_five_notebooks_are_there():
@@ -19,8 +20,10 @@ def test_the_five_notebooks_are_there():
 # the coursework notebook trains through five recipe commands (~45 s of CPU): executed by the slow run; its
 # committed outputs, figures and prose are checked in the default run
 SLOW = {"coursework.ipynb"}
-PARAMS = [pytest.param(p, id=p.name, marks=pytest.mark.slow) if p.name in SLOW else pytest.param(p, id=p.name)
-          for p in NOTEBOOKS]
+PARAMS = [
+    pytest.param(p, id=p.name, marks=pytest.mark.slow) if p.name in SLOW else pytest.param(p, id=p.name)
+    for p in NOTEBOOKS
+]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
@@ -28,8 +31,11 @@ def test_notebook_teaches_and_is_committed_with_its_figures(path):
     committed = nbformat.read(path, as_version=4)
     assert figures(committed) >= 1, f"{path.name} is committed without a figure: run python notebooks/regenerate.py"
     cells = committed.cells
-    silent = [i for i, c in enumerate(cells) if c.cell_type == "code" and (i == 0 or cells[i - 1].cell_type != "markdown"
-                                                                           or len(cells[i - 1].source) < 80)]
+    silent = [
+        i
+        for i, c in enumerate(cells)
+        if c.cell_type == "code" and (i == 0 or cells[i - 1].cell_type != "markdown" or len(cells[i - 1].source) < 80)
+    ]
     assert not silent, f"{path.name}: code cells {silent} have no prose before them"
     assert not [o for c in cells if c.cell_type == "code" for o in c.get("outputs", []) if o.output_type == "error"]
 

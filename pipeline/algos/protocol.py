@@ -51,8 +51,9 @@ def validate_protocol(cfg: ProtocolConfig) -> None:
     if cfg.backend not in BACKENDS:
         raise ConfigError(f"--backend must be one of {BACKENDS}, got {cfg.backend!r}")
     if cfg.backend == "torch" and cfg.env_id not in TORCH_ENVS:
-        raise ConfigError(f"--backend torch runs {', '.join(sorted(TORCH_ENVS))} only, got --env-id {cfg.env_id!r}; "
-                          "use auto or gym")
+        raise ConfigError(
+            f"--backend torch runs {', '.join(sorted(TORCH_ENVS))} only, got --env-id {cfg.env_id!r}; use auto or gym"
+        )
 
 
 def evaluate_now(eval_env, actor, model: torch.nn.Module, record: TrainingRecord, env_id: str, logger) -> float:
@@ -74,13 +75,15 @@ def success_level(env_id: str) -> float | None:
 
 def plays_test(cfg: ProtocolConfig, actor, device) -> dict:
     """The 100-play test: greedy plays on the test seeds, summarised."""
-    returns = evaluate(cfg.env_id, actor, cfg.test_episodes, TEST_SEED, backend=cfg.backend, deterministic=True,
-                       device=device)["returns"]
+    returns = evaluate(
+        cfg.env_id, actor, cfg.test_episodes, TEST_SEED, backend=cfg.backend, deterministic=True, device=device
+    )["returns"]
     return plays_summary(returns, success_level(cfg.env_id))
 
 
-def last_and_best_plays(cfg: ProtocolConfig, actor, model: torch.nn.Module, record: TrainingRecord, device,
-                       logger) -> tuple[dict, dict, dict]:
+def last_and_best_plays(
+    cfg: ProtocolConfig, actor, model: torch.nn.Module, record: TrainingRecord, device, logger
+) -> tuple[dict, dict, dict]:
     """Test the last model and the best evaluated one (``model`` is left holding the last weights);
     returns ``(test_last, test_best, last_state)``."""
     last_state = {k: v.clone() for k, v in model.state_dict().items()}

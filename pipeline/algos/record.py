@@ -47,18 +47,24 @@ class TrainingRecord:
         self.episode_returns.extend(finished.tolist())
         self.episode_frames.extend([self.frames] * finished.numel())
         values = {
-            "actor": losses["loss_objective"].item(), "critic": losses["loss_critic"].item(),
+            "actor": losses["loss_objective"].item(),
+            "critic": losses["loss_critic"].item(),
             "entropy": losses["loss_entropy"].item() if "loss_entropy" in losses.keys() else 0.0,
             "total": total.item(),
         }
         for k, v in values.items():
             self.losses[k].append(v)
         metrics = {f"loss/{k}": v for k, v in values.items()}
-        metrics.update({
-            "train/advantage_mean": advantage.mean().item(), "train/advantage_std": advantage.std().item(),
-            "train/grad_norm": float(grad_norm), "train/episodes": self.episodes,
-            "time/wall": self.train_seconds, "time/fps": self.frames / max(self.train_seconds, 1e-9),
-        })
+        metrics.update(
+            {
+                "train/advantage_mean": advantage.mean().item(),
+                "train/advantage_std": advantage.std().item(),
+                "train/grad_norm": float(grad_norm),
+                "train/episodes": self.episodes,
+                "time/wall": self.train_seconds,
+                "time/fps": self.frames / max(self.train_seconds, 1e-9),
+            }
+        )
         if "entropy" in losses.keys():
             metrics["train/entropy"] = losses["entropy"].item()
         if finished.numel():
@@ -78,8 +84,10 @@ class TrainingRecord:
     def window_flush(self) -> dict:
         """The window's metrics (means over its updates of the per-update values; counts, clocks and the rate:
         their last value), and a new window."""
-        out = {name: last if name in LAST_VALUE else total / count
-               for name, (total, count, last) in self.log_window.items()}
+        out = {
+            name: last if name in LAST_VALUE else total / count
+            for name, (total, count, last) in self.log_window.items()
+        }
         self.log_window = {}
         return out
 
@@ -94,8 +102,15 @@ class TrainingRecord:
     def add_eval(self, returns: torch.Tensor, model: torch.nn.Module) -> float:
         """Record an evaluation; keeps a copy of ``model``'s weights when it is the best so far."""
         mean = returns.float().mean().item()
-        self.evals.append({"frames": self.frames, "seconds": self.train_seconds, "updates": self.updates,
-                           "mean": mean, "min": returns.min().item()})
+        self.evals.append(
+            {
+                "frames": self.frames,
+                "seconds": self.train_seconds,
+                "updates": self.updates,
+                "mean": mean,
+                "min": returns.min().item(),
+            }
+        )
         if mean >= self.best_mean:
             self.best_mean = mean
             self.best_state = copy.deepcopy(model.state_dict())
@@ -127,13 +142,18 @@ class TrainingRecord:
         returns = torch.tensor(self.episode_returns or [float("nan")])
         mean = lambda xs: sum(xs) / len(xs) if xs else float("nan")  # noqa: E731
         return {
-            "frames": self.frames, "updates": self.updates, "episodes": self.episodes,
+            "frames": self.frames,
+            "updates": self.updates,
+            "episodes": self.episodes,
             "train_seconds": self.train_seconds,
-            "mean_reward": returns.mean().item(), "min_reward": returns.min().item(),
+            "mean_reward": returns.mean().item(),
+            "min_reward": returns.min().item(),
             "max_reward": returns.max().item(),
             "reward_variance": returns.var().item() if returns.numel() > 1 else 0.0,
-            "mean_actor_loss": mean(self.losses["actor"]), "mean_critic_loss": mean(self.losses["critic"]),
-            "mean_entropy_loss": mean(self.losses["entropy"]), "mean_overall_loss": mean(self.losses["total"]),
+            "mean_actor_loss": mean(self.losses["actor"]),
+            "mean_critic_loss": mean(self.losses["critic"]),
+            "mean_entropy_loss": mean(self.losses["entropy"]),
+            "mean_overall_loss": mean(self.losses["total"]),
             "wall_time": self.train_seconds,
             **self.solve_points(),
             "evaluations": self.evals,
@@ -146,5 +166,5 @@ class TrainingRecord:
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_state(cls, state: dict) -> "TrainingRecord":
+    def from_state(cls, state: dict) -> TrainingRecord:
         return cls(**state)

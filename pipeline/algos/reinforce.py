@@ -125,11 +125,19 @@ def aggregate(cfg: Config, runs: list[dict]) -> dict:
         rs = [r for r in runs if r["baseline"] == baseline]
         tests = torch.tensor([r["test"]["mean"] for r in rs])
         variants["with" if baseline else "without"] = {
-            "seeds": len(rs), "test_means": tests.tolist(), "test_iqm": iqm(tests), "test_mean": tests.mean().item(),
+            "seeds": len(rs),
+            "test_means": tests.tolist(),
+            "test_iqm": iqm(tests),
+            "test_mean": tests.mean().item(),
             "median_train_seconds": torch.tensor([r["train_seconds"] for r in rs]).median().item(),
-            "solved_seeds": sum(r["test"]["mean"] >= (reward_threshold(cfg.env_id) or float("inf")) for r in rs)}
-    return {"env_id": cfg.env_id, "reward_threshold": reward_threshold(cfg.env_id), "variants": variants,
-            "runs": [{k: v for k, v in r.items() if k != "episode_returns"} for r in runs]}
+            "solved_seeds": sum(r["test"]["mean"] >= (reward_threshold(cfg.env_id) or float("inf")) for r in rs),
+        }
+    return {
+        "env_id": cfg.env_id,
+        "reward_threshold": reward_threshold(cfg.env_id),
+        "variants": variants,
+        "runs": [{k: v for k, v in r.items() if k != "episode_returns"} for r in runs],
+    }
 
 
 def _smooth(x: torch.Tensor, window: int = 20) -> torch.Tensor:
@@ -151,8 +159,11 @@ def plot_returns(runs: list[dict], path: Path) -> None:
         label = f"{'with' if baseline else 'without'} baseline ({len(rs)} seeds)"
         ax.plot(x, y.mean(0), label=label)
         ax.fill_between(x, y.min(0).values, y.max(0).values, alpha=0.25)
-    ax.set(xlabel="training episode", ylabel="return (20-episode running mean)",
-           title="REINFORCE, linear softmax policy: mean and min-max over seeds")
+    ax.set(
+        xlabel="training episode",
+        ylabel="return (20-episode running mean)",
+        title="REINFORCE, linear softmax policy: mean and min-max over seeds",
+    )
     ax.legend()
     save_figure(fig, path)
 
@@ -160,11 +171,17 @@ def plot_returns(runs: list[dict], path: Path) -> None:
 def plot_evaluations(runs: list[dict], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(7, 4))
     for r in runs:
-        ax.plot([e["frames"] for e in r["evaluations"]], [e["mean"] for e in r["evaluations"]], "o-", ms=3,
-                color="C1" if r["baseline"] else "C0", alpha=0.7,
-                label=f"{'with' if r['baseline'] else 'without'} baseline")
+        ax.plot(
+            [e["frames"] for e in r["evaluations"]],
+            [e["mean"] for e in r["evaluations"]],
+            "o-",
+            ms=3,
+            color="C1" if r["baseline"] else "C0",
+            alpha=0.7,
+            label=f"{'with' if r['baseline'] else 'without'} baseline",
+        )
     handles, labels = ax.get_legend_handles_labels()
-    unique = dict(zip(labels, handles))
+    unique = dict(zip(labels, handles, strict=False))
     ax.legend(unique.values(), unique.keys())
     ax.set(xlabel="frames", ylabel="greedy evaluation return (20 episodes)", title="REINFORCE evaluations per seed")
     save_figure(fig, path)
@@ -172,17 +189,23 @@ def plot_evaluations(runs: list[dict], path: Path) -> None:
 
 def report(s: dict, run_dir: Path) -> str:
     """The 100-play test table (last and best model of every run) and the over-seeds line per variant."""
-    lines = [f"{'baseline':<8} {'seed':>5} {'model':<5} {'frames':>9} {'train s':>7} {'mean':>7} {'std':>6} "
-             f"{'min':>5} {'max':>5} {'95% CI':>16} {'solved':>6}"]
+    lines = [
+        f"{'baseline':<8} {'seed':>5} {'model':<5} {'frames':>9} {'train s':>7} {'mean':>7} {'std':>6} "
+        f"{'min':>5} {'max':>5} {'95% CI':>16} {'solved':>6}"
+    ]
     for r in s["runs"]:
         for name in ("last", "best"):
             t = r["test" if name == "last" else "test_best"]
-            lines.append(f"{'with' if r['baseline'] else 'without':<8} {r['seed']:>5} {name:<5} {r['frames']:>9,} "
-                         f"{r['train_seconds']:>7.1f} {t['mean']:>7.1f} {t['std']:>6.1f} {t['min']:>5.0f} "
-                         f"{t['max']:>5.0f} [{t['ci_low']:>6.1f}, {t['ci_high']:>6.1f}] {str(t['solved_plays']):>6}")
+            lines.append(
+                f"{'with' if r['baseline'] else 'without':<8} {r['seed']:>5} {name:<5} {r['frames']:>9,} "
+                f"{r['train_seconds']:>7.1f} {t['mean']:>7.1f} {t['std']:>6.1f} {t['min']:>5.0f} "
+                f"{t['max']:>5.0f} [{t['ci_low']:>6.1f}, {t['ci_high']:>6.1f}] {str(t['solved_plays']):>6}"
+            )
     for name, v in s["variants"].items():
-        lines.append(f"{name} baseline: last-model test mean {v['test_mean']:.1f} (IQM {v['test_iqm']:.1f}) over "
-                     f"{v['seeds']} seeds; {v['solved_seeds']}/{v['seeds']} at the threshold "
-                     f"{s['reward_threshold']}; median {v['median_train_seconds']:.1f} s of training")
+        lines.append(
+            f"{name} baseline: last-model test mean {v['test_mean']:.1f} (IQM {v['test_iqm']:.1f}) over "
+            f"{v['seeds']} seeds; {v['solved_seeds']}/{v['seeds']} at the threshold "
+            f"{s['reward_threshold']}; median {v['median_train_seconds']:.1f} s of training"
+        )
     lines.append(f"run directory: {run_dir}")
     return "\n".join(lines)

@@ -22,10 +22,19 @@ RESAMPLES = 2000
 def iqm_interval(scores, seed: int = 0, confidence: float = 0.95) -> dict:
     """IQM of per-run scores with its percentile bootstrap interval over runs."""
     x = _as_tensor(scores, "scores").float()
-    est = bootstrap_estimate(x, statistic="iqm", confidence=confidence, num_resamples=RESAMPLES,
-                             generator=torch.Generator().manual_seed(seed))
-    return {"iqm": est["estimate"].item(), "ci_low": est["ci_low"].item(), "ci_high": est["ci_high"].item(),
-            "runs": x.numel()}
+    est = bootstrap_estimate(
+        x,
+        statistic="iqm",
+        confidence=confidence,
+        num_resamples=RESAMPLES,
+        generator=torch.Generator().manual_seed(seed),
+    )
+    return {
+        "iqm": est["estimate"].item(),
+        "ci_low": est["ci_low"].item(),
+        "ci_high": est["ci_high"].item(),
+        "runs": x.numel(),
+    }
 
 
 def curve_intervals(curves, seed: int = 0, statistic: str = "iqm") -> dict:
@@ -34,8 +43,9 @@ def curve_intervals(curves, seed: int = 0, statistic: str = "iqm") -> dict:
     y = torch.as_tensor(curves, dtype=torch.float32)
     if y.ndim != 2 or y.shape[0] < 1 or not torch.isfinite(y).all():
         raise ValueError(f"curves must be a finite [runs, points] array, got shape {tuple(y.shape)}")
-    est = bootstrap_estimate(y, dim=0, statistic=statistic, num_resamples=RESAMPLES,
-                             generator=torch.Generator().manual_seed(seed))
+    est = bootstrap_estimate(
+        y, dim=0, statistic=statistic, num_resamples=RESAMPLES, generator=torch.Generator().manual_seed(seed)
+    )
     return {"estimate": est["estimate"].tolist(), "ci_low": est["ci_low"].tolist(), "ci_high": est["ci_high"].tolist()}
 
 
@@ -51,10 +61,20 @@ def probability_of_improvement(x, y, seed: int = 0) -> dict:
     estimate = float(p_improve(a, b))
     if np.unique(np.concatenate([a, b])).size == 1:
         return {"estimate": estimate, "ci_low": estimate, "ci_high": estimate}
-    res = sps.bootstrap((a, b), p_improve, paired=False, vectorized=True, n_resamples=RESAMPLES,
-                        method="percentile", rng=np.random.default_rng(seed))
-    return {"estimate": estimate, "ci_low": float(res.confidence_interval.low),
-            "ci_high": float(res.confidence_interval.high)}
+    res = sps.bootstrap(
+        (a, b),
+        p_improve,
+        paired=False,
+        vectorized=True,
+        n_resamples=RESAMPLES,
+        method="percentile",
+        rng=np.random.default_rng(seed),
+    )
+    return {
+        "estimate": estimate,
+        "ci_low": float(res.confidence_interval.low),
+        "ci_high": float(res.confidence_interval.high),
+    }
 
 
 def performance_profile(scores, taus, seed: int = 0) -> dict:
@@ -68,8 +88,14 @@ def performance_profile(scores, taus, seed: int = 0) -> dict:
     if np.unique(s).size > 1:
         for k, tau in enumerate(t):
             if 0 < fraction[k] < 1:  # a fraction of 0 or 1 resamples to itself
-                res = sps.bootstrap((s,), lambda x, axis=-1, tau=tau: (x >= tau).mean(axis=axis), vectorized=True,
-                                    n_resamples=RESAMPLES, method="percentile", rng=np.random.default_rng(seed))
+                res = sps.bootstrap(
+                    (s,),
+                    lambda x, axis=-1, tau=tau: (x >= tau).mean(axis=axis),
+                    vectorized=True,
+                    n_resamples=RESAMPLES,
+                    method="percentile",
+                    rng=np.random.default_rng(seed),
+                )
                 low[k], high[k] = res.confidence_interval.low, res.confidence_interval.high
     return {"tau": t.tolist(), "fraction": fraction.tolist(), "ci_low": low.tolist(), "ci_high": high.tolist()}
 
@@ -80,11 +106,18 @@ def pairwise(scores: dict, seed: int = 0) -> list[dict]:
     names = list(scores)
     rows = []
     for i, a in enumerate(names):
-        for b in names[i + 1:]:
+        for b in names[i + 1 :]:
             tests = compare(scores[a], scores[b], seed=seed, paired=False)
-            rows.append({"a": a, "b": b, "prob_improvement": probability_of_improvement(scores[a], scores[b], seed),
-                         "mean_difference": tests["mean_difference"], "welch_p": tests["welch_p"],
-                         "mannwhitney_p": tests["mannwhitney_p"]})
-    for row, p in zip(rows, adjust([r["welch_p"] for r in rows], "holm")):
+            rows.append(
+                {
+                    "a": a,
+                    "b": b,
+                    "prob_improvement": probability_of_improvement(scores[a], scores[b], seed),
+                    "mean_difference": tests["mean_difference"],
+                    "welch_p": tests["welch_p"],
+                    "mannwhitney_p": tests["mannwhitney_p"],
+                }
+            )
+    for row, p in zip(rows, adjust([r["welch_p"] for r in rows], "holm"), strict=False):
         row["p_holm"] = p
     return rows

@@ -53,12 +53,20 @@ def verdict(entry: dict) -> str:
     return "reproduced" if ok else "not reproduced"
 
 
-def claim(id: str, where: str, text: str, document, measured, rule: str, interval: Sequence | None = None,
-          why: str = "") -> dict:
+def claim(
+    id: str, where: str, text: str, document, measured, rule: str, interval: Sequence | None = None, why: str = ""
+) -> dict:
     """One entry, its verdict computed by :func:`verdict`."""
-    entry = {"id": id, "where": where, "claim": text, "document": document, "measured": measured,
-             "interval": None if interval is None else [float(interval[0]), float(interval[1])], "rule": rule,
-             "why": why}
+    entry = {
+        "id": id,
+        "where": where,
+        "claim": text,
+        "document": document,
+        "measured": measured,
+        "interval": None if interval is None else [float(interval[0]), float(interval[1])],
+        "rule": rule,
+        "why": why,
+    }
     entry["verdict"] = verdict(entry)
     return entry
 
@@ -74,6 +82,7 @@ def counts(entries: list[dict]) -> dict:
 
 def markdown(entries: list[dict]) -> str:
     """The claims as a table: where, the claim, the document's number, ours, the interval, the verdict, why."""
+
     def fmt(x):
         if x is None:
             return "-"
@@ -81,12 +90,19 @@ def markdown(entries: list[dict]) -> str:
             return f"{x:,.4g}" if abs(x) < 1e5 else f"{x:,.0f}"
         return str(x)
 
-    lines = ["| id | where | claim | document | measured | interval | verdict | why |", "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| id | where | claim | document | measured | interval | verdict | why |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for e in entries:
         interval = "-" if e["interval"] is None else f"[{fmt(e['interval'][0])}, {fmt(e['interval'][1])}]"
-        lines.append(f"| {e['id']} | {e['where']} | {e['claim']} | {fmt(e['document'])} | {fmt(e['measured'])} | "
-                     f"{interval} | **{e['verdict']}** | {e['why']} |")
+        lines.append(
+            f"| {e['id']} | {e['where']} | {e['claim']} | {fmt(e['document'])} | {fmt(e['measured'])} | "
+            f"{interval} | **{e['verdict']}** | {e['why']} |"
+        )
     c = counts(entries)
-    lines.append(f"\n{len(entries)} claims: {c['reproduced']} reproduced, {c['not reproduced']} not reproduced, "
-                 f"{c['not testable']} not testable.")
+    lines.append(
+        f"\n{len(entries)} claims: {c['reproduced']} reproduced, {c['not reproduced']} not reproduced, "
+        f"{c['not testable']} not testable."
+    )
     return "\n".join(lines)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.envs import EnvBase
-from torchrl.envs.utils import set_exploration_type, ExplorationType
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 
 def collect_episodes(env: EnvBase, policy, *, max_steps: int, seed: int | None = None) -> TensorDictBase:
@@ -43,15 +43,17 @@ def episode_records(episodes: TensorDictBase) -> list[dict]:
     for i in range(episodes.shape[0]):
         n = int(episodes["mask"][i].sum())
         ep = episodes[i, :n]
-        records.append({
-            "length": n,
-            "return": float(ep["next", "reward"].sum()),
-            "terminated": bool(ep["next", "terminated"][-1]),
-            "truncated": bool(ep["next", "truncated"][-1]),
-            "observations": torch.cat([ep["observation"], ep["next", "observation"][-1:]]).tolist(),
-            "actions": ep["action"].tolist(),
-            "rewards": ep["next", "reward"].squeeze(-1).tolist(),
-        })
+        records.append(
+            {
+                "length": n,
+                "return": float(ep["next", "reward"].sum()),
+                "terminated": bool(ep["next", "terminated"][-1]),
+                "truncated": bool(ep["next", "truncated"][-1]),
+                "observations": torch.cat([ep["observation"], ep["next", "observation"][-1:]]).tolist(),
+                "actions": ep["action"].tolist(),
+                "rewards": ep["next", "reward"].squeeze(-1).tolist(),
+            }
+        )
     return records
 
 

@@ -13,9 +13,18 @@ from pipeline.envs import make_env, time_limit
 MAX_ENVS_PER_ROLLOUT = 1000
 
 
-def evaluate(env_id: str, policy, episodes: int, seed: int, *, backend: str = "auto",
-             max_episode_steps: int | None = None, device=None, deterministic: bool = False,
-             chunk: int = MAX_ENVS_PER_ROLLOUT) -> TensorDict:
+def evaluate(
+    env_id: str,
+    policy,
+    episodes: int,
+    seed: int,
+    *,
+    backend: str = "auto",
+    max_episode_steps: int | None = None,
+    device=None,
+    deterministic: bool = False,
+    chunk: int = MAX_ENVS_PER_ROLLOUT,
+) -> TensorDict:
     """Evaluate ``policy`` on ``episodes`` episodes of ``env_id``, all at once in a vector env.
 
     Episode ``i`` runs in sub-env ``i`` of a batched env seeded with ``seed`` (gymnasium gives
@@ -45,8 +54,7 @@ def evaluate(env_id: str, policy, episodes: int, seed: int, *, backend: str = "a
     parts = []
     for start in range(0, episodes, chunk):
         n = min(chunk, episodes - start)
-        env = make_env(env_id, num_envs=n, backend=backend, device=device,
-                       max_episode_steps=max_episode_steps)
+        env = make_env(env_id, num_envs=n, backend=backend, device=device, max_episode_steps=max_episode_steps)
         parts.append(_run(env, policy, n, limit, seed + start, exploration))
         env.close()
     out = torch.cat(parts)
@@ -62,8 +70,7 @@ def evaluate_env(env: EnvBase, policy, max_steps: int, seed: int, *, determinist
 
 
 def _run(env: EnvBase, policy, n: int, max_steps: int, seed: int, exploration) -> TensorDict:
-    evaluator = Evaluator(env, policy, num_trajectories=n, max_steps=max_steps,
-                          exploration_type=exploration)
+    evaluator = Evaluator(env, policy, num_trajectories=n, max_steps=max_steps, exploration_type=exploration)
     try:
         eps = evaluator.evaluate_episodes(seed=seed)
     finally:

@@ -10,16 +10,17 @@ def scatter_panels(rows: list[dict], key: str, metrics: tuple[str, ...], columns
     """One scatter panel per metric of ``rows`` against ``rows[i][key]``; returns the figure."""
     n_rows = -(-len(metrics) // columns)
     fig, axes = plt.subplots(n_rows, columns, figsize=(3.6 * columns, 3 * n_rows), squeeze=False)
-    for ax, m in zip(axes.flatten(), metrics):
+    for ax, m in zip(axes.flatten(), metrics, strict=False):
         ax.scatter([r[key] for r in rows], [r[m] for r in rows], s=12)
         ax.set(xlabel=key, title=m)
     return fig
 
 
-def band_plot(curves: list[tuple[list, list]], *, xlabel: str, ylabel: str, title: str = "", ax=None,
-              label: str | None = None):
+def band_plot(
+    curves: list[tuple[list, list]], *, xlabel: str, ylabel: str, title: str = "", ax=None, label: str | None = None
+):
     """The mean of several ``(x, y)`` curves (cut to the shortest) with their min-max band; returns the figure."""
-    fig, ax = (plt.subplots(figsize=(7, 4)) if ax is None else (ax.figure, ax))
+    fig, ax = plt.subplots(figsize=(7, 4)) if ax is None else (ax.figure, ax)
     n = min(len(c[0]) for c in curves)
     x = torch.tensor(curves[0][0][:n], dtype=torch.float64)
     y = torch.tensor([c[1][:n] for c in curves], dtype=torch.float64)

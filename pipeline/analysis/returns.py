@@ -29,8 +29,9 @@ def discounted_returns(rewards: torch.Tensor, done: torch.Tensor, gamma: float) 
     if not 0.0 <= gamma <= 1.0:
         raise ValueError(f"gamma must be in [0, 1], got {gamma}")
     if rewards.shape != done.shape:
-        raise ValueError(f"rewards and done must have the same shape, got {tuple(rewards.shape)} "
-                         f"and {tuple(done.shape)}")
+        raise ValueError(
+            f"rewards and done must have the same shape, got {tuple(rewards.shape)} and {tuple(done.shape)}"
+        )
     rewards = rewards if rewards.is_floating_point() else rewards.float()
     keep = (~done.bool()).to(rewards.dtype)
     returns = torch.empty_like(rewards)

@@ -28,8 +28,9 @@ def _as_tensor(values, name: str = "returns") -> torch.Tensor:
         raise ValueError(f"{name} is empty; need at least one episode")
     bad = int((~torch.isfinite(x)).sum())
     if bad:
-        raise ValueError(f"{name} holds {bad} non-finite value(s) (NaN or inf) out of {x.numel()}; returns must be "
-                         "finite")
+        raise ValueError(
+            f"{name} holds {bad} non-finite value(s) (NaN or inf) out of {x.numel()}; returns must be finite"
+        )
     return x
 
 
@@ -42,8 +43,9 @@ def iqm(values) -> float:
     return float(sps.trim_mean(_as_tensor(values).double().numpy(), 0.25))
 
 
-def summarize(values, success_at: float | None = None, seed: int = 0, confidence: float = 0.95,
-              resamples: int = 2000) -> dict:
+def summarize(
+    values, success_at: float | None = None, seed: int = 0, confidence: float = 0.95, resamples: int = 2000
+) -> dict:
     """Mean, std, median, IQM, min, max, success rate, and bootstrap intervals for mean and IQM.
 
     Args:
@@ -53,11 +55,19 @@ def summarize(values, success_at: float | None = None, seed: int = 0, confidence
     """
     x = _as_tensor(values)
     n = x.numel()
-    out = {"n": n, "mean": x.mean().item(), "std": x.std().item() if n > 1 else 0.0,
-           "median": x.median().item(), "iqm": iqm(x), "min": x.min().item(), "max": x.max().item()}
+    out = {
+        "n": n,
+        "mean": x.mean().item(),
+        "std": x.std().item() if n > 1 else 0.0,
+        "median": x.median().item(),
+        "iqm": iqm(x),
+        "min": x.min().item(),
+        "max": x.max().item(),
+    }
     for stat in ("mean", "iqm"):
-        ci = bootstrap_estimate(x.float(), statistic=stat, confidence=confidence, num_resamples=resamples,
-                                generator=_generator(seed))
+        ci = bootstrap_estimate(
+            x.float(), statistic=stat, confidence=confidence, num_resamples=resamples, generator=_generator(seed)
+        )
         out[f"{stat}_ci_low"], out[f"{stat}_ci_high"] = ci["ci_low"].item(), ci["ci_high"].item()
     out["ci_low"], out["ci_high"] = out["mean_ci_low"], out["mean_ci_high"]
     out["success_rate"] = (x >= success_at).double().mean().item() if success_at is not None else None
@@ -70,8 +80,9 @@ def cohens_d(a, b) -> tuple[float, float]:
     n1, n2 = len(a), len(b)
     if n1 + n2 < 3:
         raise ValueError(f"Cohen's d needs at least 3 episodes in all, got {n1} + {n2}")
-    pooled = math.sqrt(((n1 - 1) * a.var(ddof=1 if n1 > 1 else 0) + (n2 - 1) * b.var(ddof=1 if n2 > 1 else 0))
-                       / (n1 + n2 - 2))
+    pooled = math.sqrt(
+        ((n1 - 1) * a.var(ddof=1 if n1 > 1 else 0) + (n2 - 1) * b.var(ddof=1 if n2 > 1 else 0)) / (n1 + n2 - 2)
+    )
     diff = a.mean() - b.mean()
     if pooled == 0.0:
         return (0.0 if diff == 0 else math.copysign(math.inf, float(diff))), 0.0
@@ -94,8 +105,9 @@ def compare(a, b, seed: int = 0, paired: bool | None = None) -> dict:
     """
     ta, tb = _as_tensor(a, "a"), _as_tensor(b, "b")
     if min(ta.numel(), tb.numel()) < MIN_EPISODES_FOR_TESTS:
-        raise ValueError(f"tests need at least {MIN_EPISODES_FOR_TESTS} episodes per policy, "
-                         f"got {ta.numel()} and {tb.numel()}")
+        raise ValueError(
+            f"tests need at least {MIN_EPISODES_FOR_TESTS} episodes per policy, got {ta.numel()} and {tb.numel()}"
+        )
     na, nb = ta.numpy(), tb.numpy()
     d, pooled = cohens_d(na, nb)
     if na.var() == 0 and nb.var() == 0:
@@ -109,17 +121,31 @@ def compare(a, b, seed: int = 0, paired: bool | None = None) -> dict:
         mw_u, mw_p = 0.5 * na.size * nb.size, 1.0  # all values identical: no evidence of a difference
     else:
         mw_u, mw_p = sps.mannwhitneyu(na, nb, alternative="two-sided")
-    out = {"welch_t": float(welch_t), "welch_p": float(welch_p), "mannwhitney_p": float(mw_p),
-           "cohens_d": d, "pooled_sd": pooled, "hedges_g": hedges_g(na, nb),
-           "mean_difference": float(na.mean() - nb.mean())}
+    out = {
+        "welch_t": float(welch_t),
+        "welch_p": float(welch_p),
+        "mannwhitney_p": float(mw_p),
+        "cohens_d": d,
+        "pooled_sd": pooled,
+        "hedges_g": hedges_g(na, nb),
+        "mean_difference": float(na.mean() - nb.mean()),
+    }
     paired = (ta.numel() == tb.numel()) if paired is None else paired
     if paired:
         pc = paired_comparison(ta.float(), tb.float(), statistic="mean", generator=_generator(seed))
-        out.update(paired_difference=pc["estimate"].item(), paired_ci_low=pc["ci_low"].item(),
-                   paired_ci_high=pc["ci_high"].item(), prob_improvement=pc["probability_of_improvement"].item())
+        out.update(
+            paired_difference=pc["estimate"].item(),
+            paired_ci_low=pc["ci_low"].item(),
+            paired_ci_high=pc["ci_high"].item(),
+            prob_improvement=pc["probability_of_improvement"].item(),
+        )
     else:
-        out.update(paired_difference=None, paired_ci_low=None, paired_ci_high=None,
-                   prob_improvement=float(mw_u) / (na.size * nb.size))  # U / (n_a n_b), as rliable
+        out.update(
+            paired_difference=None,
+            paired_ci_low=None,
+            paired_ci_high=None,
+            prob_improvement=float(mw_u) / (na.size * nb.size),
+        )  # U / (n_a n_b), as rliable
     return out
 
 
@@ -176,7 +202,13 @@ def power_of(n: int, effect_size: float, alpha: float = 0.05) -> float:
 
 
 def episodes_needed_from_pilot(a, b, alpha: float = 0.05, power: float = 0.8) -> dict:
-    """"How many episodes do I need to tell A from B": the pilot's d, and the episodes it implies."""
+    """ "How many episodes do I need to tell A from B": the pilot's d, and the episodes it implies."""
     d, pooled = cohens_d(a, b)
-    return {"pilot_d": d, "pilot_pooled_sd": pooled, "pilot_n": [len(_as_tensor(a)), len(_as_tensor(b))],
-            "episodes_needed": episodes_needed(d, alpha, power), "alpha": alpha, "power": power}
+    return {
+        "pilot_d": d,
+        "pilot_pooled_sd": pooled,
+        "pilot_n": [len(_as_tensor(a)), len(_as_tensor(b))],
+        "episodes_needed": episodes_needed(d, alpha, power),
+        "alpha": alpha,
+        "power": power,
+    }

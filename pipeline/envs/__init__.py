@@ -7,8 +7,17 @@ gymnasium) does not import TorchRL.
 import importlib
 
 _NAMES = {
-    "action_kind": "factory", "require_discrete": "factory", "require_vector_observation": "factory", "CartPoleEnv": "cartpole", "PendulumEnv": "pendulum", "cartpole_step": "cartpole", "FiniteObservationCheck": "factory",
-    "check_env_id": "factory", "make_env": "factory", "reward_threshold": "factory", "seed_env": "factory",
+    "action_kind": "factory",
+    "require_discrete": "factory",
+    "require_vector_observation": "factory",
+    "CartPoleEnv": "cartpole",
+    "PendulumEnv": "pendulum",
+    "cartpole_step": "cartpole",
+    "FiniteObservationCheck": "factory",
+    "check_env_id": "factory",
+    "make_env": "factory",
+    "reward_threshold": "factory",
+    "seed_env": "factory",
     "time_limit": "factory",
 }
 __all__ = sorted(_NAMES)

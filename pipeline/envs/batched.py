@@ -107,8 +107,10 @@ class BatchedPhysicsEnv(EnvBase):
     def to(self, device):
         """The env on ``device``: only its own (the state lives there); make another env for another device."""
         if torch.device(device) != self.device:
-            raise ValueError(f"{self.env_id}: this env keeps its state on {self.device}; make one on {device} "
-                             f"instead (make_env(..., device={str(device)!r}))")
+            raise ValueError(
+                f"{self.env_id}: this env keeps its state on {self.device}; make one on {device} "
+                f"instead (make_env(..., device={str(device)!r}))"
+            )
         return self
 
     def _zeros(self, *shape, dtype: str):
@@ -147,12 +149,18 @@ class BatchedPhysicsEnv(EnvBase):
         """What a step or a reset returns, from the current state."""
         flag = (*self.batch_size, 1)
         obs = self.observe(self._sim.columns, self._xp)
-        return TensorDict._new_unsafe(source={
-            "observation": self._tensor(obs, torch.float32, (*self.batch_size, obs.shape[-1])),
-            "step_count": self._tensor(self._sim.steps, torch.int64, flag),
-            "episode_reward": self._tensor(self._sim.returns, torch.float32, flag),
-            "done": done, "terminated": terminated, "truncated": truncated,
-        }, batch_size=self.batch_size, device=self.device)
+        return TensorDict._new_unsafe(
+            source={
+                "observation": self._tensor(obs, torch.float32, (*self.batch_size, obs.shape[-1])),
+                "step_count": self._tensor(self._sim.steps, torch.int64, flag),
+                "episode_reward": self._tensor(self._sim.returns, torch.float32, flag),
+                "done": done,
+                "terminated": terminated,
+                "truncated": truncated,
+            },
+            batch_size=self.batch_size,
+            device=self.device,
+        )
 
     def _falses(self) -> torch.Tensor:
         return torch.zeros(*self.batch_size, 1, dtype=torch.bool, device=self.device)
@@ -163,8 +171,7 @@ class BatchedPhysicsEnv(EnvBase):
         :meth:`load_env_state_dict` continues its episodes (``Collector.reset(keep_state=True)`` passes it on)."""
         if not keep_state:
             mask = None if tensordict is None else tensordict.get("_reset", None)
-            rows = (np.arange(self.num_envs) if mask is None
-                    else mask.reshape(self.num_envs).cpu().numpy().nonzero()[0])
+            rows = np.arange(self.num_envs) if mask is None else mask.reshape(self.num_envs).cpu().numpy().nonzero()[0]
             self._reset_rows(rows)
         return self._td(self._falses(), self._falses(), self._falses())
 
@@ -174,15 +181,20 @@ class BatchedPhysicsEnv(EnvBase):
             action = action.cpu().numpy()
         columns, reward, terminated = self.physics(self._sim.columns, action, self._xp)
         if not bool(self._xp.isfinite(columns).all()):  # a NaN or inf action: refused before any policy sees it
-            self._refuse_non_finite(self._tensor(columns.T, torch.float64, (self.num_envs, self.state_dim)), "after step")
+            self._refuse_non_finite(
+                self._tensor(columns.T, torch.float64, (self.num_envs, self.state_dim)), "after step"
+            )
         self._sim.columns = columns
         reward = self._tensor(reward, torch.float32, (self.num_envs,))
         self._sim.steps = self._sim.steps + 1
         self._sim.returns = self._sim.returns + (reward.numpy() if self._xp is np else reward)
         flag = (*self.batch_size, 1)
         terminated = self._tensor(terminated, torch.bool, flag, fresh=True)
-        truncated = (self._tensor(self._sim.steps >= self.max_steps, torch.bool, flag, fresh=True)
-                     if self.max_steps is not None else torch.zeros_like(terminated))
+        truncated = (
+            self._tensor(self._sim.steps >= self.max_steps, torch.bool, flag, fresh=True)
+            if self.max_steps is not None
+            else torch.zeros_like(terminated)
+        )
         td = self._td(terminated | truncated, terminated, truncated)
         td._set_str("reward", reward.reshape(flag), validated=True, inplace=False, non_blocking=False)
         return td
@@ -230,25 +242,33 @@ class BatchedPhysicsEnv(EnvBase):
     def _refuse_non_finite(self, state: torch.Tensor, when: str) -> None:
         bad = (~torch.isfinite(state.cpu())).any(-1).nonzero().flatten().tolist()
         steps = self._tensor(self._sim.steps, torch.int64, (self.num_envs,)).cpu()[bad].tolist()
-        raise ValueError(f"{self.env_id}: non-finite state {when} at step {steps} in sub-env {bad}: "
-                         f"{state.cpu()[bad].tolist()} (NaN/inf observations are never passed to a policy)")
+        raise ValueError(
+            f"{self.env_id}: non-finite state {when} at step {steps} in sub-env {bad}: "
+            f"{state.cpu()[bad].tolist()} (NaN/inf observations are never passed to a policy)"
+        )
 
     def env_state_dict(self) -> dict:
         """What a resumed run needs: the physical state, step counts, returns (tensors) and every copy's reset RNG
         (NumPy's ``bit_generator.state`` of its PCG64: a dict of str and int). No NumPy object, so a checkpoint
         holding it loads with ``weights_only=True`` (:func:`pipeline.run.checkpoint.safe_load`)."""
         as_tensor = lambda a, dtype: self._tensor(a, dtype, (self.num_envs,))  # noqa: E731
-        return {"state": self.state, "steps": as_tensor(self._sim.steps, torch.int64),
-                "returns": as_tensor(self._sim.returns, torch.float32), "rngs": [g.bit_generator.state for g in self._rngs]}
+        return {
+            "state": self.state,
+            "steps": as_tensor(self._sim.steps, torch.int64),
+            "returns": as_tensor(self._sim.returns, torch.float32),
+            "rngs": [g.bit_generator.state for g in self._rngs],
+        }
 
     def load_env_state_dict(self, state: dict) -> None:
         """Restore :meth:`env_state_dict`'s output."""
         if not {"state", "steps", "returns", "rngs"} <= set(state):
-            raise ConfigError(f"{self.env_id}: the saved env state has {sorted(state)}, not this version's "
-                              "state, steps, returns and rngs (a checkpoint of an earlier pipeline): start a new run")
+            raise ConfigError(
+                f"{self.env_id}: the saved env state has {sorted(state)}, not this version's "
+                "state, steps, returns and rngs (a checkpoint of an earlier pipeline): start a new run"
+            )
         self.set_state(state["state"])
         for name, dtype in (("steps", torch.int64), ("returns", torch.float32)):
             value = torch.as_tensor(state[name], dtype=dtype)
             setattr(self._sim, name, value.numpy().copy() if self._xp is np else value.to(self.device, copy=True))
-        for g, s in zip(self._rngs, state["rngs"]):
+        for g, s in zip(self._rngs, state["rngs"], strict=False):
             g.bit_generator.state = s

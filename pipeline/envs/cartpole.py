@@ -120,8 +120,13 @@ class CartPoleEnv(BatchedPhysicsEnv):
 
     def observation_spec_one(self, shape):
         high = torch.tensor([X_THRESHOLD * 2, torch.inf, THETA_THRESHOLD * 2, torch.inf], dtype=torch.float32)
-        return Bounded(low=-high.expand(*shape, 4), high=high.expand(*shape, 4), shape=(*shape, 4),
-                       dtype=torch.float32, device=self.device)
+        return Bounded(
+            low=-high.expand(*shape, 4),
+            high=high.expand(*shape, 4),
+            shape=(*shape, 4),
+            dtype=torch.float32,
+            device=self.device,
+        )
 
     def action_spec_one(self, shape):
         return Categorical(2, shape=shape, dtype=torch.int64, device=self.device)

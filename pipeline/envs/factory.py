@@ -3,9 +3,8 @@
 
 from __future__ import annotations
 
-import functools
-
 import difflib
+import functools
 
 import gymnasium as gym
 import torch
@@ -80,7 +79,7 @@ def check_env_id(env_id: str) -> None:
     raise ConfigError(f"unknown env id {env_id!r}{hint}")
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _spaces(env_id: str) -> tuple:
     """``(action_space, observation_space)`` of a registered id, from one probe per id."""
     check_env_id(env_id)
@@ -115,8 +114,10 @@ def require_vector_observation(env_id: str, what: str) -> None:
     """Refuse, before any run directory exists, an env whose observation is not a 1-D Box."""
     obs = _spaces(env_id)[1]
     if not (isinstance(obs, gym.spaces.Box) and len(obs.shape) == 1):
-        raise ConfigError(f"{what} needs a vector (1-D Box) observation; {env_id!r} has another kind "
-                          "(toy-text envs: recipes/qmaze_tabular.py --env-id)")
+        raise ConfigError(
+            f"{what} needs a vector (1-D Box) observation; {env_id!r} has another kind "
+            "(toy-text envs: recipes/qmaze_tabular.py --env-id)"
+        )
 
 
 def time_limit(env_id: str, max_episode_steps: int | None = None) -> int | None:
@@ -214,8 +215,10 @@ def make_env(
     base, gym_envs = _gym_base(env_id, num_envs, device, max_episode_steps)
     if not isinstance(base.action_spec, (Categorical, Bounded)):
         base.close()
-        raise ConfigError(f"{env_id!r} has a {type(base.action_spec).__name__} action space; "
-                          "pipeline runs discrete (Categorical) or bounded continuous (Box) ones")
+        raise ConfigError(
+            f"{env_id!r} has a {type(base.action_spec).__name__} action space; "
+            "pipeline runs discrete (Categorical) or bounded continuous (Box) ones"
+        )
     env = TransformedEnv(base, auto_unwrap=True)
     env.append_transform(StepCounter())
     env.append_transform(DoubleToFloat())

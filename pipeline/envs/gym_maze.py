@@ -99,8 +99,14 @@ class GymQMaze(gym.Env):
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 4}
     default_slip = 0.6
 
-    def __init__(self, size: int = 15, slip: float | None = None, maze_seed: int = 0,
-                 max_steps: int | None = None, render_mode: str | None = None):
+    def __init__(
+        self,
+        size: int = 15,
+        slip: float | None = None,
+        maze_seed: int = 0,
+        max_steps: int | None = None,
+        render_mode: str | None = None,
+    ):
         slip = self.default_slip if slip is None else float(slip)
         if not 0.0 <= slip <= 1.0:
             raise ConfigError(f"slip (probability of the intended move) must be in [0, 1], got {slip}")
@@ -142,8 +148,7 @@ class GymQMaze(gym.Env):
 
     def step(self, action):
         if not self.action_space.contains(action):
-            raise ValueError(f"action must be in {self.action_space} (0 UP, 1 DOWN, 2 LEFT, 3 RIGHT), "
-                             f"got {action!r}")
+            raise ValueError(f"action must be in {self.action_space} (0 UP, 1 DOWN, 2 LEFT, 3 RIGHT), got {action!r}")
         action = int(action)
         move, slipped = action, False
         if self.slip < 1.0 and self.np_random.random() >= self.slip:
@@ -161,8 +166,10 @@ class GymQMaze(gym.Env):
     # rendering -----------------------------------------------------------------------
     def render(self):
         if self.render_mode is None:
-            gym.logger.warn(f"{type(self).__name__}.render() called without a render_mode; pass "
-                            f"render_mode='ansi' or 'rgb_array' to gymnasium.make")
+            gym.logger.warn(
+                f"{type(self).__name__}.render() called without a render_mode; pass "
+                f"render_mode='ansi' or 'rgb_array' to gymnasium.make"
+            )
             return None
         if self.render_mode == "ansi":
             return self._render_text()
@@ -226,15 +233,17 @@ class GymMaze(GymQMaze):
 
     def _make_observation_space(self) -> spaces.Space:
         far = self.size - 1
-        return spaces.Dict({
-            "dist_to_exit": spaces.Box(-far, far, shape=(2,), dtype=np.int64),
-            "neighbours": spaces.Box(0, 4, shape=(3, 3), dtype=np.int64),
-        })
+        return spaces.Dict(
+            {
+                "dist_to_exit": spaces.Box(-far, far, shape=(2,), dtype=np.int64),
+                "neighbours": spaces.Box(0, 4, shape=(3, 3), dtype=np.int64),
+            }
+        )
 
     def _observe(self) -> dict:
         r, c = divmod(self.state, self.size)
         er, ec = divmod(self.exit_state, self.size)
-        around = self._padded[r:r + 3, c:c + 3].copy()  # padded by one: rows r-1..r+1 of the layout
+        around = self._padded[r : r + 3, c : c + 3].copy()  # padded by one: rows r-1..r+1 of the layout
         ent_r, ent_c = divmod(self.entrance, self.size)
         if abs(ent_r - r) <= 1 and abs(ent_c - c) <= 1:
             around[ent_r - r + 1, ent_c - c + 1] = ENTRANCE

@@ -34,9 +34,8 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from pipeline.envs.specs import done_spec
-
 from pipeline.envs.maze_layout import ENTRANCE, EXIT, TREASURE, WALL, entrance_candidates, validate_layout
+from pipeline.envs.specs import done_spec
 from pipeline.run.errors import ConfigError
 
 UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
@@ -110,9 +109,17 @@ class MazeEnv(EnvBase):
 
     batch_locked = True
 
-    def __init__(self, layout: torch.Tensor, batch_size: int = 0, *, slip: float = 1.0,
-                 max_steps: int | None = None, treasure_reward: float = 0.0, seed: int | None = None,
-                 device=None):
+    def __init__(
+        self,
+        layout: torch.Tensor,
+        batch_size: int = 0,
+        *,
+        slip: float = 1.0,
+        max_steps: int | None = None,
+        treasure_reward: float = 0.0,
+        seed: int | None = None,
+        device=None,
+    ):
         if not 0.0 <= slip <= 1.0:
             raise ConfigError(f"slip (probability of the intended move) must be in [0, 1], got {slip}")
         if not isinstance(batch_size, int) or batch_size < 0:
@@ -171,22 +178,34 @@ class MazeEnv(EnvBase):
         is_entrance = (rr - 1 == ent_r[:, None, None]) & (cc - 1 == ent_c[:, None, None])
         around = torch.where(is_entrance, ENTRANCE, around)
         shape = self.batch_size
-        return {"dist_to_exit": dist.reshape(*shape, 2), "neighbours": around.reshape(*shape, 3, 3),
-                "position": self._pos.reshape(shape).clone()}
+        return {
+            "dist_to_exit": dist.reshape(*shape, 2),
+            "neighbours": around.reshape(*shape, 3, 3),
+            "position": self._pos.reshape(shape).clone(),
+        }
 
     # reset / step --------------------------------------------------------------------
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
         mask = None if tensordict is None else tensordict.get("_reset", None)
-        mask = torch.ones(self.num_envs, dtype=torch.bool, device=self.device) if mask is None \
+        mask = (
+            torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+            if mask is None
             else mask.reshape(self.num_envs)
+        )
         draw = torch.randint(len(self._entrances), (self.num_envs,), generator=self.rng, device=self.device)
         entrance = self._entrances[draw]
         self._entrance = torch.where(mask, entrance, self._entrance)
         self._pos = torch.where(mask, entrance, self._pos)
         self._steps = torch.where(mask, 0, self._steps)
         falses = torch.zeros(*self.batch_size, 1, dtype=torch.bool, device=self.device)
-        return TensorDict(**self._observe(), done=falses, terminated=falses.clone(), truncated=falses.clone(),
-                          batch_size=self.batch_size, device=self.device)
+        return TensorDict(
+            **self._observe(),
+            done=falses,
+            terminated=falses.clone(),
+            truncated=falses.clone(),
+            batch_size=self.batch_size,
+            device=self.device,
+        )
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").reshape(self.num_envs)
@@ -205,9 +224,13 @@ class MazeEnv(EnvBase):
         truncated = (self._steps >= self.max_steps) & ~terminated if self.max_steps else torch.zeros_like(terminated)
         shape = self.batch_size
         return TensorDict(
-            **self._observe(), reward=reward.reshape(*shape, 1).float(),
-            done=(terminated | truncated).reshape(*shape, 1), terminated=terminated.reshape(*shape, 1),
-            truncated=truncated.reshape(*shape, 1), batch_size=shape, device=self.device,
+            **self._observe(),
+            reward=reward.reshape(*shape, 1).float(),
+            done=(terminated | truncated).reshape(*shape, 1),
+            terminated=terminated.reshape(*shape, 1),
+            truncated=truncated.reshape(*shape, 1),
+            batch_size=shape,
+            device=self.device,
         )
 
     # rendering -----------------------------------------------------------------------
@@ -232,8 +255,10 @@ class QMazeEnv(MazeEnv):
         super().__init__(layout, batch_size, slip=slip, **kwargs)
 
     def _observation_spec(self, shape) -> Composite:
-        return Composite(observation=Categorical(self.size * self.size, shape=shape, dtype=torch.int64,
-                                                 device=self.device), shape=shape)
+        return Composite(
+            observation=Categorical(self.size * self.size, shape=shape, dtype=torch.int64, device=self.device),
+            shape=shape,
+        )
 
     def _observe(self) -> dict:
         return {"observation": self._pos.reshape(self.batch_size).clone()}

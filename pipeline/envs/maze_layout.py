@@ -23,8 +23,9 @@ def _check_size(size) -> int:
     if isinstance(size, bool) or not isinstance(size, (int, np.integer)):
         raise ConfigError(f"maze size must be an integer, got {size!r}")
     if size < MIN_SIZE:
-        raise ConfigError(f"maze size must be >= {MIN_SIZE} (smaller grids have no room for an entrance "
-                          f"and an exit), got {size}")
+        raise ConfigError(
+            f"maze size must be >= {MIN_SIZE} (smaller grids have no room for an entrance and an exit), got {size}"
+        )
     return int(size)
 
 
@@ -66,8 +67,11 @@ def prim_maze(size: int, seed: int = 0, treasures: int = 0) -> torch.Tensor:
         i = int(rng.integers(len(frontier)))
         frontier[i], frontier[-1] = frontier[-1], frontier[i]
         r, c = frontier.pop()
-        links = [(r + dr, c + dc) for dr, dc in steps
-                 if 0 <= r + dr < rooms and 0 <= c + dc < rooms and in_maze[r + dr, c + dc]]
+        links = [
+            (r + dr, c + dc)
+            for dr, dc in steps
+            if 0 <= r + dr < rooms and 0 <= c + dc < rooms and in_maze[r + dr, c + dc]
+        ]
         pr, pc = links[int(rng.integers(len(links)))]
         grid[2 * r + 1, 2 * c + 1] = EMPTY
         grid[r + pr + 1, c + pc + 1] = EMPTY  # the wall between the two rooms
@@ -85,7 +89,7 @@ def prim_maze(size: int, seed: int = 0, treasures: int = 0) -> torch.Tensor:
 
 
 def _exit_cell(grid: torch.Tensor) -> tuple[int, int]:
-    free = (grid != WALL)
+    free = grid != WALL
     rows = free.any(1).nonzero().flatten()
     if rows.numel() == 0:
         raise ConfigError("layout has no free cell")

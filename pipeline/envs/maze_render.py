@@ -11,9 +11,16 @@ from pipeline.envs.maze_layout import EXIT, TREASURE, WALL
 ARROWS = {0: (0, 1), 1: (0, -1), 2: (-1, 0), 3: (1, 0)}  # UP, DOWN, LEFT, RIGHT in plot coordinates
 
 
-def draw_maze(layout: torch.Tensor, ax=None, *, values: torch.Tensor | None = None,
-              policy: torch.Tensor | None = None, path: list[int] | None = None,
-              entrances: torch.Tensor | None = None, title: str = ""):
+def draw_maze(
+    layout: torch.Tensor,
+    ax=None,
+    *,
+    values: torch.Tensor | None = None,
+    policy: torch.Tensor | None = None,
+    path: list[int] | None = None,
+    entrances: torch.Tensor | None = None,
+    title: str = "",
+):
     """Draw a maze on ``ax`` (a new figure if None) and return the figure.
 
     Args:

@@ -91,8 +91,13 @@ class PendulumEnv(BatchedPhysicsEnv):
 
     def observation_spec_one(self, shape):
         high = torch.tensor([1.0, 1.0, MAX_SPEED], dtype=torch.float32)
-        return Bounded(low=-high.expand(*shape, 3), high=high.expand(*shape, 3), shape=(*shape, 3),
-                       dtype=torch.float32, device=self.device)
+        return Bounded(
+            low=-high.expand(*shape, 3),
+            high=high.expand(*shape, 3),
+            shape=(*shape, 3),
+            dtype=torch.float32,
+            device=self.device,
+        )
 
     def action_spec_one(self, shape):
         return Bounded(low=-MAX_TORQUE, high=MAX_TORQUE, shape=(*shape, 1), dtype=torch.float32, device=self.device)

@@ -44,10 +44,11 @@ class DynaPlanningLoss(LossModule):
         A = table.shape[-1]
         pair = (tensordict.get(self.state_key) * A + tensordict.get("action")).flatten()
         m = self.model
-        target = expected_targets(table.detach().reshape(-1), pair, A, self.gamma, m.next_state, m.count,
-                                  m.reward_sum, m.terminated, m.slots)
+        target = expected_targets(
+            table.detach().reshape(-1), pair, A, self.gamma, m.next_state, m.count, m.reward_sum, m.terminated, m.slots
+        )
         if self.bonus > 0:
             target = target + exploration_bonus(self.visits.counts, pair, self.bonus).to(target.dtype)
         err = table.reshape(-1)[pair] - target
         weight = 1.0 / torch.bincount(pair).to(err.dtype)[pair]
-        return TensorDict(loss_planning=0.5 * (weight * err ** 2).sum(), td_error=err.detach().abs().mean())
+        return TensorDict(loss_planning=0.5 * (weight * err**2).sum(), td_error=err.detach().abs().mean())

@@ -39,8 +39,15 @@ class TabularTDLoss(LossModule):
     Returns (``forward``): ``loss_td`` plus detached ``td_error`` (mean absolute) and ``q_mean``.
     """
 
-    def __init__(self, qmodule, gamma: float, rule: str = "q_learning", seed: int = 0, bonus: float = 0.0,
-                 visits: VisitCounts | None = None):
+    def __init__(
+        self,
+        qmodule,
+        gamma: float,
+        rule: str = "q_learning",
+        seed: int = 0,
+        bonus: float = 0.0,
+        visits: VisitCounts | None = None,
+    ):
         super().__init__()
         if not 0.0 <= bonus < float("inf"):
             raise ValueError(f"bonus must be finite and >= 0, got {bonus}")
@@ -99,5 +106,5 @@ class TabularTDLoss(LossModule):
         pair = pair.flatten()
         counts = torch.bincount(pair, minlength=0).to(err.dtype)
         weight = (1.0 / counts[pair]).reshape(err.shape)
-        loss = 0.5 * (weight * err ** 2).sum()
+        loss = 0.5 * (weight * err**2).sum()
         return TensorDict(loss_td=loss, td_error=err.detach().abs().mean(), q_mean=q_sa.detach().mean())

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from tensordict.nn import AddStateIndependentNormalScale, TensorDictModule
 from torch import nn
-from torchrl.envs import EnvBase
-from torchrl.data import Categorical as CategoricalSpec
-from torchrl.modules import MLP, ActorValueOperator, ProbabilisticActor, TanhNormal, ValueOperator
 from torch.distributions import Categorical
+from torchrl.data import Categorical as CategoricalSpec
+from torchrl.envs import EnvBase
+from torchrl.modules import MLP, ActorValueOperator, ProbabilisticActor, TanhNormal, ValueOperator
 
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 
@@ -20,9 +20,15 @@ def _sizes(env: EnvBase) -> tuple[int, int]:
     return obs_dim, int(env.action_spec.shape[-1])
 
 
-def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activation: str = "tanh",
-                      shared: bool = False, device=None, log_std_init: float = 0.0, loc_bound: float | None = 2.5
-                      ) -> tuple[ProbabilisticActor, ValueOperator]:
+def make_actor_critic(
+    env: EnvBase,
+    hidden: tuple[int, ...] = (64, 64),
+    activation: str = "tanh",
+    shared: bool = False,
+    device=None,
+    log_std_init: float = 0.0,
+    loc_bound: float | None = 2.5,
+) -> tuple[ProbabilisticActor, ValueOperator]:
     """A categorical ``ProbabilisticActor`` and a ``ValueOperator`` for ``env``.
 
     Args:
@@ -56,50 +62,87 @@ def make_actor_critic(env: EnvBase, hidden: tuple[int, ...] = (64, 64), activati
     if not isinstance(env.action_spec, CategoricalSpec):
         if shared:
             raise ValueError("shared=True is for discrete actions; a continuous actor has its own network")
-        return _tanh_normal_actor(env, obs_dim, num_actions, hidden, act, device, log_std_init, loc_bound), ValueOperator(
+        return _tanh_normal_actor(
+            env, obs_dim, num_actions, hidden, act, device, log_std_init, loc_bound
+        ), ValueOperator(
             MLP(in_features=obs_dim, out_features=1, num_cells=list(hidden), activation_class=act, device=device),
-            in_keys=["observation"])
+            in_keys=["observation"],
+        )
     if shared:
         trunk = TensorDictModule(
-            MLP(in_features=obs_dim, out_features=hidden[-1], num_cells=list(hidden[:-1]),
-                activation_class=act, activate_last_layer=True, device=device),
-            in_keys=["observation"], out_keys=["hidden"])
-        policy_head = TensorDictModule(nn.Linear(hidden[-1], num_actions, device=device),
-                                       in_keys=["hidden"], out_keys=["logits"])
+            MLP(
+                in_features=obs_dim,
+                out_features=hidden[-1],
+                num_cells=list(hidden[:-1]),
+                activation_class=act,
+                activate_last_layer=True,
+                device=device,
+            ),
+            in_keys=["observation"],
+            out_keys=["hidden"],
+        )
+        policy_head = TensorDictModule(
+            nn.Linear(hidden[-1], num_actions, device=device), in_keys=["hidden"], out_keys=["logits"]
+        )
         value_head = ValueOperator(nn.Linear(hidden[-1], 1, device=device), in_keys=["hidden"])
         policy_head = _probabilistic(policy_head, env)
         joint = ActorValueOperator(trunk, policy_head, value_head)
         return joint.get_policy_operator(), joint.get_value_operator()
     logits = TensorDictModule(
-        MLP(in_features=obs_dim, out_features=num_actions, num_cells=list(hidden), activation_class=act,
-            device=device),
-        in_keys=["observation"], out_keys=["logits"])
+        MLP(in_features=obs_dim, out_features=num_actions, num_cells=list(hidden), activation_class=act, device=device),
+        in_keys=["observation"],
+        out_keys=["logits"],
+    )
     critic = ValueOperator(
         MLP(in_features=obs_dim, out_features=1, num_cells=list(hidden), activation_class=act, device=device),
-        in_keys=["observation"])
+        in_keys=["observation"],
+    )
     return _probabilistic(logits, env), critic
 
 
-def _tanh_normal_actor(env: EnvBase, obs_dim: int, act_dim: int, hidden, act, device, log_std_init: float = 0.0,
-                       loc_bound: float | None = 2.5):
+def _tanh_normal_actor(
+    env: EnvBase,
+    obs_dim: int,
+    act_dim: int,
+    hidden,
+    act,
+    device,
+    log_std_init: float = 0.0,
+    loc_bound: float | None = 2.5,
+):
     """A ``TanhNormal`` actor for a bounded continuous action spec: an MLP gives the location, a learned
     state-independent log-std (``AddStateIndependentNormalScale``) the scale, and the distribution is squashed
     into the spec's ``[low, high]``."""
     net = nn.Sequential(
         MLP(in_features=obs_dim, out_features=act_dim, num_cells=list(hidden), activation_class=act, device=device),
-        AddStateIndependentNormalScale(act_dim, init_value=log_std_init, device=device))
+        AddStateIndependentNormalScale(act_dim, init_value=log_std_init, device=device),
+    )
     module = TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"])
     spec = env.action_spec_unbatched  # bounds of one action: the actor also runs on envs of other batch sizes
-    return ProbabilisticActor(module, in_keys=["loc", "scale"], out_keys=["action"], spec=spec,
-                              distribution_class=TanhNormal,
-                              distribution_kwargs={"low": spec.space.low, "high": spec.space.high,
-                                                   **({"tanh_loc": True, "upscale": loc_bound} if loc_bound else {})},
-                              return_log_prob=True)
+    return ProbabilisticActor(
+        module,
+        in_keys=["loc", "scale"],
+        out_keys=["action"],
+        spec=spec,
+        distribution_class=TanhNormal,
+        distribution_kwargs={
+            "low": spec.space.low,
+            "high": spec.space.high,
+            **({"tanh_loc": True, "upscale": loc_bound} if loc_bound else {}),
+        },
+        return_log_prob=True,
+    )
 
 
 def _probabilistic(module: TensorDictModule, env: EnvBase) -> ProbabilisticActor:
-    return ProbabilisticActor(module, in_keys=["logits"], out_keys=["action"], spec=env.action_spec,
-                              distribution_class=Categorical, return_log_prob=True)
+    return ProbabilisticActor(
+        module,
+        in_keys=["logits"],
+        out_keys=["action"],
+        spec=env.action_spec,
+        distribution_class=Categorical,
+        return_log_prob=True,
+    )
 
 
 def make_linear_actor(env: EnvBase, device=None) -> ProbabilisticActor:
@@ -113,19 +156,24 @@ def make_linear_actor(env: EnvBase, device=None) -> ProbabilisticActor:
         10
     """
     obs_dim, num_actions = _sizes(env)
-    logits = TensorDictModule(nn.Linear(obs_dim, num_actions, device=device), in_keys=["observation"],
-                              out_keys=["logits"])
+    logits = TensorDictModule(
+        nn.Linear(obs_dim, num_actions, device=device), in_keys=["observation"], out_keys=["logits"]
+    )
     return _probabilistic(logits, env)
 
 
-def make_critic(env: EnvBase, hidden: tuple[int, ...] = (64,), activation: str = "tanh",
-                device=None) -> ValueOperator:
+def make_critic(env: EnvBase, hidden: tuple[int, ...] = (64,), activation: str = "tanh", device=None) -> ValueOperator:
     """A state-value network ``V(observation)`` writing ``state_value``; ``hidden=()`` makes it linear."""
     if activation not in ACTIVATIONS:
         raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
     if any(h < 1 for h in hidden):
         raise ValueError(f"hidden must be positive widths, got {hidden!r}")
     obs_dim, _ = _sizes(env)
-    net = MLP(in_features=obs_dim, out_features=1, num_cells=list(hidden), activation_class=ACTIVATIONS[activation],
-              device=device)
+    net = MLP(
+        in_features=obs_dim,
+        out_features=1,
+        num_cells=list(hidden),
+        activation_class=ACTIVATIONS[activation],
+        device=device,
+    )
     return ValueOperator(net, in_keys=["observation"])

@@ -81,8 +81,9 @@ class DynaModel(nn.Module):
         return self.next_state, self.count, self.reward_sum, self.terminated, self.visited, self.num_visited
 
     @torch.no_grad()
-    def update_from(self, pair: torch.Tensor, next_state: torch.Tensor, reward: torch.Tensor,
-                    terminated: torch.Tensor) -> None:
+    def update_from(
+        self, pair: torch.Tensor, next_state: torch.Tensor, reward: torch.Tensor, terminated: torch.Tensor
+    ) -> None:
         """Count a batch of real transitions (flat pair indices ``s * A + a``), in place."""
         S, slots = self.num_states, self.slots
         key = pair.long() * S + next_state.long()
@@ -110,22 +111,27 @@ class DynaModel(nn.Module):
         self.used.index_add_(0, upair[new & ok], torch.ones_like(upair[new & ok]))
         fresh = torch.unique(upair[first_visit])
         n = int(self.num_visited)
-        self.visited[n:n + len(fresh)] = fresh
+        self.visited[n : n + len(fresh)] = fresh
         self.num_visited += len(fresh)
 
     def update(self, batch: TensorDictBase, state_key: str = "observation") -> None:
         """Count the real transitions of a collected batch."""
         s, a = batch.get(state_key).flatten(), batch.get("action").flatten()
-        self.update_from(s * self.num_actions + a, batch.get(("next", state_key)).flatten(),
-                         batch.get(("next", "reward")).flatten(), batch.get(("next", "terminated")).flatten())
+        self.update_from(
+            s * self.num_actions + a,
+            batch.get(("next", state_key)).flatten(),
+            batch.get(("next", "reward")).flatten(),
+            batch.get(("next", "terminated")).flatten(),
+        )
 
     def sample_pairs(self, u: torch.Tensor, state_key: str = "observation") -> TensorDict:
         """Pairs drawn uniformly among the tried ones from uniforms ``u [N]``, as a TensorDict of
         ``state_key`` and ``action`` (empty while nothing was tried)."""
         pair = sample_pairs(self.visited, self.num_visited, u)
         pair = pair[: len(pair) if int(self.num_visited) > 0 else 0]
-        return TensorDict({state_key: pair // self.num_actions, "action": pair % self.num_actions},
-                          batch_size=[len(pair)])
+        return TensorDict(
+            {state_key: pair // self.num_actions, "action": pair % self.num_actions}, batch_size=[len(pair)]
+        )
 
 
 def sample_pairs(visited: torch.Tensor, num_visited: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
@@ -134,8 +140,17 @@ def sample_pairs(visited: torch.Tensor, num_visited: torch.Tensor, u: torch.Tens
     return visited[(u.double() * n).long().clamp(max=n - 1)]
 
 
-def expected_targets(Q: torch.Tensor, pair: torch.Tensor, num_actions: int, gamma: float, next_state, count,
-                     reward_sum, terminated, slots: int) -> torch.Tensor:
+def expected_targets(
+    Q: torch.Tensor,
+    pair: torch.Tensor,
+    num_actions: int,
+    gamma: float,
+    next_state,
+    count,
+    reward_sum,
+    terminated,
+    slots: int,
+) -> torch.Tensor:
     """The expected TD target of each pair under the learned model (flat table ``Q [S * A]``)."""
     idx = pair[:, None] * slots + torch.arange(slots, device=pair.device)
     s2, c, rs, t = next_state[idx], count[idx], reward_sum[idx], terminated[idx]

@@ -45,8 +45,16 @@ class EpsilonGreedy(EGreedyModule):
         decay: steps to reach ``eps_end`` (linear, > 0) or per-step factor (exponential, in (0, 1]).
     """
 
-    def __init__(self, spec: TensorSpec, eps_init: float = 0.1, eps_end: float | None = None,
-                 schedule: str = "constant", decay: float = 1000, *, action_key="action"):
+    def __init__(
+        self,
+        spec: TensorSpec,
+        eps_init: float = 0.1,
+        eps_end: float | None = None,
+        schedule: str = "constant",
+        decay: float = 1000,
+        *,
+        action_key="action",
+    ):
         if schedule not in SCHEDULES:
             raise ValueError(f"schedule must be one of {SCHEDULES}, got {schedule!r}")
         if not 0.0 <= eps_init <= 1.0:
@@ -58,9 +66,13 @@ class EpsilonGreedy(EGreedyModule):
             raise ValueError(f"linear decay needs a positive number of steps, got {decay}")
         if schedule == "exponential" and not 0 < decay <= 1:
             raise ValueError(f"exponential decay factor must be in (0, 1], got {decay}")
-        super().__init__(spec, eps_init=float(eps_init), eps_end=float(eps_end),
-                         annealing_num_steps=max(1, int(decay) if schedule == "linear" else 1),
-                         action_key=action_key)
+        super().__init__(
+            spec,
+            eps_init=float(eps_init),
+            eps_end=float(eps_end),
+            annealing_num_steps=max(1, int(decay) if schedule == "linear" else 1),
+            action_key=action_key,
+        )
         self.schedule, self.decay = schedule, float(decay)
         self.register_buffer("steps", torch.zeros((), dtype=torch.int64))
 
@@ -71,8 +83,9 @@ class EpsilonGreedy(EGreedyModule):
         self.eps.fill_(eps)
 
 
-def epsilon_greedy(policy: TensorDictModuleBase, spec: TensorSpec, eps_init: float = 0.1,
-                   **kwargs) -> TensorDictSequential:
+def epsilon_greedy(
+    policy: TensorDictModuleBase, spec: TensorSpec, eps_init: float = 0.1, **kwargs
+) -> TensorDictSequential:
     """``policy`` followed by :class:`EpsilonGreedy`; the exploration module is ``result[-1]``.
 
     Examples:
@@ -104,8 +117,16 @@ class ScheduledEpsilonGreedy(EpsilonGreedy):
       when episodes run side by side, one per sub-env).
     """
 
-    def __init__(self, spec: TensorSpec, eps_init: float, eps_end: float, schedule: str, decay: float,
-                 clock: str = "step_count", **kwargs):
+    def __init__(
+        self,
+        spec: TensorSpec,
+        eps_init: float,
+        eps_end: float,
+        schedule: str,
+        decay: float,
+        clock: str = "step_count",
+        **kwargs,
+    ):
         super().__init__(spec, eps_init, eps_end, schedule, decay, **kwargs)
         if clock not in ("step_count", "env_index"):
             raise ValueError(f"clock must be 'step_count' or 'env_index', got {clock!r}")

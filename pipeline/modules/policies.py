@@ -37,8 +37,9 @@ class LinearThreshold(nn.Module):
 
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
         if observation.shape[-1] != self.weights.shape[0]:
-            raise ValueError(f"observation has {observation.shape[-1]} features, the policy expects "
-                             f"{self.weights.shape[0]}")
+            raise ValueError(
+                f"observation has {observation.shape[-1]} features, the policy expects {self.weights.shape[0]}"
+            )
         signal = observation.to(self.weights.dtype) @ self.weights + self.bias
         return (signal > 0).long()
 

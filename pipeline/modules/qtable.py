@@ -37,12 +37,14 @@ class QTable(nn.Module):
         return self.tables.detach().mean(0)
 
 
-def q_value_module(num_states: int, num_actions: int, num_tables: int = 1,
-                   state_key: str = "observation", init: float = 0.0) -> TensorDictModule:
+def q_value_module(
+    num_states: int, num_actions: int, num_tables: int = 1, state_key: str = "observation", init: float = 0.0
+) -> TensorDictModule:
     """``state -> action_value`` (TorchRL's key names); ``init``: every entry's initial value
     (above the optimum's values: optimistic initial values, which make a greedy learner explore)."""
-    return TensorDictModule(QTable(num_states, num_actions, num_tables, init), in_keys=[state_key],
-                            out_keys=["action_value"])
+    return TensorDictModule(
+        QTable(num_states, num_actions, num_tables, init), in_keys=[state_key], out_keys=["action_value"]
+    )
 
 
 def greedy_policy(qmodule: TensorDictModule) -> TensorDictSequential:
@@ -51,8 +53,9 @@ def greedy_policy(qmodule: TensorDictModule) -> TensorDictSequential:
     return TensorDictSequential(qmodule, QValueModule(spec=Categorical(num_actions), action_space="categorical"))
 
 
-def explorative_policy(qmodule: TensorDictModule, eps_init: float = 1.0, eps_end: float = 0.0,
-                       decay: float = 0.999) -> TensorDictSequential:
+def explorative_policy(
+    qmodule: TensorDictModule, eps_init: float = 1.0, eps_end: float = 0.0, decay: float = 0.999
+) -> TensorDictSequential:
     """Greedy policy followed by epsilon-greedy whose epsilon is ``eps_init * decay**k`` after
     ``k`` calls to ``policy[-1].step()`` (the recipe steps it once per finished episode)."""
     num_actions = qmodule.module.num_actions

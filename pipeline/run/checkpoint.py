@@ -46,15 +46,19 @@ def safe_load(path: str | Path, what: str) -> Any:
             warnings.filterwarnings("ignore", message="Detected pickle protocol")
             return torch.load(path, weights_only=True, map_location="cpu")
     except pickle.UnpicklingError as err:
-        problem = (f"holds something other than tensors and plain data ({_refused(err)}), so it is not loaded "
-                   "(unpickling it could run code)")
+        problem = (
+            f"holds something other than tensors and plain data ({_refused(err)}), so it is not loaded "
+            "(unpickling it could run code)"
+        )
     except FileNotFoundError:
         raise ConfigError(f"{what} {str(path)!r} does not exist") from None
     except Exception as err:  # torch raises many kinds for a truncated or foreign file
         first = (str(err).strip().splitlines() or [""])[0][:120]
         problem = f"is unreadable ({type(err).__name__}{': ' + first if first else ''}; truncated, or not torch's)"
-    raise ConfigError(f"{what} {str(path)!r} {problem}; if it is a run of an earlier version that you trust, "
-                      f"convert it with: {CONVERT} {str(path.parent)!r}") from None
+    raise ConfigError(
+        f"{what} {str(path)!r} {problem}; if it is a run of an earlier version that you trust, "
+        f"convert it with: {CONVERT} {str(path.parent)!r}"
+    ) from None
 
 
 def _refused(err: Exception) -> str:

@@ -75,8 +75,12 @@ def flag_value(argv: list[str] | None, *flags: str) -> str | None:
     return value
 
 
-def run_cli(config_cls: type[C], main: Callable[[C], Any], argv: list[str] | None = None,
-            defaults: Callable[[list[str] | None], C] | None = None) -> None:
+def run_cli(
+    config_cls: type[C],
+    main: Callable[[C], Any],
+    argv: list[str] | None = None,
+    defaults: Callable[[list[str] | None], C] | None = None,
+) -> None:
     """Parse ``argv`` into ``config_cls`` and run ``main``; bad input exits 2 with one line.
 
     ``defaults(argv)``, if given, is the config the command line starts from (``--help`` shows its values):

@@ -59,8 +59,10 @@ def to_plain(obj: Any, where: str = "") -> Any:
     if isinstance(obj, (list, tuple)):
         values = [to_plain(v, f"{where}[{i}]") for i, v in enumerate(obj)]
         return values if isinstance(obj, list) else tuple(values)
-    raise ConfigError(f"cannot convert {type(obj).__module__}.{type(obj).__qualname__} at {where or 'the top'}: "
-                      "not NumPy, a TensorDict, a tensor or plain data")
+    raise ConfigError(
+        f"cannot convert {type(obj).__module__}.{type(obj).__qualname__} at {where or 'the top'}: "
+        "not NumPy, a TensorDict, a tensor or plain data"
+    )
 
 
 def convert_file(path: Path) -> bool:
@@ -73,8 +75,10 @@ def convert_file(path: Path) -> bool:
     try:
         old = torch.load(path, weights_only=False, map_location="cpu")  # the trusted file's own pickle
     except Exception as err:
-        raise ConfigError(f"{str(path)!r} is unreadable even as a full pickle ({type(err).__name__}): "
-                          "truncated, or not written by torch.save") from None
+        raise ConfigError(
+            f"{str(path)!r} is unreadable even as a full pickle ({type(err).__name__}): "
+            "truncated, or not written by torch.save"
+        ) from None
     try:
         new = to_plain(old)
     except ConfigError as err:
@@ -84,8 +88,9 @@ def convert_file(path: Path) -> bool:
     try:  # what is written loads safely
         torch.load(io.BytesIO(buf.getvalue()), weights_only=True)
     except Exception as err:
-        raise ConfigError(f"{str(path)!r}: the converted file would still be refused ({type(err).__name__}); "
-                          "left unchanged") from None
+        raise ConfigError(
+            f"{str(path)!r}: the converted file would still be refused ({type(err).__name__}); left unchanged"
+        ) from None
     atomic_write_bytes(path, buf.getvalue())
     return True
 

@@ -77,14 +77,14 @@ def run_recipe(name: str, cfg, summary: str = "summary.json", timeout: float | N
     return run_command(name, config_argv(cfg), Path(cfg.out), summary, timeout)
 
 
-def run_command(name: str, argv: list[str], out: Path, summary: str = "summary.json",
-                timeout: float | None = None) -> dict:
+def run_command(
+    name: str, argv: list[str], out: Path, summary: str = "summary.json", timeout: float | None = None
+) -> dict:
     """:func:`run_recipe` with the flags given as they are (``argv`` must send the run to ``out``): for a recipe
     whose ``Config`` lives in its own file, such as the sweep's, which no other file imports."""
     cmd = [sys.executable, str(recipe_path(name)), *argv]
     env = dict(os.environ, PYTHONWARNINGS=os.environ.get("PYTHONWARNINGS", "ignore"))
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env,
-                          stdin=subprocess.DEVNULL)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, stdin=subprocess.DEVNULL)
     if out.is_dir():
         (out / "command.log").write_text(f"$ {shlex.join(cmd)}\n{proc.stdout}{proc.stderr}")
     if proc.returncode != 0:

@@ -24,8 +24,9 @@ class _QueuedTensorboardLogger(TensorboardLogger):
     def _create_experiment(self):
         from torch.utils.tensorboard import SummaryWriter
 
-        return SummaryWriter(log_dir=str(Path(self.log_dir) / self.exp_name), max_queue=10_000,
-                             purge_step=self._purge_step)
+        return SummaryWriter(
+            log_dir=str(Path(self.log_dir) / self.exp_name), max_queue=10_000, purge_step=self._purge_step
+        )
 
 
 def open_logger(run_dir: str | Path, purge_step: int | None = None) -> TensorboardLogger:
@@ -61,8 +62,10 @@ def read_events(run_dir: str | Path) -> dict:
     acc.Reload()
     tags = acc.Tags()
     scalars = {t: [(e.step, e.value) for e in acc.Scalars(t)] for t in tags.get("scalars", [])}
-    hists = {t: [(e.step, e.histogram_value.num, e.histogram_value.sum) for e in acc.Histograms(t)]
-             for t in tags.get("histograms", [])}
+    hists = {
+        t: [(e.step, e.histogram_value.num, e.histogram_value.sum) for e in acc.Histograms(t)]
+        for t in tags.get("histograms", [])
+    }
     texts = {}
     for t in tags.get("tensors", []):
         if t.endswith("text_summary"):

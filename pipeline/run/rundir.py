@@ -70,8 +70,10 @@ def acquire_lock(run_dir: Path) -> Path:
             except (OSError, ValueError):
                 pid = 0
             if pid and pid != os.getpid() and _alive(pid):
-                raise ConfigError(f"{str(run_dir)!r} is in use by process {pid} (a run is writing there); "
-                                  "wait for it or choose another --out") from None
+                raise ConfigError(
+                    f"{str(run_dir)!r} is in use by process {pid} (a run is writing there); "
+                    "wait for it or choose another --out"
+                ) from None
             lock.unlink(missing_ok=True)  # stale: its writer is gone
             continue
         with os.fdopen(fd, "w") as f:

@@ -11,8 +11,16 @@ import numpy as np
 import torch
 
 _LIBRARIES = (
-    "torch", "torchrl", "tensordict", "gymnasium", "numpy", "scipy",
-    "statsmodels", "tensorboard", "matplotlib", "tyro",
+    "torch",
+    "torchrl",
+    "tensordict",
+    "gymnasium",
+    "numpy",
+    "scipy",
+    "statsmodels",
+    "tensorboard",
+    "matplotlib",
+    "tyro",
 )
 
 

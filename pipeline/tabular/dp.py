@@ -81,8 +81,12 @@ def maze_model(env_model, slip: float) -> MovesModel:
 
     ``reward_sk`` has shape ``[E, S, 4]``: variant ``e`` charges -5 for stepping onto entrance ``e``.
     """
-    return MovesModel(env_model.next_state, env_model.terminal,
-                      env_model.rewards_for_entrance(env_model.entrances), env_model.move_probabilities(slip))
+    return MovesModel(
+        env_model.next_state,
+        env_model.terminal,
+        env_model.rewards_for_entrance(env_model.entrances),
+        env_model.move_probabilities(slip),
+    )
 
 
 def gym_model(env) -> TabularModel:
@@ -101,8 +105,9 @@ def gym_model(env) -> TabularModel:
     return TabularModel(nxt, prob, reward, done)
 
 
-def value_iteration(model: TabularModel, gamma: float, tol: float = 1e-8, max_iter: int = 100_000,
-                    init: torch.Tensor | None = None):
+def value_iteration(
+    model: TabularModel, gamma: float, tol: float = 1e-8, max_iter: int = 100_000, init: torch.Tensor | None = None
+):
     """``V*`` and ``Q*`` by value iteration, to within ``tol * max(1, max |V|)`` of the fixed point.
 
     ``init``: the starting ``V`` (default 0); the value of a good policy there saves most sweeps.
@@ -118,7 +123,7 @@ def value_iteration(model: TabularModel, gamma: float, tol: float = 1e-8, max_it
         V = V + init.double()
     # stop when the error bound gamma / (1 - gamma) * delta is below tol * scale
     factor = gamma / (1.0 - gamma) if gamma > 0 else 0.0
-    for it in range(1, max_iter + 1):
+    for it in range(1, max_iter + 1):  # noqa: B007 (returned: the iterations taken)
         Q = m.backup(V, gamma)
         V_new = Q.max(-1).values
         delta = (V_new - V).abs().max().item()
@@ -173,7 +178,7 @@ def expected_steps(model: TabularModel, policy: torch.Tensor) -> torch.Tensor:
 
     S, A, K = model.next.shape
     pi = _as_probs(policy, A).numpy()
-    p = (pi[:, :, None] * model.prob.double().numpy())  # [S, A, K]
+    p = pi[:, :, None] * model.prob.double().numpy()  # [S, A, K]
     cont = p * (~model.done.numpy())
     rows = np.repeat(np.arange(S), A * K)
     P = sp.csr_matrix((cont.reshape(-1), (rows, model.next.numpy().reshape(-1))), shape=(S, S))
@@ -234,9 +239,13 @@ def min_expected_steps(model, tol: float = 1e-9, max_iter: int = 1_000_000) -> t
         ``(steps [S], policy [S])``.
     """
     S = model.num_states
-    ssp = MovesModel(model.next_sk, model.done_sk, -torch.ones_like(model.next_sk, dtype=torch.float64),
-                     model.moves) if isinstance(model, MovesModel) else \
-        TabularModel(model.next, model.prob.double(), -torch.ones(model.next.shape, dtype=torch.float64), model.done)
+    ssp = (
+        MovesModel(model.next_sk, model.done_sk, -torch.ones_like(model.next_sk, dtype=torch.float64), model.moves)
+        if isinstance(model, MovesModel)
+        else TabularModel(
+            model.next, model.prob.double(), -torch.ones(model.next.shape, dtype=torch.float64), model.done
+        )
+    )
     V = torch.zeros(S, dtype=torch.float64)
     for _ in range(max_iter):
         Q = ssp.backup(V, 1.0)

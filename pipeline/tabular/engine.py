@@ -82,21 +82,44 @@ class TabularEngine:
         64
     """
 
-    def __init__(self, mdp: FiniteMDP, table: torch.Tensor, *, num_envs: int, alpha: float, gamma: float,
-                 eps_init: float = 1.0, eps_end: float = 0.0, decay: float = 0.999, bonus: float = 0.0,
-                 planning: int = 0, model_slots: int = 8, seed: int = 0, steps_per_call: int = 16,
-                 compile: bool = True):
+    def __init__(
+        self,
+        mdp: FiniteMDP,
+        table: torch.Tensor,
+        *,
+        num_envs: int,
+        alpha: float,
+        gamma: float,
+        eps_init: float = 1.0,
+        eps_end: float = 0.0,
+        decay: float = 0.999,
+        bonus: float = 0.0,
+        planning: int = 0,
+        model_slots: int = 8,
+        seed: int = 0,
+        steps_per_call: int = 16,
+        compile: bool = True,
+    ):
         S, A, K = mdp.next.shape
         if table.shape != (S, A):
             raise ConfigError(f"table must have shape ({S}, {A}), got {tuple(table.shape)}")
         if num_envs < 1 or steps_per_call < 1 or planning < 0 or model_slots < 1:
-            raise ConfigError(f"need num_envs, steps_per_call, model_slots >= 1 and planning >= 0, got {num_envs}, "
-                              f"{steps_per_call}, {model_slots}, {planning}")
-        if not (0 <= alpha <= 1 and 0 <= gamma < 1 and 0 < decay <= 1 and 0 <= eps_end <= eps_init <= 1
-                and 0 <= bonus < math.inf):
-            raise ConfigError(f"need 0 <= alpha <= 1, 0 <= gamma < 1, 0 < decay <= 1, 0 <= eps_end <= eps_init <= 1 "
-                              f"and a finite bonus >= 0, got alpha {alpha}, gamma {gamma}, decay {decay}, "
-                              f"eps_end {eps_end}, eps_init {eps_init}, bonus {bonus}")
+            raise ConfigError(
+                f"need num_envs, steps_per_call, model_slots >= 1 and planning >= 0, got {num_envs}, "
+                f"{steps_per_call}, {model_slots}, {planning}"
+            )
+        if not (
+            0 <= alpha <= 1
+            and 0 <= gamma < 1
+            and 0 < decay <= 1
+            and 0 <= eps_end <= eps_init <= 1
+            and 0 <= bonus < math.inf
+        ):
+            raise ConfigError(
+                f"need 0 <= alpha <= 1, 0 <= gamma < 1, 0 < decay <= 1, 0 <= eps_end <= eps_init <= 1 "
+                f"and a finite bonus >= 0, got alpha {alpha}, gamma {gamma}, decay {decay}, "
+                f"eps_end {eps_end}, eps_init {eps_init}, bonus {bonus}"
+            )
         self.mdp, self.table, self.num_envs, self.steps_per_call = mdp, table, num_envs, steps_per_call
         self.num_actions, self.K = A, K
         self.alpha, self.gamma, self.bonus, self.planning = float(alpha), float(gamma), float(bonus), int(planning)
@@ -108,7 +131,7 @@ class TabularEngine:
         self._success = mdp.success.reshape(-1).to(dev)
         prob = mdp.prob.reshape(S * A, K).to(dev)
         self._cum = prob.cumsum(-1)
-        self._last_outcome = (K - 1 - (prob > 0).flip(-1).long().argmax(-1))  # last outcome with p > 0
+        self._last_outcome = K - 1 - (prob > 0).flip(-1).long().argmax(-1)  # last outcome with p > 0
         self._starts = mdp.starts.to(dev)
         self._start_cum = mdp.start_prob.to(dev).cumsum(0)
         self._start_reward = mdp.start_reward
@@ -116,18 +139,23 @@ class TabularEngine:
         self.rng = torch.Generator(device=dev).manual_seed(int(seed))
         P = S * A
         first = self._draw_start(torch.rand(num_envs, generator=self.rng, device=dev))
-        self.state = {"pos": first, "start": first.clone(),
-                      "length": torch.zeros(num_envs, dtype=torch.long, device=dev),
-                      "ret": torch.zeros(num_envs, dtype=dt, device=dev),
-                      "finished": torch.zeros((), dtype=torch.long, device=dev),
-                      "visits": torch.zeros(P, dtype=torch.float64, device=dev),
-                      }
+        self.state = {
+            "pos": first,
+            "start": first.clone(),
+            "length": torch.zeros(num_envs, dtype=torch.long, device=dev),
+            "ret": torch.zeros(num_envs, dtype=dt, device=dev),
+            "finished": torch.zeros((), dtype=torch.long, device=dev),
+            "visits": torch.zeros(P, dtype=torch.float64, device=dev),
+        }
         self.model = DynaModel(S, A, model_slots).to(dev) if planning else None
         self.compiled = compile
         opts = {"cpp_wrapper": True}
         self._call = torch.compile(self._loop, dynamic=False, fullgraph=True, options=opts) if compile else self._loop
-        self._plan = torch.compile(self._plan_loop, dynamic=False, fullgraph=True, options=opts) \
-            if compile and planning else self._plan_loop
+        self._plan = (
+            torch.compile(self._plan_loop, dynamic=False, fullgraph=True, options=opts)
+            if compile and planning
+            else self._plan_loop
+        )
 
     @property
     def finished(self) -> int:
@@ -176,24 +204,46 @@ class TabularEngine:
             Q, err = td_update(Q, sa, r, nxt, terminated, self.gamma, A, alpha_live)
             length, ret = length + 1, ret + reward
             done = terminated | (length >= self.max_steps)
-            row = torch.stack([torch.where(done & live, ret, float("nan")), length.to(Q.dtype),
-                               (success & done).to(Q.dtype)])
+            row = torch.stack(
+                [torch.where(done & live, ret, float("nan")), length.to(Q.dtype), (success & done).to(Q.dtype)]
+            )
             outputs = (row,)
             if self.planning:  # the call's transitions, for the model (reward bits carried in an int64)
-                outputs += (torch.stack([torch.where(live, sa, -1), nxt, reward.to(torch.float64).view(torch.long),
-                                         terminated.long()]),)
+                outputs += (
+                    torch.stack(
+                        [torch.where(live, sa, -1), nxt, reward.to(torch.float64).view(torch.long), terminated.long()]
+                    ),
+                )
             finished = finished + (done & live).sum()
             fresh = self._draw_start(ut[_U_START])
             start = torch.where(done, fresh, start)
             pos = torch.where(done, fresh, nxt)
             length = torch.where(done, 0, length)
             ret = torch.where(done, 0.0, ret)
-            return (Q, pos, start, length, ret, finished, err_sum + live * err, live_steps + live,
-                    *((visits,) if self.bonus > 0 else ())), outputs
+            return (
+                Q,
+                pos,
+                start,
+                length,
+                ret,
+                finished,
+                err_sum + live * err,
+                live_steps + live,
+                *((visits,) if self.bonus > 0 else ()),
+            ), outputs
 
         zero = torch.zeros((), dtype=torch.long, device=Q.device)
-        init = (Q.clone().reshape(-1), pos, start, length, ret, finished,
-                torch.zeros((), dtype=Q.dtype, device=Q.device), zero, *((visits,) if self.bonus > 0 else ()))
+        init = (
+            Q.clone().reshape(-1),
+            pos,
+            start,
+            length,
+            ret,
+            finished,
+            torch.zeros((), dtype=Q.dtype, device=Q.device),
+            zero,
+            *((visits,) if self.bonus > 0 else ()),
+        )
         carry, (log, *transitions) = scan(step, init, u)
         transitions = transitions[0] if transitions else log
         Q_new, pos, start, length, ret, finished, err_sum, live_steps, *new_visits = carry
@@ -233,16 +283,30 @@ class TabularEngine:
         dev = self.table.device
         u = torch.zeros(self.steps_per_call, _NUM_U, self.num_envs, device=dev)
         try:
-            self._call(self.table.clone(), *(v.clone() for v in self.state.values()), u, self._limit(None),
-                       self._rates(0.0, 0.0, 0.0))
+            self._call(
+                self.table.clone(),
+                *(v.clone() for v in self.state.values()),
+                u,
+                self._limit(None),
+                self._rates(0.0, 0.0, 0.0),
+            )
             if self.planning:
                 up = torch.zeros(self.steps_per_call, self.planning * self.num_envs, device=dev)
-                self._plan(self.table.clone(), self.state["visits"], *(t.clone() for t in self.model.tensors()), up,
-                           torch.tensor(False, device=dev))
+                self._plan(
+                    self.table.clone(),
+                    self.state["visits"],
+                    *(t.clone() for t in self.model.tensors()),
+                    up,
+                    torch.tensor(False, device=dev),
+                )
         except Exception as err:  # inductor raises many kinds; the eager loop is the same computation
             first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
-            warnings.warn(f"torch.compile of the tabular engine failed ({type(err).__name__}: {first}); "
-                          "running it eagerly (same numbers, slower)", RuntimeWarning, stacklevel=2)
+            warnings.warn(
+                f"torch.compile of the tabular engine failed ({type(err).__name__}: {first}); "
+                "running it eagerly (same numbers, slower)",
+                RuntimeWarning,
+                stacklevel=2,
+            )
             self.compiled, self._call, self._plan = False, self._loop, self._plan_loop
         return time.perf_counter() - t0
 
@@ -257,19 +321,30 @@ class TabularEngine:
         u = torch.rand(T, _NUM_U, B, generator=self.rng, device=dev)
         live_before = self.finished < (2**62 if episodes is None else episodes)
         Q, *state, err_sum, live_steps, log, transitions = self._call(
-            self.table, *self.state.values(), u, self._limit(episodes),
-            self._rates(self.alpha, self.eps_init, self.eps_end))
+            self.table,
+            *self.state.values(),
+            u,
+            self._limit(episodes),
+            self._rates(self.alpha, self.eps_init, self.eps_end),
+        )
         self.table.copy_(Q)
-        self.state = dict(zip(self.state, state))
+        self.state = dict(zip(self.state, state, strict=False))
         if self.planning:
             sa, nxt, reward, term = transitions.transpose(0, 1).reshape(4, -1)
             keep = sa >= 0
             self.model.update_from(sa[keep], nxt[keep], reward[keep].view(torch.float64), term[keep].bool())
             up = torch.rand(T, self.planning * B, generator=self.rng, device=dev)
-            self.table.copy_(self._plan(self.table, self.state["visits"], *self.model.tensors(), up,
-                                        torch.tensor(live_before, device=dev)))
+            self.table.copy_(
+                self._plan(
+                    self.table, self.state["visits"], *self.model.tensors(), up, torch.tensor(live_before, device=dev)
+                )
+            )
         done = ~log[:, 0].isnan()  # [T, B], time-major
         frames = int(live_steps) * B
-        return TensorDict(episode_reward=log[:, 0][done], step_count=log[:, 1][done].long(),
-                          success=log[:, 2][done].bool(), td_error=err_sum / max(frames, 1),
-                          frames=torch.tensor(frames))
+        return TensorDict(
+            episode_reward=log[:, 0][done],
+            step_count=log[:, 1][done].long(),
+            success=log[:, 2][done].bool(),
+            td_error=err_sum / max(frames, 1),
+            frames=torch.tensor(frames),
+        )

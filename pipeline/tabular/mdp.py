@@ -26,17 +26,17 @@ TOY_TEXT = ("FrozenLake-v1", "FrozenLake8x8-v1", "CliffWalking-v1", "Taxi-v4")
 class FiniteMDP:
     """A finite episodic MDP (see the module docstring); tensors on one device."""
 
-    next: torch.Tensor        # [S, A, K] long
-    prob: torch.Tensor        # [S, A, K] float64
-    reward: torch.Tensor      # [S, A, K] float64
-    done: torch.Tensor        # [S, A, K] bool
-    success: torch.Tensor     # [S, A, K] bool
-    starts: torch.Tensor      # [E] long
+    next: torch.Tensor  # [S, A, K] long
+    prob: torch.Tensor  # [S, A, K] float64
+    reward: torch.Tensor  # [S, A, K] float64
+    done: torch.Tensor  # [S, A, K] bool
+    success: torch.Tensor  # [S, A, K] bool
+    starts: torch.Tensor  # [E] long
     start_prob: torch.Tensor  # [E] float64
     max_steps: int
     start_reward: float | None = None
     name: str = "mdp"
-    dp_model: object = None   # the exact solvers' model (one reward variant per start where start_reward applies)
+    dp_model: object = None  # the exact solvers' model (one reward variant per start where start_reward applies)
 
     def __post_init__(self):
         S, A, K = self.next.shape
@@ -56,7 +56,7 @@ class FiniteMDP:
         return self.next.shape[1]
 
     @classmethod
-    def from_maze(cls, maze_model_, slip: float, max_steps: int) -> "FiniteMDP":
+    def from_maze(cls, maze_model_, slip: float, max_steps: int) -> FiniteMDP:
         """The QMaze: 4 outcomes (the moves), the intended one with probability ``slip``."""
         m = maze_model_
         moves = m.move_probabilities(slip).double()  # [A, K]
@@ -68,12 +68,22 @@ class FiniteMDP:
         from pipeline.envs.maze import ENTRANCE_REWARD
 
         starts = m.entrances.long()
-        return cls(nxt, prob, reward, done, done & (nxt == m.exit_state), starts,
-                   torch.full((len(starts),), 1.0 / len(starts), dtype=torch.float64), int(max_steps),
-                   start_reward=ENTRANCE_REWARD, name=f"QMaze-{m.size}", dp_model=maze_model(m, slip))
+        return cls(
+            nxt,
+            prob,
+            reward,
+            done,
+            done & (nxt == m.exit_state),
+            starts,
+            torch.full((len(starts),), 1.0 / len(starts), dtype=torch.float64),
+            int(max_steps),
+            start_reward=ENTRANCE_REWARD,
+            name=f"QMaze-{m.size}",
+            dp_model=maze_model(m, slip),
+        )
 
     @classmethod
-    def from_gym(cls, env_id: str) -> "FiniteMDP":
+    def from_gym(cls, env_id: str) -> FiniteMDP:
         """A gymnasium toy-text env from its own ``P``, ``initial_state_distrib`` and time limit."""
         env = gym.make(env_id)
         base = env.unwrapped
@@ -87,5 +97,15 @@ class FiniteMDP:
         # success: an end at the best reward among the ends (FrozenLake's goal, not its holes)
         best = model.reward[model.done].max() if model.done.any() else 0.0
         success = model.done & (model.reward >= best)
-        return cls(model.next, model.prob.double(), model.reward.double(), model.done, success, starts,
-                   isd[starts] / isd[starts].sum(), int(limit), name=env_id, dp_model=model)
+        return cls(
+            model.next,
+            model.prob.double(),
+            model.reward.double(),
+            model.done,
+            success,
+            starts,
+            isd[starts] / isd[starts].sum(),
+            int(limit),
+            name=env_id,
+            dp_model=model,
+        )

@@ -36,8 +36,9 @@ def finite_or_none(x: float):
     return x if math.isfinite(x) else None
 
 
-def episode_statistics(mdp: FiniteMDP, policy: torch.Tensor, steps: int | None = None,
-                       tol: float = 1e-12) -> tuple[float, float]:
+def episode_statistics(
+    mdp: FiniteMDP, policy: torch.Tensor, steps: int | None = None, tol: float = 1e-12
+) -> tuple[float, float]:
     """``(success, expected_length)`` of the deterministic ``policy [S]``'s episodes from the start
     distribution, under the episode cap ``steps`` (default: the MDP's own): the probability of ending
     at the goal within the cap and ``E[min(T, cap)]``, both exact, by iterating the absorbing chain
@@ -79,10 +80,14 @@ class Optimum:
     optimal_success: float  # V*'s greedy policy's success within the cap
 
     def summary(self) -> dict:
-        return {"optimal_value": self.optimal_value, "random_value": self.random_value,
-                "optimal_expected_steps": self.optimal_expected_steps,
-                "vstar_greedy_expected_steps": finite_or_none(self.vstar_greedy_expected_steps),
-                "fewest_steps_policy_gap": self.fewest_steps_policy_gap, "optimal_success": self.optimal_success}
+        return {
+            "optimal_value": self.optimal_value,
+            "random_value": self.random_value,
+            "optimal_expected_steps": self.optimal_expected_steps,
+            "vstar_greedy_expected_steps": finite_or_none(self.vstar_greedy_expected_steps),
+            "fewest_steps_policy_gap": self.fewest_steps_policy_gap,
+            "optimal_success": self.optimal_success,
+        }
 
 
 def solve_optimum(mdp: FiniteMDP, gamma: float) -> Optimum:
@@ -96,9 +101,16 @@ def solve_optimum(mdp: FiniteMDP, gamma: float) -> Optimum:
     optimal = start_values(V_star, mdp)
     random_v = start_values(policy_evaluation(model, uniform_policy(S, A), gamma), mdp)
     vstar_greedy = (Q_star.mean(0) if Q_star.ndim == 3 else Q_star).argmax(-1)  # one policy for all starts
-    return Optimum(V_star, optimal, random_v, fewest, _start_mean(steps_min, mdp),
-                   _start_mean(expected_steps(model, vstar_greedy), mdp),
-                   normalised_gap(optimal, start_values(fewest_V, mdp), random_v), episode_statistics(mdp, vstar_greedy)[0])
+    return Optimum(
+        V_star,
+        optimal,
+        random_v,
+        fewest,
+        _start_mean(steps_min, mdp),
+        _start_mean(expected_steps(model, vstar_greedy), mdp),
+        normalised_gap(optimal, start_values(fewest_V, mdp), random_v),
+        episode_statistics(mdp, vstar_greedy)[0],
+    )
 
 
 def _start_mean(x: torch.Tensor, mdp: FiniteMDP) -> float:
@@ -112,10 +124,14 @@ def score_policy(mdp: FiniteMDP, opt: Optimum, policy: torch.Tensor, gamma: floa
     value = start_values(policy_evaluation(mdp.dp_model, policy, gamma), mdp)
     success, length = episode_statistics(mdp, policy)
     uncapped = _start_mean(expected_steps(mdp.dp_model, policy), mdp)
-    return {"greedy_value": value, "normalised_gap": normalised_gap(opt.optimal_value, value, opt.random_value),
-            "greedy_success_rate": success, "greedy_expected_steps": length,
-            "greedy_expected_steps_uncapped": finite_or_none(uncapped),
-            "steps_ratio": length / opt.optimal_expected_steps if opt.optimal_expected_steps else None}
+    return {
+        "greedy_value": value,
+        "normalised_gap": normalised_gap(opt.optimal_value, value, opt.random_value),
+        "greedy_success_rate": success,
+        "greedy_expected_steps": length,
+        "greedy_expected_steps_uncapped": finite_or_none(uncapped),
+        "steps_ratio": length / opt.optimal_expected_steps if opt.optimal_expected_steps else None,
+    }
 
 
 def greedy_path(mdp: FiniteMDP, policy: torch.Tensor, cap: int, seed: int) -> list[int]:

@@ -1,3 +1,4 @@
+import itertools
 from pathlib import Path
 
 import pytest
@@ -30,11 +31,21 @@ def test_linear_lr_anneals_over_the_budget_in_its_own_unit(unit):
 
 
 def test_an_episode_budget_logs_an_lr_that_ends_near_zero(tmp_path):
-    cfg = a2c.Config(episodes=60, num_envs=4, hidden=(8,), eval_every=0, eval_episodes=2, test_episodes=2,
-                     log_every=1, out=Path(tmp_path) / "run", progress=False)
+    cfg = a2c.Config(
+        episodes=60,
+        num_envs=4,
+        hidden=(8,),
+        eval_every=0,
+        eval_episodes=2,
+        test_episodes=2,
+        log_every=1,
+        out=Path(tmp_path) / "run",
+        progress=False,
+    )
     summary = train(cfg)
     lr = [v for _, v in read_events(cfg.out)["scalars"]["train/lr"]]
-    assert lr[0] == pytest.approx(cfg.lr) and lr[-1] < 0.1 * cfg.lr and all(a >= b for a, b in zip(lr, lr[1:]))
+    assert lr[0] == pytest.approx(cfg.lr) and lr[-1] < 0.1 * cfg.lr
+    assert all(a >= b for a, b in itertools.pairwise(lr))
     assert summary["episodes"] >= 60
     for name in ("learning_curve.png", "loss_curves.png", "summary.json", "checkpoint.pt"):
         assert (cfg.out / name).exists()
@@ -44,8 +55,19 @@ def test_an_episode_budget_logs_an_lr_that_ends_near_zero(tmp_path):
 
 
 def test_continuous_actions_train_and_report_without_solved_plays(tmp_path):
-    cfg = a2c.Config(env_id="Pendulum-v1", frames=1600, num_envs=4, steps=8, hidden=(8,), eval_every=800,
-                     eval_episodes=2, test_episodes=2, reward_scale=0.1, out=Path(tmp_path) / "run", progress=False)
+    cfg = a2c.Config(
+        env_id="Pendulum-v1",
+        frames=1600,
+        num_envs=4,
+        steps=8,
+        hidden=(8,),
+        eval_every=800,
+        eval_episodes=2,
+        test_episodes=2,
+        reward_scale=0.1,
+        out=Path(tmp_path) / "run",
+        progress=False,
+    )
     s = train(cfg)
     assert s["frames"] == 1600 and s["reward_threshold"] is None and s["frames_to_solve"] is None
     # the learner saw reward x 0.1; the episodes it reports are Pendulum's own costs (early ones ~ -1,000 or below)
@@ -59,14 +81,25 @@ def test_continuous_actions_train_and_report_without_solved_plays(tmp_path):
 def test_the_logged_window_holds_means_and_the_last_counters():
     record = TrainingRecord()
     for i in range(1, 5):
-        record.window_add({"loss/total": float(i), "time/fps": 100.0 * i, **({"train/episode_return": 9.0} if i == 2 else {})})
+        record.window_add(
+            {"loss/total": float(i), "time/fps": 100.0 * i, **({"train/episode_return": 9.0} if i == 2 else {})}
+        )
     assert record.window_flush() == {"loss/total": 2.5, "time/fps": 400.0, "train/episode_return": 9.0}
     assert record.window_flush() == {} and record.log_window == {}
 
 
 def _tiny(tmp_path, name, **kw):
-    return a2c.Config(frames=800, num_envs=4, hidden=(8,), eval_every=400, eval_episodes=2, test_episodes=3,
-                      out=Path(tmp_path) / name, progress=False, **kw)
+    return a2c.Config(
+        frames=800,
+        num_envs=4,
+        hidden=(8,),
+        eval_every=400,
+        eval_episodes=2,
+        test_episodes=3,
+        out=Path(tmp_path) / name,
+        progress=False,
+        **kw,
+    )
 
 
 def test_a_failing_compile_warns_and_trains_eager_to_the_same_numbers(tmp_path, monkeypatch):
@@ -76,7 +109,9 @@ def test_a_failing_compile_warns_and_trains_eager_to_the_same_numbers(tmp_path, 
         raise RuntimeError("no C++ compiler here")
 
     monkeypatch.setattr(torch, "compile", broken)
-    with pytest.warns(UserWarning, match="--compile: torch.compile failed .RuntimeError: no C\\+\\+ compiler here.; running eager"):
+    with pytest.warns(
+        UserWarning, match="--compile: torch.compile failed .RuntimeError: no C\\+\\+ compiler here.; running eager"
+    ):
         fallback = train(_tiny(tmp_path, "fallback", compile=True))
     assert fallback["test"]["returns"] == eager["test"]["returns"]
     assert fallback["mean_overall_loss"] == eager["mean_overall_loss"]
@@ -95,14 +130,20 @@ def test_an_env_id_brings_its_own_defaults_and_flags_still_win():
 
     from pipeline.run.cli import run_cli
 
-    spec = importlib.util.spec_from_file_location("a2c_recipe", Path(__file__).parents[2] / "recipes" / "a2c_cartpole.py")
+    spec = importlib.util.spec_from_file_location(
+        "a2c_recipe", Path(__file__).parents[2] / "recipes" / "a2c_cartpole.py"
+    )
     recipe = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(recipe)
     seen = []
     run_cli(a2c.Config, seen.append, argv=["--env-id=Pendulum-v1", "--gamma", "0.95"], defaults=recipe.defaults)
     run_cli(a2c.Config, seen.append, argv=["--seed", "4"], defaults=recipe.defaults)
-    run_cli(a2c.Config, seen.append, argv=["--env_id", "Pendulum-v1"], defaults=recipe.defaults)  # tyro's other spelling
-    run_cli(a2c.Config, seen.append, argv=["--env-id", "Pendulum-v1", "--env-id", "Acrobot-v1"], defaults=recipe.defaults)
+    run_cli(
+        a2c.Config, seen.append, argv=["--env_id", "Pendulum-v1"], defaults=recipe.defaults
+    )  # tyro's other spelling
+    run_cli(
+        a2c.Config, seen.append, argv=["--env-id", "Pendulum-v1", "--env-id", "Acrobot-v1"], defaults=recipe.defaults
+    )
     pendulum, cartpole, underscored, last_wins = seen
     assert underscored == a2c.config_for("Pendulum-v1")
     assert last_wins == a2c.config_for("Acrobot-v1") == a2c.Config(env_id="Acrobot-v1")

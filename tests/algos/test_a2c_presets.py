@@ -20,11 +20,21 @@ def _recipe_defaults():
 def test_the_coursework_preset_resolves_to_the_reports_a2c_and_flags_win():
     seen = []
     run_cli(a2c.Config, seen.append, ["--preset", "coursework"], defaults=_recipe_defaults())
-    run_cli(a2c.Config, seen.append, ["--preset", "coursework", "--lr", "0.001", "--env-id", "CartPole-v0"],
-            defaults=_recipe_defaults())
+    run_cli(
+        a2c.Config,
+        seen.append,
+        ["--preset", "coursework", "--lr", "0.001", "--env-id", "CartPole-v0"],
+        defaults=_recipe_defaults(),
+    )
     report, flagged = seen
     assert (report.optimizer, report.lr, report.lr_schedule, report.optim_eps) == ("adam", 0.003, "constant", 1e-8)
-    assert (report.hidden, report.shared, report.max_grad_norm, report.num_envs, report.steps) == ((128,), True, 0.1, 24, 5)
+    assert (report.hidden, report.shared, report.max_grad_norm, report.num_envs, report.steps) == (
+        (128,),
+        True,
+        0.1,
+        24,
+        5,
+    )
     assert (report.gamma, report.gae_lambda, report.vector_steps, report.early_stop) == (0.99, 1.0, 100_000, 0)
     assert report.preset == "coursework" and a2c.budget_frames(report) == 2_400_000
     assert flagged == a2c.config_for("CartPole-v0", "coursework", lr=0.001) and flagged.optimizer == "adam"
@@ -43,12 +53,15 @@ def test_a_vector_step_is_num_envs_frames_in_the_budget_and_the_schedule():
     assert a2c.budget_frames(a2c.Config(num_envs=24, vector_steps=40_000)) // (24 * 5) == 8_000
 
 
-@pytest.mark.parametrize("argv,message", [
-    (["--preset", "nope"], "--preset must be one of ('project', 'coursework'), got 'nope'"),
-    (["--preset", "coursework", "--env-id", "Pendulum-v1"], "'Pendulum-v1' has continuous ones"),
-    (["--vector-steps", "10", "--episodes", "5"], "give one budget"),
-    (["--vector-steps", "0"], "--vector-steps must be >= 1, got 0"),
-])
+@pytest.mark.parametrize(
+    "argv,message",
+    [
+        (["--preset", "nope"], "--preset must be one of ('project', 'coursework'), got 'nope'"),
+        (["--preset", "coursework", "--env-id", "Pendulum-v1"], "'Pendulum-v1' has continuous ones"),
+        (["--vector-steps", "10", "--episodes", "5"], "give one budget"),
+        (["--vector-steps", "0"], "--vector-steps must be >= 1, got 0"),
+    ],
+)
 def test_bad_presets_and_budgets_are_one_line(tmp_path, argv, message):
     out = tmp_path / "run"
     proc = run_recipe("a2c_cartpole", *argv, "--out", str(out), check=False)
@@ -59,8 +72,22 @@ def test_bad_presets_and_budgets_are_one_line(tmp_path, argv, message):
 
 def test_a_coursework_run_records_its_preset_and_stops_on_vector_steps(tmp_path):
     out = tmp_path / "run"
-    run_recipe("a2c_cartpole", "--preset", "coursework", "--vector-steps", "100", "--eval-every", "0",
-               "--test-episodes", "3", "--eval-episodes", "2", "--no-progress", "--out", str(out))
+    run_recipe(
+        "a2c_cartpole",
+        "--preset",
+        "coursework",
+        "--vector-steps",
+        "100",
+        "--eval-every",
+        "0",
+        "--test-episodes",
+        "3",
+        "--eval-episodes",
+        "2",
+        "--no-progress",
+        "--out",
+        str(out),
+    )
     stored = json.loads((out / "config.json").read_text())["config"]
     assert stored["preset"] == "coursework" and stored["vector_steps"] == 100 and stored["optimizer"] == "adam"
     summary = json.loads((out / "summary.json").read_text())

@@ -8,8 +8,8 @@ from tensordict import TensorDict
 from pipeline.algos import reinforce
 from pipeline.envs import make_env
 from pipeline.modules.actor_critic import make_critic, make_linear_actor
-from tests.conftest import load_recipe
 from pipeline.run.logger import read_events
+from tests.conftest import load_recipe
 
 
 def _batch_of_episodes(lengths, gamma):
@@ -29,22 +29,35 @@ def test_each_step_gets_its_discounted_return_and_only_a_baseline_trains_the_cri
     lengths = [3, 1, 5]
     n, done, expected = _batch_of_episodes(lengths, cfg.gamma)
     obs = torch.randn(n, 4)
-    data = TensorDict({"observation": obs, "action": torch.randint(0, 2, (n,)),
-                       "next": {"reward": torch.ones(n, 1), "done": done}}, [n])
+    data = TensorDict(
+        {"observation": obs, "action": torch.randint(0, 2, (n,)), "next": {"reward": torch.ones(n, 1), "done": done}},
+        [n],
+    )
     with torch.no_grad():
         value = critic(TensorDict(observation=obs, batch_size=[n]))["state_value"]
     advantage = reinforce.advantages(data, critic, cfg, baseline)
     assert torch.allclose(data["value_target"].squeeze(-1), expected)
     assert torch.allclose(advantage, expected.unsqueeze(-1) - (value if baseline else 0), atol=1e-6)
-    optimised = {id(p) for g in reinforce.make_optimizer(cfg, actor, critic, baseline).param_groups for p in g["params"]}
+    optimised = {
+        id(p) for g in reinforce.make_optimizer(cfg, actor, critic, baseline).param_groups for p in g["params"]
+    }
     assert all(id(p) in optimised for p in actor.parameters())
     assert any(id(p) in optimised for p in critic.parameters()) == baseline
     env.close()
 
 
 def test_a_short_run_writes_its_directory(tmp_path):
-    cfg = reinforce.Config(seeds=2, baseline="both", frames=2400, batch_episodes=8, eval_every=1200, eval_episodes=3,
-                           test_episodes=4, out=tmp_path / "run", progress=False)
+    cfg = reinforce.Config(
+        seeds=2,
+        baseline="both",
+        frames=2400,
+        batch_episodes=8,
+        eval_every=1200,
+        eval_episodes=3,
+        test_episodes=4,
+        out=tmp_path / "run",
+        progress=False,
+    )
     s = load_recipe("reinforce_linear")[1](cfg)
     assert set(s["variants"]) == {"with", "without"} and len(s["runs"]) == 4
     assert {(r["baseline"], r["seed"]) for r in s["runs"]} == {(True, 0), (True, 1), (False, 0), (False, 1)}
@@ -65,6 +78,7 @@ def test_a_short_run_writes_its_directory(tmp_path):
 
 @pytest.mark.slow
 def test_the_default_linear_policy_solves_cartpole(tmp_path):
-    s = load_recipe("reinforce_linear")[1](reinforce.Config(seeds=1, baseline="with", seed=5, out=tmp_path / "run",
-                                                            progress=False))
+    s = load_recipe("reinforce_linear")[1](
+        reinforce.Config(seeds=1, baseline="with", seed=5, out=tmp_path / "run", progress=False)
+    )
     assert s["runs"][0]["test"]["mean"] >= 475

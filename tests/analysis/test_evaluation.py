@@ -1,9 +1,9 @@
 import torch
 from torchrl.data import Categorical
 
-from pipeline.envs import make_env
 from pipeline.analysis.episodes import collect_episodes, episode_records, episode_summary
 from pipeline.analysis.evaluation import evaluate
+from pipeline.envs import make_env
 from pipeline.modules.exploration import epsilon_greedy
 from pipeline.modules.policies import cartpole_policy, random_policy
 

@@ -4,8 +4,17 @@ import numpy as np
 import pytest
 from scipy import stats as sps
 
-from pipeline.analysis.stats import (adjust, cohens_d, compare, episodes_needed, episodes_needed_from_pilot, hedges_g,
-                            iqm, power_of, summarize)
+from pipeline.analysis.stats import (
+    adjust,
+    cohens_d,
+    compare,
+    episodes_needed,
+    episodes_needed_from_pilot,
+    hedges_g,
+    iqm,
+    power_of,
+    summarize,
+)
 
 A = [12.0, 15.0, 11.0, 18.0, 14.0, 16.0, 13.0, 17.0]
 B = [10.0, 11.0, 9.0, 14.0, 12.0, 10.0, 13.0, 11.0]
@@ -29,7 +38,7 @@ def test_cohens_d_by_hand():
 def test_paired_difference_and_probability_of_improvement():
     out = compare(A, B)
     assert out["paired_difference"] == pytest.approx(3.25, abs=1e-5)
-    wins = sum(a > b for a, b in zip(A, B)) + 0.5 * sum(a == b for a, b in zip(A, B))
+    wins = sum(a > b for a, b in zip(A, B, strict=True)) + 0.5 * sum(a == b for a, b in zip(A, B, strict=False))
     assert out["prob_improvement"] == pytest.approx(wins / 8)
     assert out["paired_ci_low"] <= 3.25 <= out["paired_ci_high"]
 

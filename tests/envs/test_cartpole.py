@@ -2,10 +2,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-from torchrl.envs.utils import check_env_specs
-
 from torchrl.collectors import Collector
 from torchrl.envs import EnvBase, RewardSum, StepCounter, TransformedEnv
+from torchrl.envs.utils import check_env_specs
 
 from pipeline.envs import CartPoleEnv, make_env
 from pipeline.envs.cartpole import cartpole_step, physics_step
@@ -30,7 +29,7 @@ def test_step_equals_gymnasium_from_same_states_and_actions():
     ref = gym.make("CartPole-v1").unwrapped
     ref.reset(seed=0)
     expected, expected_term = [], []
-    for s, a in zip(states, actions):
+    for s, a in zip(states, actions, strict=True):
         ref.state = s.copy()
         obs, _, term, _, _ = ref.step(int(a))
         expected.append(ref.state.copy())
@@ -86,8 +85,7 @@ def test_time_limits(env_id, limit):
 
 
 def test_termination_thresholds():
-    state = torch.tensor([[2.399, 0.0, 0.0, 0.0], [0.0, 0.0, 0.2094, 0.0], [0.0, 0.0, 0.0, 0.0]],
-                         dtype=torch.float64)
+    state = torch.tensor([[2.399, 0.0, 0.0, 0.0], [0.0, 0.0, 0.2094, 0.0], [0.0, 0.0, 0.0, 0.0]], dtype=torch.float64)
     state[0, 1] = 1.0  # moves past 2.4
     state[1, 3] = 1.0  # tips past 12 degrees
     _, term = cartpole_step(state, torch.tensor([1, 1, 1]))
@@ -121,8 +119,14 @@ class _TorchArrays(CartPoleEnv):
 def _collect(env, num_envs, batches=3):
     torch.manual_seed(0)
     actor, _ = make_actor_critic(make_env("CartPole-v1"), hidden=(8,))
-    collector = Collector(env, actor, frames_per_batch=num_envs * 40, total_frames=num_envs * 40 * batches,
-                          device="cpu", auto_register_policy_transforms=False)
+    collector = Collector(
+        env,
+        actor,
+        frames_per_batch=num_envs * 40,
+        total_frames=num_envs * 40 * batches,
+        device="cpu",
+        auto_register_policy_transforms=False,
+    )
     data = torch.cat(list(collector), -1)
     collector.shutdown()
     return data

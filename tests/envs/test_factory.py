@@ -56,16 +56,23 @@ def test_bad_backend():
 def test_nan_observation_names_env_and_step():
     env = make_env("CartPole-v1", num_envs=2, seed=0, backend="gym")
     check = env.transform[-1]
-    bad = TensorDict(observation=torch.tensor([[0.0, 0, 0, 0], [float("nan"), 0, 0, 0]]),
-                     step_count=torch.tensor([[3], [9]]), batch_size=[2])
-    with pytest.raises(ValueError, match=r"CartPole-v1: non-finite 'observation' after step at step \[9\] in sub-env \[1\]"):
+    bad = TensorDict(
+        observation=torch.tensor([[0.0, 0, 0, 0], [float("nan"), 0, 0, 0]]),
+        step_count=torch.tensor([[3], [9]]),
+        batch_size=[2],
+    )
+    with pytest.raises(
+        ValueError, match=r"CartPole-v1: non-finite 'observation' after step at step \[9\] in sub-env \[1\]"
+    ):
         check._call(bad)
 
 
 def test_the_torch_cartpole_refuses_a_non_finite_state_before_any_policy_sees_it():
     env = make_env("CartPole-v1", num_envs=2, seed=0, backend="torch")
     before = env.state
-    with pytest.raises(ValueError, match=r"CartPole-v1: non-finite state given to set_state at step \[0\] in sub-env \[1\]"):
+    with pytest.raises(
+        ValueError, match=r"CartPole-v1: non-finite state given to set_state at step \[0\] in sub-env \[1\]"
+    ):
         env.set_state(torch.tensor([[0.0, 0, 0, 0], [float("inf"), 0, 0, 0]]))
     assert torch.equal(env.state, before)  # the refused state left the env as it was
 
@@ -82,4 +89,5 @@ def test_limits_and_thresholds_from_spec():
     assert reward_threshold("CartPole-v1") == 475.0 and reward_threshold("CartPole-v0") == 195.0
     env = make_env("CartPole-v1", max_episode_steps=20, seed=0)
     from pipeline.modules.policies import cartpole_policy
+
     assert env.rollout(100, cartpole_policy("angle_velocity")).shape[-1] == 20

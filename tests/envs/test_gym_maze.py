@@ -51,8 +51,9 @@ def test_spaces_and_defaults():
     assert m.observation_space["dist_to_exit"].shape == (2,) and m.observation_space["neighbours"].shape == (3, 3)
 
 
-@pytest.mark.parametrize("kwargs", [dict(slip=1.5), dict(slip=-0.1), dict(max_steps=0), dict(size=4),
-                                    dict(render_mode="human")])
+@pytest.mark.parametrize(
+    "kwargs", [dict(slip=1.5), dict(slip=-0.1), dict(max_steps=0), dict(size=4), dict(render_mode="human")]
+)
 def test_bad_arguments_raise(kwargs):
     with pytest.raises(ConfigError):
         GymQMaze(**{"size": 7, **kwargs})
@@ -211,6 +212,7 @@ def test_render_rgb_array_and_none():
     assert image.ndim == 3 and image.shape[2] == 3 and image.shape[0] > 50 and image.shape[1] > 50
     assert image.min() < 100 and image.max() > 200  # walls dark, floor light: a drawn maze
     import matplotlib.pyplot as plt
+
     assert plt.get_fignums() == []  # no figure left open
     with pytest.warns(UserWarning, match="without a render_mode"):
         assert GymQMaze(size=7).render() is None
@@ -220,8 +222,17 @@ def test_sb3_ppo_trains_and_predicts():
     sb3 = pytest.importorskip("stable_baselines3")
     torch.manual_seed(0)
     env = gymnasium.make(QMAZE_ID, size=7)
-    model = sb3.PPO("MlpPolicy", env, n_steps=256, batch_size=64, n_epochs=4, seed=0, device="cpu",
-                    policy_kwargs=dict(net_arch=[32]), verbose=0)
+    model = sb3.PPO(
+        "MlpPolicy",
+        env,
+        n_steps=256,
+        batch_size=64,
+        n_epochs=4,
+        seed=0,
+        device="cpu",
+        policy_kwargs=dict(net_arch=[32]),
+        verbose=0,
+    )
     model.learn(total_timesteps=3_000)
     assert model.num_timesteps >= 3_000
     obs, _ = env.reset(seed=0)
@@ -234,8 +245,16 @@ def test_sb3_ppo_trains_and_predicts():
 def test_sb3_dqn_runs_on_dict_observation_maze():
     sb3 = pytest.importorskip("stable_baselines3")
     env = gymnasium.make(MAZE_ID, size=7)
-    model = sb3.DQN("MultiInputPolicy", env, buffer_size=2_000, learning_starts=100, seed=0, device="cpu",
-                    policy_kwargs=dict(net_arch=[32]), verbose=0)
+    model = sb3.DQN(
+        "MultiInputPolicy",
+        env,
+        buffer_size=2_000,
+        learning_starts=100,
+        seed=0,
+        device="cpu",
+        policy_kwargs=dict(net_arch=[32]),
+        verbose=0,
+    )
     model.learn(total_timesteps=500)
     assert model.num_timesteps >= 500
     obs, _ = env.reset(seed=0)

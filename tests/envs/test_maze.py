@@ -5,23 +5,24 @@ import torch
 from torchrl.envs.utils import check_env_specs
 
 from pipeline.envs.maze import DOWN, LEFT, RIGHT, UP, MazeEnv, QMazeEnv
-from pipeline.envs.maze_layout import (EMPTY, EXIT, TREASURE, WALL, entrance_candidates, layout_from_text,
-                                       layout_to_text, load_layout, prim_maze, reachable, save_layout)
+from pipeline.envs.maze_layout import (
+    EMPTY,
+    EXIT,
+    TREASURE,
+    WALL,
+    entrance_candidates,
+    layout_from_text,
+    layout_to_text,
+    load_layout,
+    prim_maze,
+    reachable,
+    save_layout,
+)
 from pipeline.envs.maze_render import draw_maze
 from pipeline.run.errors import ConfigError
 
-TINY = ["#####",
-        "#...#",
-        "###.#",
-        "###O#",
-        "#####"]
-ROOM = ["#######",
-        "#.....#",
-        "#.....#",
-        "#.....#",
-        "#.....#",
-        "#....O#",
-        "#######"]
+TINY = ["#####", "#...#", "###.#", "###O#", "#####"]
+ROOM = ["#######", "#.....#", "#.....#", "#.....#", "#.....#", "#....O#", "#######"]
 
 
 @pytest.mark.parametrize("size", [5, 6, 7, 10, 15, 40])
@@ -95,6 +96,7 @@ def _place(env, row, col, entrance_col=1):
 
 def _step(env, action):
     from tensordict import TensorDict
+
     out = env._step(TensorDict(action=torch.tensor(action), batch_size=[]))
     return float(out["reward"]), bool(out["terminated"])
 
@@ -125,6 +127,7 @@ def test_slip_probability_within_binomial_tolerance():
     env = QMazeEnv(layout_from_text(ROOM), n, slip=0.6, seed=1)
     _place(env, 3, 3, entrance_col=1)
     from tensordict import TensorDict
+
     env._step(TensorDict(action=torch.full((n,), UP), batch_size=[n]))
     moved = env._pos - (3 * 7 + 3)
     counts = {d: (moved == d).float().mean().item() for d in (-7, 7, -1, 1)}
@@ -136,8 +139,14 @@ def test_slip_probability_within_binomial_tolerance():
 
 def test_rendering_png(tmp_path):
     grid = prim_maze(15, 0)
-    fig = draw_maze(grid, values=torch.randn(225), policy=torch.randint(4, (225,)), path=[16, 17, 18],
-                    entrances=entrance_candidates(grid))
+    fig = draw_maze(
+        grid,
+        values=torch.randn(225),
+        policy=torch.randint(4, (225,)),
+        path=[16, 17, 18],
+        entrances=entrance_candidates(grid),
+    )
     from pipeline.run.rundir import save_figure
+
     save_figure(fig, tmp_path / "m.png")
     assert (tmp_path / "m.png").read_bytes()[:4] == b"\x89PNG"

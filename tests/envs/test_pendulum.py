@@ -40,7 +40,7 @@ def test_step_equals_gymnasium_bit_for_bit_from_the_same_states_and_torques(xp):
     ref = gym.make("Pendulum-v1").unwrapped
     ref.reset(seed=0)
     expected, rewards = [], []
-    for s, u in zip(states, torques):
+    for s, u in zip(states, torques, strict=True):
         ref.state = s.copy()
         _, r, *_ = ref.step(u)
         expected.append(ref.state.copy())
@@ -78,8 +78,14 @@ def test_the_fast_step_equals_torchrl_generic_path_and_the_transform_chain():
             return EnvBase.step_and_maybe_reset(self, tensordict)
 
     def collect(env):
-        collector = Collector(env, _policy(), frames_per_batch=4 * 60, total_frames=4 * 60 * 3, device="cpu",
-                              auto_register_policy_transforms=False)
+        collector = Collector(
+            env,
+            _policy(),
+            frames_per_batch=4 * 60,
+            total_frames=4 * 60 * 3,
+            device="cpu",
+            auto_register_policy_transforms=False,
+        )
         data = torch.cat(list(collector), -1)
         collector.shutdown()
         return data
@@ -95,8 +101,13 @@ def test_the_fast_step_equals_torchrl_generic_path_and_the_transform_chain():
         assert torch.equal(fast[key], chained[key]), key
 
 
-@pytest.mark.parametrize("make", [lambda: make_env("CartPole-v1", num_envs=3, seed=2, max_episode_steps=4),
-                                  lambda: make_env("Pendulum-v1", num_envs=3, seed=2, max_episode_steps=4)])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: make_env("CartPole-v1", num_envs=3, seed=2, max_episode_steps=4),
+        lambda: make_env("Pendulum-v1", num_envs=3, seed=2, max_episode_steps=4),
+    ],
+)
 def test_the_fast_step_keeps_other_root_keys_and_a_preset_next_as_the_generic_path_does(make):
     fast, generic = make(), make()
     td_fast, td_generic = fast.reset(), generic.reset()
@@ -124,9 +135,12 @@ def test_a_nan_torque_is_refused_at_the_step_and_the_state_round_trips():
     saved = env.env_state_dict()
     other = make_env("Pendulum-v1", num_envs=2, seed=99)
     other.load_env_state_dict(saved)
-    a = env.rollout(250, _policy(), break_when_any_done=False, auto_reset=False, tensordict=env._td(*[env._falses()] * 3))
-    b = other.rollout(250, _policy(), break_when_any_done=False, auto_reset=False,
-                      tensordict=other._td(*[other._falses()] * 3))
+    a = env.rollout(
+        250, _policy(), break_when_any_done=False, auto_reset=False, tensordict=env._td(*[env._falses()] * 3)
+    )
+    b = other.rollout(
+        250, _policy(), break_when_any_done=False, auto_reset=False, tensordict=other._td(*[other._falses()] * 3)
+    )
     assert torch.equal(a["next", "observation"], b["next", "observation"])
     assert torch.equal(a["next", "episode_reward"], b["next", "episode_reward"])
     assert torch.equal(saved["steps"], torch.full((2,), 7))  # the dict was not written through

@@ -7,17 +7,30 @@ from pipeline.envs.maze import MazeModel
 from pipeline.envs.maze_layout import layout_from_text, prim_maze
 from pipeline.losses.q_learning import TabularTDLoss
 from pipeline.modules.qtable import explorative_policy, greedy_policy, q_value_module
-from pipeline.tabular.dp import (expected_steps, gym_model, maze_model, min_expected_steps, policy_evaluation,
-                              uniform_policy, value_iteration)
+from pipeline.tabular.dp import (
+    expected_steps,
+    gym_model,
+    maze_model,
+    min_expected_steps,
+    policy_evaluation,
+    uniform_policy,
+    value_iteration,
+)
 from tests.envs.test_maze import TINY
 
 
 def batch(s, a, r, s2, term):
     n = len(s)
-    return TensorDict({"observation": torch.tensor(s), "action": torch.tensor(a),
-                       ("next", "observation"): torch.tensor(s2),
-                       ("next", "reward"): torch.tensor(r, dtype=torch.float32)[:, None],
-                       ("next", "terminated"): torch.tensor(term)[:, None]}, batch_size=[n])
+    return TensorDict(
+        {
+            "observation": torch.tensor(s),
+            "action": torch.tensor(a),
+            ("next", "observation"): torch.tensor(s2),
+            ("next", "reward"): torch.tensor(r, dtype=torch.float32)[:, None],
+            ("next", "terminated"): torch.tensor(term)[:, None],
+        },
+        batch_size=[n],
+    )
 
 
 def sgd_step(qmodule, loss, data, alpha):
@@ -118,6 +131,7 @@ def test_slippery_maze_optimum_beats_random():
 
 def test_expected_steps_marks_states_that_can_reach_an_astronomically_long_one():
     from pipeline.tabular.dp import TabularModel
+
     # s0 -> s1 always; s1 ends with probability 1e-12 per step (expected 1e12 steps); s2 ends at once;
     # s3 -> s2, or s1 with probability 1e-6 (exactly 1e6 + 1 expected steps, but computed next to an
     # ill-conditioned state: in a maze such a neighbour came out ~100 steps below the minimum)

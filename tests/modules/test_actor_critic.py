@@ -26,7 +26,7 @@ def test_hidden_and_activation_configurable():
     env = make_env("CartPole-v1")
     actor, critic = make_actor_critic(env, hidden=(128, 128), activation="relu")
     linears = [m for m in actor.modules() if isinstance(m, torch.nn.Linear)]
-    assert [l.out_features for l in linears] == [128, 128, 2]
+    assert [lin.out_features for lin in linears] == [128, 128, 2]
     assert any(isinstance(m, torch.nn.ReLU) for m in critic.modules())
     with pytest.raises(ValueError, match="activation"):
         make_actor_critic(env, activation="gelu2")
@@ -48,7 +48,7 @@ def test_one_loss_step_changes_weights():
     total.backward()
     assert all(p.grad is not None for p in loss.parameters())
     opt.step()
-    assert all(not torch.equal(a, b) for a, b in zip(before, loss.parameters()))
+    assert all(not torch.equal(a, b) for a, b in zip(before, loss.parameters(), strict=True))
 
 
 def test_a_box_action_space_gets_a_tanh_normal_actor_within_the_bounds_on_any_batch_size():

@@ -90,12 +90,15 @@ def test_schedules():
     assert float(module.eps) == pytest.approx(0.55)
 
 
-@pytest.mark.parametrize("kwargs,match", [
-    (dict(eps_init=1.5), r"epsilon must be in \[0, 1\], got 1.5"),
-    (dict(eps_init=0.5, eps_end=0.9), "eps_end"),
-    (dict(eps_init=0.5, schedule="cosine"), "schedule"),
-    (dict(eps_init=0.5, eps_end=0.1, schedule="exponential", decay=1.5), "factor"),
-])
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        (dict(eps_init=1.5), r"epsilon must be in \[0, 1\], got 1.5"),
+        (dict(eps_init=0.5, eps_end=0.9), "eps_end"),
+        (dict(eps_init=0.5, schedule="cosine"), "schedule"),
+        (dict(eps_init=0.5, eps_end=0.1, schedule="exponential", decay=1.5), "factor"),
+    ],
+)
 def test_bad_epsilon_arguments(kwargs, match):
     with pytest.raises(ValueError, match=match):
         EpsilonGreedy(Categorical(2), **kwargs)

@@ -10,17 +10,45 @@ from pipeline.run.checkpoint import load_checkpoint
 from pipeline.run.errors import ConfigError
 from tests.conftest import ROOT, read_json, run_recipe
 
-TINY = ["--num-envs", "8", "--frames", "6000", "--eval-every", "2000", "--eval-episodes", "5",
-        "--test-episodes", "10", "--hidden", "16", "--checkpoint-every", "5", "--no-progress"]
+TINY = [
+    "--num-envs",
+    "8",
+    "--frames",
+    "6000",
+    "--eval-every",
+    "2000",
+    "--eval-episodes",
+    "5",
+    "--test-episodes",
+    "10",
+    "--hidden",
+    "16",
+    "--checkpoint-every",
+    "5",
+    "--no-progress",
+]
 
 
 def test_short_run_writes_everything(tmp_path):
     out = tmp_path / "a"
     run_recipe("a2c_cartpole", *TINY, "--out", str(out))
     s = read_json(out / "summary.json")
-    for key in ("env_id", "frames", "train_seconds", "frames_to_solve", "seconds_to_solve", "mean_reward",
-                "min_reward", "max_reward", "reward_variance", "mean_actor_loss", "mean_critic_loss",
-                "mean_entropy_loss", "mean_overall_loss", "wall_time"):
+    for key in (
+        "env_id",
+        "frames",
+        "train_seconds",
+        "frames_to_solve",
+        "seconds_to_solve",
+        "mean_reward",
+        "min_reward",
+        "max_reward",
+        "reward_variance",
+        "mean_actor_loss",
+        "mean_critic_loss",
+        "mean_entropy_loss",
+        "mean_overall_loss",
+        "wall_time",
+    ):
         assert key in s
     assert set(s["test"]) >= {"episodes", "mean", "std", "min", "max", "var", "ci_low", "ci_high", "solved_plays"}
     assert s["frames"] == 6000 and s["test"]["episodes"] == 10
@@ -28,10 +56,22 @@ def test_short_run_writes_everything(tmp_path):
     for name in ("checkpoint.pt", "best_model.pt", "last_model.pt", "config.json"):
         assert (out / name).exists()
     from pipeline.run.logger import read_events
+
     scalars = read_events(out)["scalars"]
-    for tag in ("loss/actor", "loss/critic", "loss/entropy", "loss/total", "train/advantage_mean",
-                "train/advantage_std", "train/grad_norm", "train/lr", "time/fps", "train/reward_variance",
-                "train/episode_return", "eval/mean_return"):
+    for tag in (
+        "loss/actor",
+        "loss/critic",
+        "loss/entropy",
+        "loss/total",
+        "train/advantage_mean",
+        "train/advantage_std",
+        "train/grad_norm",
+        "train/lr",
+        "time/fps",
+        "train/reward_variance",
+        "train/episode_return",
+        "eval/mean_return",
+    ):
         assert tag in scalars, tag
     # the training scalars are logged every 10 updates (their means), and once more for a last partial window
     assert len(scalars["loss/total"]) == -(-s["updates"] // 10)
@@ -44,8 +84,14 @@ def test_short_run_writes_everything(tmp_path):
 
 def _start(out, *extra):
     env = dict(os.environ, PYTHONWARNINGS="ignore")
-    return subprocess.Popen([sys.executable, str(ROOT / "recipes" / "a2c_cartpole.py"), *TINY, *extra, "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT, env=env)
+    return subprocess.Popen(
+        [sys.executable, str(ROOT / "recipes" / "a2c_cartpole.py"), *TINY, *extra, "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+        env=env,
+    )
 
 
 def _wait_for_checkpoint(out, proc, min_frames):
@@ -92,6 +138,7 @@ def test_sigint_and_kill_9_resume_to_the_same_result_as_one_go(tmp_path):
     run_recipe("a2c_cartpole", "--resume", str(killed))
     _same_result(one_go, read_json(killed / "summary.json"))
     from pipeline.run.logger import read_events
+
     steps = [step for step, _ in read_events(killed)["scalars"]["loss/total"]]
     assert len(steps) == len(set(steps)) == -(-one_go["updates"] // 10)
     assert sorted(read_events(killed)["scalars"]["loss/total"]) == sorted(read_events(whole)["scalars"]["loss/total"])
@@ -121,8 +168,20 @@ def test_a_run_in_use_is_refused_naming_its_writer(tmp_path):
 def test_learns_cartpole_v0_short(tmp_path):
     """Learnability on a short budget: CartPole-v0 (200 steps) well above random."""
     out = tmp_path / "v0"
-    run_recipe("a2c_cartpole", "--env-id", "CartPole-v0", "--frames", "40000", "--eval-every", "10000",
-               "--test-episodes", "20", "--no-progress", "--out", str(out))
+    run_recipe(
+        "a2c_cartpole",
+        "--env-id",
+        "CartPole-v0",
+        "--frames",
+        "40000",
+        "--eval-every",
+        "10000",
+        "--test-episodes",
+        "20",
+        "--no-progress",
+        "--out",
+        str(out),
+    )
     s = read_json(out / "summary.json")
     assert s["reward_threshold"] == 195.0
     assert s["test_best"]["mean"] > 100, s["test_best"]
@@ -141,16 +200,29 @@ def test_default_run_solves_cartpole_v1(tmp_path, seed):
 def test_default_run_swings_up_pendulum(tmp_path):
     """``--env-id Pendulum-v1`` alone: Pendulum's own defaults, a 100-play test mean of -250 or better."""
     out = tmp_path / "pendulum"
-    run_recipe("a2c_cartpole", "--env-id", "Pendulum-v1", "--seed", "3", "--no-progress", "--out", str(out),
-               timeout=1200)
+    run_recipe(
+        "a2c_cartpole", "--env-id", "Pendulum-v1", "--seed", "3", "--no-progress", "--out", str(out), timeout=1200
+    )
     s = read_json(out / "summary.json")
     assert s["frames"] >= 2_000_000 and s["test"]["mean"] >= -250, s["test"]
 
 
 def test_acrobot_runs_with_its_own_threshold(tmp_path):
     out = tmp_path / "acro"
-    run_recipe("a2c_cartpole", "--env-id", "Acrobot-v1", "--frames", "3000", "--eval-every", "0",
-               "--test-episodes", "5", "--no-progress", "--out", str(out))
+    run_recipe(
+        "a2c_cartpole",
+        "--env-id",
+        "Acrobot-v1",
+        "--frames",
+        "3000",
+        "--eval-every",
+        "0",
+        "--test-episodes",
+        "5",
+        "--no-progress",
+        "--out",
+        str(out),
+    )
     s = read_json(out / "summary.json")
     assert s["reward_threshold"] == -100.0
     assert s["test"]["solved_plays"] == sum(r >= -100.0 for r in s["test"]["returns"])

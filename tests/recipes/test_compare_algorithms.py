@@ -8,8 +8,21 @@ from tests.conftest import read_json, run_recipe
 
 def test_quick_comparison_writes_curves_intervals_pairs_and_profiles(tmp_path):
     out = tmp_path / "cmp"
-    proc = run_recipe("compare_algorithms", "--seeds", "2", "--frames", "2000", "--eval-every", "1000",
-                      "--eval-episodes", "2", "--test-episodes", "5", "--out", str(out))
+    proc = run_recipe(
+        "compare_algorithms",
+        "--seeds",
+        "2",
+        "--frames",
+        "2000",
+        "--eval-every",
+        "1000",
+        "--eval-episodes",
+        "2",
+        "--test-episodes",
+        "5",
+        "--out",
+        str(out),
+    )
     s = read_json(out / "summary.json")
     algorithms = ["a2c", "reinforce", "reinforce_baseline", "heuristic"]
     assert list(s["scores"]) == algorithms and all(len(v) == 2 for v in s["scores"].values())
@@ -19,11 +32,15 @@ def test_quick_comparison_writes_curves_intervals_pairs_and_profiles(tmp_path):
         assert f["ci_low"] <= f["iqm"] <= f["ci_high"] and f["runs"] == 2
         assert len(s["curves"][a]["estimate"]) == len(s["curves"]["frames"]) == 2
         prof, x = s["profiles"][a], np.asarray(s["scores"][a])
-        for tau, frac in zip(prof["tau"], prof["fraction"]):  # the profile is the fraction of runs at tau or above
+        # the profile is the fraction of runs at tau or above
+        for tau, frac in zip(prof["tau"], prof["fraction"], strict=True):
             assert frac == pytest.approx((x >= tau).mean())
     # tests between the three learners only (the heuristic is one measurement), Holm over those 3 pairs
-    assert [(p["a"], p["b"]) for p in s["pairs"]] == [("a2c", "reinforce"), ("a2c", "reinforce_baseline"),
-                                                     ("reinforce", "reinforce_baseline")]
+    assert [(p["a"], p["b"]) for p in s["pairs"]] == [
+        ("a2c", "reinforce"),
+        ("a2c", "reinforce_baseline"),
+        ("reinforce", "reinforce_baseline"),
+    ]
     ranked = sorted(p["welch_p"] for p in s["pairs"])
     smallest = min(s["pairs"], key=lambda p: p["welch_p"])
     assert smallest["p_holm"] == pytest.approx(min(1.0, 3 * ranked[0]))
@@ -45,7 +62,7 @@ def test_probability_of_improvement_and_profiles_by_hand():
     assert aggregate.probability_of_improvement(y, x)["estimate"] == pytest.approx(1.5 / 9)
     prof = aggregate.performance_profile([1.0, 2.0, 3.0, 4.0], [0.0, 2.0, 4.0, 5.0])
     assert prof["fraction"] == [1.0, 0.75, 0.25, 0.0]
-    assert all(lo <= f <= hi for lo, f, hi in zip(prof["ci_low"], prof["fraction"], prof["ci_high"]))
+    assert all(lo <= f <= hi for lo, f, hi in zip(prof["ci_low"], prof["fraction"], prof["ci_high"], strict=True))
     iq = aggregate.iqm_interval([0.0, 10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 100.0])
     assert iq["iqm"] == pytest.approx(10.0)
     with pytest.raises(ValueError, match="non-finite"):

@@ -3,10 +3,22 @@ import pytest
 from pipeline.run.logger import read_events
 from tests.conftest import read_json, run_recipe
 
-NAMES = ["random", "angle", "angle_velocity", "full_state", "cart_velocity", "tuned",
-         *[f"egreedy_{b}_{e}" for b in ("angle_velocity", "full_state", "cart_velocity")
-           for e in (0.0, 0.05, 0.1, 0.2, 0.4)],
-         "decay_angle_velocity", "decay_full_state", "decay_cart_velocity"]
+NAMES = [
+    "random",
+    "angle",
+    "angle_velocity",
+    "full_state",
+    "cart_velocity",
+    "tuned",
+    *[
+        f"egreedy_{b}_{e}"
+        for b in ("angle_velocity", "full_state", "cart_velocity")
+        for e in (0.0, 0.05, 0.1, 0.2, 0.4)
+    ],
+    "decay_angle_velocity",
+    "decay_full_state",
+    "decay_cart_velocity",
+]
 
 
 def test_policy_comparison_and_tensorboard_readback(tmp_path):
@@ -94,21 +106,35 @@ def test_the_lecture_presets_run_their_own_policies_under_the_lectures_tags(tmp_
     out = tmp_path / "exp04"
     run_recipe("policy_comparison", "--preset", "exp04", "--episodes", "6", "--tags", "lecture", "--out", str(out))
     s = read_json(out / "summary.json")
-    assert list(s["policies"]) == ["random", "angle_velocity", "egreedy_angle_velocity_0.0",
-                                   "egreedy_angle_velocity_0.1", "egreedy_angle_velocity_0.2",
-                                   "egreedy_angle_velocity_0.4"]
+    assert list(s["policies"]) == [
+        "random",
+        "angle_velocity",
+        "egreedy_angle_velocity_0.0",
+        "egreedy_angle_velocity_0.1",
+        "egreedy_angle_velocity_0.2",
+        "egreedy_angle_velocity_0.4",
+    ]
     events = read_events(out)
     assert {"EpisodeReturn/random", "MeanReturn/egreedy_angle_velocity_0.4"} <= set(events["scalars"])
-    assert "ReturnDistribution/angle_velocity" in events["histograms"] and not any(t.startswith("eval/") for t in events["scalars"])
+    assert "ReturnDistribution/angle_velocity" in events["histograms"] and not any(
+        t.startswith("eval/") for t in events["scalars"]
+    )
     run_recipe("policy_comparison", "--preset", "exp06", "--episodes", "4", "--out", str(tmp_path / "exp06"))
-    assert set(read_json(tmp_path / "exp06" / "summary.json")["policies"]) == {"random", "angle", "angle_velocity",
-                                                                             "full_state", "tuned"}
+    assert set(read_json(tmp_path / "exp06" / "summary.json")["policies"]) == {
+        "random",
+        "angle",
+        "angle_velocity",
+        "full_state",
+        "tuned",
+    }
 
 
 def test_unknown_policies_and_a_preset_off_cartpole_are_one_line(tmp_path):
-    for args, message in ((["--policies", "random", "nope"], "--policies nope: unknown for CartPole-v1"),
-                          (["--preset", "exp04", "--env-id", "Acrobot-v1"], "--preset exp04 is the lecture's CartPole"),
-                          (["--preset", "exp04", "--policies", "random", "angle"], "not both")):
+    for args, message in (
+        (["--policies", "random", "nope"], "--policies nope: unknown for CartPole-v1"),
+        (["--preset", "exp04", "--env-id", "Acrobot-v1"], "--preset exp04 is the lecture's CartPole"),
+        (["--preset", "exp04", "--policies", "random", "angle"], "not both"),
+    ):
         proc = run_recipe("policy_comparison", *args, "--out", str(tmp_path / "x"), check=False)
         assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1 and message in proc.stderr
     assert not (tmp_path / "x").exists()

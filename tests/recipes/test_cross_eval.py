@@ -22,6 +22,15 @@ def test_cross_eval_short(tmp_path):
     # the same models, loaded instead of trained, give the same matrix
     runs = s["runs"]
     out2 = tmp_path / "ce2"
-    run_recipe("cross_eval", "--plays", "10", "--v0-runs", *runs["CartPole-v0"], "--v1-runs", *runs["CartPole-v1"],
-               "--out", str(out2))
+    run_recipe(
+        "cross_eval",
+        "--plays",
+        "10",
+        "--v0-runs",
+        *runs["CartPole-v0"],
+        "--v1-runs",
+        *runs["CartPole-v1"],
+        "--out",
+        str(out2),
+    )
     assert read_json(out2 / "summary.json")["matrix"] == s["matrix"]

@@ -27,6 +27,7 @@ def test_rl_basics(tmp_path):
     assert len(episodes) == 30 and episodes[0]["return"] == s["returns"][0]
     assert (out / "returns_hist.png").read_bytes()[:4] == b"\x89PNG"
     from pipeline.run.logger import read_events
+
     ev = read_events(out)
     assert [v for _, v in ev["scalars"]["eval/random/episode_return"]] == s["returns"]
     # same seed, same numbers
@@ -65,8 +66,19 @@ def test_a_refused_run_keeps_the_earlier_results(tmp_path, capsys):
 
 def test_tune_heuristic_tiny(tmp_path):
     out = tmp_path / "t"
-    run_recipe("tune_heuristic", "--generations", "2", "--population", "4", "--elite", "2",
-               "--episodes", "5", "--out", str(out))
+    run_recipe(
+        "tune_heuristic",
+        "--generations",
+        "2",
+        "--population",
+        "4",
+        "--elite",
+        "2",
+        "--episodes",
+        "5",
+        "--out",
+        str(out),
+    )
     s = read_json(out / "summary.json")
     assert len(s["weights"]) == 4 and s["weights"][2] == 1.0 and len(s["history"]) == 2
     proc = run_recipe("tune_heuristic", "--seed-base", "5", "--out", str(tmp_path / "bad"), check=False)

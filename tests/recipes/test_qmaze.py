@@ -2,9 +2,23 @@ import pytest
 
 from tests.conftest import read_json, run_recipe
 
-KEYS = ("size", "episodes", "train_seconds", "avg_steps_per_episode", "avg_reward_per_episode",
-        "greedy_success_rate", "greedy_value", "optimal_value", "random_value", "normalised_gap",
-        "greedy_expected_steps", "optimal_expected_steps", "learner", "learner_options", "compile_seconds")
+KEYS = (
+    "size",
+    "episodes",
+    "train_seconds",
+    "avg_steps_per_episode",
+    "avg_reward_per_episode",
+    "greedy_success_rate",
+    "greedy_value",
+    "optimal_value",
+    "random_value",
+    "normalised_gap",
+    "greedy_expected_steps",
+    "optimal_expected_steps",
+    "learner",
+    "learner_options",
+    "compile_seconds",
+)
 
 
 def test_qmaze_default_learner_solves_small_mazes(tmp_path):
@@ -25,22 +39,40 @@ def test_qmaze_default_learner_solves_small_mazes(tmp_path):
         assert (out / "size9" / name).exists()
     assert "I" in (out / "size9" / "maze.txt").read_text()
     from pipeline.run.logger import read_events
+
     scalars = read_events(out)["scalars"]
     assert len(scalars["train/size9/episode_return"]) == 200 and "train/size9/epsilon" in scalars
     assert "loss/size9/td_error" in scalars and "eval/size9/greedy_success_rate" in scalars
 
 
 # SARSA learns the value of its exploring policy (epsilon is still ~0.94 after 60 episodes): a looser gap
-@pytest.mark.parametrize("engine,extra,name,gap", [("collector", ("--planning", "2"), "collector", 0.05),
-                                                   ("fused", ("--planning", "2", "--no-compile"), "fused (eager)", 0.05),
-                                                   ("collector", ("--rule", "double_q", "--planning", "0"), "collector",
-                                                    0.05),
-                                                   ("collector", ("--rule", "sarsa", "--planning", "0"), "collector",
-                                                    0.2)])
+@pytest.mark.parametrize(
+    "engine,extra,name,gap",
+    [
+        ("collector", ("--planning", "2"), "collector", 0.05),
+        ("fused", ("--planning", "2", "--no-compile"), "fused (eager)", 0.05),
+        ("collector", ("--rule", "double_q", "--planning", "0"), "collector", 0.05),
+        ("collector", ("--rule", "sarsa", "--planning", "0"), "collector", 0.2),
+    ],
+)
 def test_maze_through_the_collector_chain_and_eager_engine(tmp_path, engine, extra, name, gap):
     out = tmp_path / "run"
-    run_recipe("qmaze_tabular", "--sizes", "7", "--episodes", "60", "--num-envs", "6", "--engine", engine,
-               "--bonus", "0.5", *extra, "--out", str(out))
+    run_recipe(
+        "qmaze_tabular",
+        "--sizes",
+        "7",
+        "--episodes",
+        "60",
+        "--num-envs",
+        "6",
+        "--engine",
+        engine,
+        "--bonus",
+        "0.5",
+        *extra,
+        "--out",
+        str(out),
+    )
     r = read_json(out / "summary.json")["runs"][0]
     assert r["engine"] == name and r["episodes"] == 60 and r["learner_options"]["bonus"] == 0.5
     assert r["greedy_success_rate"] > 0.99 and r["normalised_gap"] < gap
@@ -48,8 +80,19 @@ def test_maze_through_the_collector_chain_and_eager_engine(tmp_path, engine, ext
 
 def test_coursework_preset_explains_its_gamma(tmp_path):
     out = tmp_path / "cw"
-    proc = run_recipe("qmaze_tabular", "--preset", "coursework", "--sizes", "30", "--episodes", "300",
-                      "--num-envs", "15", "--out", str(out))
+    proc = run_recipe(
+        "qmaze_tabular",
+        "--preset",
+        "coursework",
+        "--sizes",
+        "30",
+        "--episodes",
+        "300",
+        "--num-envs",
+        "15",
+        "--out",
+        str(out),
+    )
     s = read_json(out / "summary.json")
     assert s["config"]["gamma"] == 0.9 and s["config"]["alpha"] == 0.1 and s["config"]["planning"] == 0
     r = s["runs"][0]
@@ -96,5 +139,5 @@ def test_a_run_over_sizes_resumes_at_the_size_it_had_reached(tmp_path):
     assert [r["size"] for r in resumed["runs"]] == [7, 9]
     assert json.loads(first)[0] == resumed["runs"][0]  # the finished size is kept as it was
     keys = ("greedy_value", "normalised_gap", "greedy_success_rate", "avg_steps_per_episode")
-    for a, b in zip(whole["runs"], resumed["runs"]):
+    for a, b in zip(whole["runs"], resumed["runs"], strict=True):
         assert all(a[k] == b[k] for k in keys)

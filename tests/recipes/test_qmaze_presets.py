@@ -11,14 +11,33 @@ from tests.conftest import read_json, run_recipe
 
 def test_each_preset_resolves_to_its_setting():
     solve = tabular.resolve(tabular.Config())
-    assert (solve.sizes, solve.episodes, solve.episodes_per_size, solve.gamma, solve.alpha, solve.planning) == \
-        ((40,), 500, None, 0.99, 0.1, 8)
+    assert (solve.sizes, solve.episodes, solve.episodes_per_size, solve.gamma, solve.alpha, solve.planning) == (
+        (40,),
+        500,
+        None,
+        0.99,
+        0.1,
+        8,
+    )
     cw = tabular.resolve(tabular.Config(preset="coursework"))
-    assert (cw.sizes, cw.episodes, cw.episodes_per_size, cw.gamma, cw.alpha, cw.planning, cw.eps_decay) == \
-        ((15, 20, 30, 40), 2000, None, 0.9, 0.1, 0, 0.999)
+    assert (cw.sizes, cw.episodes, cw.episodes_per_size, cw.gamma, cw.alpha, cw.planning, cw.eps_decay) == (
+        (15, 20, 30, 40),
+        2000,
+        None,
+        0.9,
+        0.1,
+        0,
+        0.999,
+    )
     f22 = tabular.resolve(tabular.Config(preset="fig2.2"))
-    assert (f22.sizes, f22.episodes_per_size, f22.gamma, f22.alpha, f22.planning, f22.eps_decay) == \
-        ((15, 20, 30, 40), (2000, 2000, 500, 500), 0.8, 0.01, 0, 0.999)
+    assert (f22.sizes, f22.episodes_per_size, f22.gamma, f22.alpha, f22.planning, f22.eps_decay) == (
+        (15, 20, 30, 40),
+        (2000, 2000, 500, 500),
+        0.8,
+        0.01,
+        0,
+        0.999,
+    )
     assert [tabular.at_size(f22, s).episodes for s in f22.sizes] == [2000, 2000, 500, 500]
     tabular.validate(f22)
     # a size's budget from the preset where --episodes is not given; a flag wins over the preset
@@ -28,8 +47,11 @@ def test_each_preset_resolves_to_its_setting():
     assert flat.episodes_per_size is None and tabular.at_size(flat, 30).episodes == 20
     own = tabular.resolve(tabular.Config(preset="fig2.2", sizes=(7, 9), episodes_per_size=(10, 20)))
     assert [tabular.at_size(own, s).episodes for s in (7, 9)] == [10, 20]
-    for bad in (dict(sizes=(7, 9), episodes_per_size=(10,)), dict(sizes=(7,), episodes_per_size=(0,)),
-                dict(sizes=(7,), episodes_per_size=(10,), num_envs=11)):
+    for bad in (
+        dict(sizes=(7, 9), episodes_per_size=(10,)),
+        dict(sizes=(7,), episodes_per_size=(0,)),
+        dict(sizes=(7,), episodes_per_size=(10,), num_envs=11),
+    ):
         with pytest.raises(ConfigError):
             tabular.validate(tabular.resolve(tabular.Config(preset="fig2.2", **bad)))
     with pytest.raises(ConfigError, match="--preset must be one of"):
@@ -39,20 +61,40 @@ def test_each_preset_resolves_to_its_setting():
 def test_bad_preset_is_refused_with_one_line(tmp_path):
     proc = run_recipe("qmaze_tabular", "--preset", "x", "--out", str(tmp_path / "x"), check=False)
     assert proc.returncode == 2
-    assert proc.stderr.strip().splitlines() == ["error: --preset must be one of ('solve', 'coursework', 'fig2.2'), "
-                                                "got 'x'"]
+    assert proc.stderr.strip().splitlines() == [
+        "error: --preset must be one of ('solve', 'coursework', 'fig2.2'), got 'x'"
+    ]
     assert not (tmp_path / "x").exists()
 
 
-@pytest.mark.parametrize("preset,figure,theirs", [("fig2.2", "Fig 2.2", ("57.7", "42.4", "37.1")),
-                                                  ("coursework", "Fig 2.1", ("28.5", "132.5", "16.7"))])
+@pytest.mark.parametrize(
+    "preset,figure,theirs",
+    [("fig2.2", "Fig 2.2", ("57.7", "42.4", "37.1")), ("coursework", "Fig 2.1", ("28.5", "132.5", "16.7"))],
+)
 def test_coursework_presets_print_the_reports_columns_beside_ours(tmp_path, preset, figure, theirs):
     from pipeline.run.logger import read_events
 
     out = tmp_path / "run"
     # a tiny run: size 15 (a row of the report's table) and size 7 (none), 10 and 20 episodes, capped at size^2
-    proc = run_recipe("qmaze_tabular", "--preset", preset, "--sizes", "15", "7", "--episodes-per-size", "10", "20",
-                      "--num-envs", "5", "--max-steps-factor", "1", "--no-compile", "--no-progress", "--out", str(out))
+    proc = run_recipe(
+        "qmaze_tabular",
+        "--preset",
+        preset,
+        "--sizes",
+        "15",
+        "7",
+        "--episodes-per-size",
+        "10",
+        "20",
+        "--num-envs",
+        "5",
+        "--max-steps-factor",
+        "1",
+        "--no-compile",
+        "--no-progress",
+        "--out",
+        str(out),
+    )
     s = read_json(out / "summary.json")
     r15, r7 = s["runs"]
     assert (r15["episodes"], r7["episodes"]) == (10, 20) and (r15["episode_cap"], r7["episode_cap"]) == (225, 49)
@@ -68,8 +110,9 @@ def test_coursework_presets_print_the_reports_columns_beside_ours(tmp_path, pres
     assert rows["7", "20", "|"].split()[3:5] == ["-", f"{r7['avg_steps_per_episode']:,.1f}"]
     assert f"the coursework report's {figure}" in proc.stdout and "hit the cap:" in proc.stdout
     x = r15["exploration"]
-    assert x["final_epsilon"] == pytest.approx(0.999 ** 10) and x["mean_epsilon"] == pytest.approx(
-        sum(0.999 ** k for k in range(10)) / 10)
+    assert x["final_epsilon"] == pytest.approx(0.999**10) and x["mean_epsilon"] == pytest.approx(
+        sum(0.999**k for k in range(10)) / 10
+    )
     assert len(s["why_steps"]) == 2 and s["why_steps"][0] in proc.stdout and "epsilon ends at 0.99" in proc.stdout
     # the stored config resumes with its per-size budgets
     assert tabular.resumed(out)[0].episodes_per_size == (10, 20)

@@ -22,8 +22,21 @@ def rows(path):
 def test_quick_coursework_sweep_on_cartpole_v0_on_local_ray(tmp_path):
     token = uuid.uuid4().hex
     out = tmp_path / "sweep"
-    run_recipe("a2c_sweep", "--preset", "coursework", "--env-id", "CartPole-v0", "--quick", "--grid", '{"lr": [0.003, 0.004]}',
-               "--test-episodes", "10", "--out", str(out), env_extra={"PIPELINE_TEST_TOKEN": token})
+    run_recipe(
+        "a2c_sweep",
+        "--preset",
+        "coursework",
+        "--env-id",
+        "CartPole-v0",
+        "--quick",
+        "--grid",
+        '{"lr": [0.003, 0.004]}',
+        "--test-episodes",
+        "10",
+        "--out",
+        str(out),
+        env_extra={"PIPELINE_TEST_TOKEN": token},
+    )
     results = rows(out / "results.csv")
     assert len(results) == 2 and {r["lr"] for r in results} == {"0.003", "0.004"}
     for r in results:
@@ -31,8 +44,12 @@ def test_quick_coursework_sweep_on_cartpole_v0_on_local_ray(tmp_path):
         assert (trial / "checkpoint.pt").exists() and (trial / "tb").is_dir()
         assert float(r["test_mean"]) == read_json(trial / "summary.json")["test"]["mean"]
         stored = read_json(trial / "config.json")["config"]  # the report's A2C, its budget in vector steps
-        assert (stored["env_id"], stored["preset"], stored["optimizer"], stored["vector_steps"]) == \
-            ("CartPole-v0", "coursework", "adam", 500)
+        assert (stored["env_id"], stored["preset"], stored["optimizer"], stored["vector_steps"]) == (
+            "CartPole-v0",
+            "coursework",
+            "adam",
+            500,
+        )
         assert read_json(trial / "summary.json")["frames"] == 500 * 6
     best = read_json(out / "best_config.json")
     assert best["command"].startswith("python recipes/a2c_cartpole.py --preset=coursework --env-id=CartPole-v0")
@@ -45,8 +62,9 @@ def test_quick_coursework_sweep_on_cartpole_v0_on_local_ray(tmp_path):
     time.sleep(1)
     assert processes_with_token(token) == set(), "Ray processes left behind"
     # Task 4 reads a sweep only for its own env: this one is refused as the CartPole-v1 sweep, in one line
-    proc = run_recipe("cross_eval", "--v0-sweep", str(out), "--v1-sweep", str(out), "--out", str(tmp_path / "x"),
-                      check=False)
+    proc = run_recipe(
+        "cross_eval", "--v0-sweep", str(out), "--v1-sweep", str(out), "--out", str(tmp_path / "x"), check=False
+    )
     assert proc.returncode == 2 and "is a sweep on CartPole-v0, not CartPole-v1" in proc.stderr
     assert not (tmp_path / "x").exists()
 
@@ -57,14 +75,37 @@ def test_task4_from_two_sweeps(tmp_path):
     sweeps = {}
     for env_id in ("CartPole-v0", "CartPole-v1"):
         sweeps[env_id] = tmp_path / env_id
-        run_recipe("a2c_sweep", "--preset", "coursework", "--env-id", env_id, "--quick", "--grid", '{"lr": [0.003]}',
-                   "--test-episodes", "5", "--out", str(sweeps[env_id]), in_process=False)
+        run_recipe(
+            "a2c_sweep",
+            "--preset",
+            "coursework",
+            "--env-id",
+            env_id,
+            "--quick",
+            "--grid",
+            '{"lr": [0.003]}',
+            "--test-episodes",
+            "5",
+            "--out",
+            str(sweeps[env_id]),
+            in_process=False,
+        )
     out = tmp_path / "cross"
-    proc = run_recipe("cross_eval", "--v0-sweep", str(sweeps["CartPole-v0"]), "--v1-sweep", str(sweeps["CartPole-v1"]),
-                      "--plays", "10", "--out", str(out))
+    proc = run_recipe(
+        "cross_eval",
+        "--v0-sweep",
+        str(sweeps["CartPole-v0"]),
+        "--v1-sweep",
+        str(sweeps["CartPole-v1"]),
+        "--plays",
+        "10",
+        "--out",
+        str(out),
+    )
     s = read_json(out / "summary.json")
-    assert {str(p) for p in s["runs"]["CartPole-v0"]} == set(read_json(sweeps["CartPole-v0"] / "summary.json")
-                                                           ["best_by_report_rule"]["trial_dirs"])
+    assert {str(p) for p in s["runs"]["CartPole-v0"]} == set(
+        read_json(sweeps["CartPole-v0"] / "summary.json")["best_by_report_rule"]["trial_dirs"]
+    )
     assert len(s["matrix"]) == 4 and all(m["std"] ** 2 == pytest.approx(m["var"]) for m in s["matrix"])
     assert "75.21)" in proc.stdout and "std (its variance)" in proc.stdout
 
@@ -73,10 +114,25 @@ def test_task4_from_two_sweeps(tmp_path):
 def test_interrupted_sweep_resumes_without_rerunning(tmp_path):
     token = uuid.uuid4().hex
     out = tmp_path / "sweep"
-    args = [sys.executable, str(ROOT / "recipes" / "a2c_sweep.py"), "--quick", "--test-episodes", "10",
-            "--cpus", "1", "--out", str(out)]
-    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ, PYTHONWARNINGS="ignore", PIPELINE_TEST_TOKEN=token))
+    args = [
+        sys.executable,
+        str(ROOT / "recipes" / "a2c_sweep.py"),
+        "--quick",
+        "--test-episodes",
+        "10",
+        "--cpus",
+        "1",
+        "--out",
+        str(out),
+    ]
+    proc = subprocess.Popen(
+        args,
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=dict(os.environ, PYTHONWARNINGS="ignore", PIPELINE_TEST_TOKEN=token),
+    )
     deadline = time.time() + 300
     done = lambda: list((out / "trials").glob("*/summary.json")) if (out / "trials").exists() else []  # noqa: E731
     while not done() and time.time() < deadline and proc.poll() is None:
@@ -117,9 +173,24 @@ def test_quick_sweep_on_a_ray_cluster_started_with_ray_start(tmp_path):
     auth = {"RAY_AUTH_MODE": "token", "RAY_AUTH_TOKEN": "", "RAY_AUTH_TOKEN_PATH": str(token_file)}
     env = dict(os.environ, PYTHONWARNINGS="ignore", PIPELINE_TEST_TOKEN=token, RAY_USAGE_STATS_ENABLED="0", **auth)
     ray_cli = os.path.join(os.path.dirname(sys.executable), "ray")
-    head = subprocess.Popen([ray_cli, "start", "--head", "--block", f"--port={port}", "--num-cpus=2",
-                             "--include-dashboard=false", f"--temp-dir={temp_dir}", "--disable-usage-stats"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, cwd=ROOT)
+    head = subprocess.Popen(
+        [
+            ray_cli,
+            "start",
+            "--head",
+            "--block",
+            f"--port={port}",
+            "--num-cpus=2",
+            "--include-dashboard=false",
+            f"--temp-dir={temp_dir}",
+            "--disable-usage-stats",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+        cwd=ROOT,
+    )
     try:
         out = tmp_path / "sweep"
         address = f"127.0.0.1:{port}"
@@ -134,8 +205,17 @@ def test_quick_sweep_on_a_ray_cluster_started_with_ray_start(tmp_path):
         for wrong in ({"RAY_AUTH_TOKEN": secrets.token_hex(32)}, {"RAY_AUTH_MODE": "disabled"}):
             refused = subprocess.run(connect, capture_output=True, text=True, env={**env, **wrong}, timeout=120)
             assert refused.returncode != 0 and "AuthenticationError" in refused.stderr, (wrong, refused.stderr[-2000:])
-        run_recipe("a2c_sweep", "--quick", "--test-episodes", "10", "--address", address, "--out", str(out),
-                   env_extra={"PIPELINE_TEST_TOKEN": token, **auth})
+        run_recipe(
+            "a2c_sweep",
+            "--quick",
+            "--test-episodes",
+            "10",
+            "--address",
+            address,
+            "--out",
+            str(out),
+            env_extra={"PIPELINE_TEST_TOKEN": token, **auth},
+        )
         assert len(rows(out / "results.csv")) == 3
         assert read_json(out / "summary.json")["trials"] == 3
     finally:

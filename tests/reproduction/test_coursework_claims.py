@@ -32,11 +32,22 @@ def _maze_runs(steps_scale=1.0):
     for preset, figures in tabular.REPORT_FIGURES.items():
         runs[preset] = []
         for k in range(2):
-            runs[preset].append([{"size": s, "avg_steps_per_episode": steps * steps_scale * (0.9 + 0.2 * k),
-                                  "avg_reward_per_episode": reward * (0.9 + 0.2 * k), "train_seconds": 1.0,
-                                  "capped_episodes": 0, "episode_cap": 10 * s * s, "greedy_expected_steps": 2.0 * s,
-                                  "optimal_expected_steps": 2.0 * s, "optimal_success": 1.0}
-                                 for s, (steps, reward, _) in figures.items()])
+            runs[preset].append(
+                [
+                    {
+                        "size": s,
+                        "avg_steps_per_episode": steps * steps_scale * (0.9 + 0.2 * k),
+                        "avg_reward_per_episode": reward * (0.9 + 0.2 * k),
+                        "train_seconds": 1.0,
+                        "capped_episodes": 0,
+                        "episode_cap": 10 * s * s,
+                        "greedy_expected_steps": 2.0 * s,
+                        "optimal_expected_steps": 2.0 * s,
+                        "optimal_success": 1.0,
+                    }
+                    for s, (steps, reward, _) in figures.items()
+                ]
+            )
     return runs
 
 
@@ -56,15 +67,27 @@ def test_the_maze_claims_follow_their_numbers():
 
 
 def test_fig9_claims_and_the_surprise_flip_with_the_measurement():
-    matrix = [{"trained_on": a, "tested_on": b,
-               "per_seed": [{"min": lo - 1, "max": hi + 1, "std": sd * 0.8, "mean": mean * 0.9},
-                            {"min": lo + 1, "max": hi - 1, "std": sd * 1.2, "mean": mean * 1.1}]}
-              for (a, b), (_, lo, hi, sd, mean) in coursework.FIG9.items()]
-    comparisons = [{"tested_on": "CartPole-v1", "paired_ci_low": 12.0}, {"tested_on": "CartPole-v0", "paired_ci_low": -3.0}]
+    matrix = [
+        {
+            "trained_on": a,
+            "tested_on": b,
+            "per_seed": [
+                {"min": lo - 1, "max": hi + 1, "std": sd * 0.8, "mean": mean * 0.9},
+                {"min": lo + 1, "max": hi - 1, "std": sd * 1.2, "mean": mean * 1.1},
+            ],
+        }
+        for (a, b), (_, lo, hi, sd, mean) in coursework.FIG9.items()
+    ]
+    comparisons = [
+        {"tested_on": "CartPole-v1", "paired_ci_low": 12.0},
+        {"tested_on": "CartPole-v0", "paired_ci_low": -3.0},
+    ]
     entries = coursework.cross_claims({"matrix": matrix, "comparisons": comparisons}, coursework.FIG9)
     by_id = {e["id"]: e for e in entries}
     assert by_id["Fig9-1-std"]["document"] == 75.21 and by_id["Fig9-1-std"]["verdict"] == "reproduced"
-    assert by_id["T4-v0-beats-v1"]["verdict"] == "reproduced" and by_id["T4-v1-under-on-v0"]["verdict"] == "not reproduced"
+    assert (
+        by_id["T4-v0-beats-v1"]["verdict"] == "reproduced" and by_id["T4-v1-under-on-v0"]["verdict"] == "not reproduced"
+    )
     flipped = copy.deepcopy(by_id["Fig9-1-mean"])
     flipped["interval"] = [200.0, 300.0]
     assert verdict(flipped) == "not reproduced"
@@ -72,9 +95,22 @@ def test_fig9_claims_and_the_surprise_flip_with_the_measurement():
 
 
 def test_the_grid_claims_read_the_sweeps_table():
-    table = [{"num_envs": e, "lr": lr, "hidden": 128, "episodes": 100_000, "mean_reward": e * lr * 1e4,
-              "max_reward": 100 + e, "reward_variance": 1000.0 / e, "mean_overall_loss": e / 10, "min_reward": 9.0,
-              "wall_time": 1.0} for e in (12, 24) for lr in (0.001, 0.002, 0.003)]
+    table = [
+        {
+            "num_envs": e,
+            "lr": lr,
+            "hidden": 128,
+            "episodes": 100_000,
+            "mean_reward": e * lr * 1e4,
+            "max_reward": 100 + e,
+            "reward_variance": 1000.0 / e,
+            "mean_overall_loss": e / 10,
+            "min_reward": 9.0,
+            "wall_time": 1.0,
+        }
+        for e in (12, 24)
+        for lr in (0.001, 0.002, 0.003)
+    ]
     entries = {e["id"]: e for e in coursework.sweep_claims(table, at_report_budget=True)}
     assert entries["T3-envs-mean"]["verdict"] == "reproduced" and entries["T3-variance-loss"]["verdict"] == "reproduced"
     assert entries["Fig5-1-mean_reward"]["measured"] == pytest.approx(24 * 0.003 * 1e4)
@@ -87,8 +123,17 @@ def test_the_grid_claims_read_the_sweeps_table():
 def test_reproduce_coursework_smoke_writes_claims_that_follow_from_its_numbers(tmp_path):
     token = uuid.uuid4().hex
     out = tmp_path / "repro"
-    run_recipe("reproduce", "coursework", "--smoke", "--seeds", "1", "--out", str(out),
-               env_extra={"PIPELINE_TEST_TOKEN": token}, timeout=900)
+    run_recipe(
+        "reproduce",
+        "coursework",
+        "--smoke",
+        "--seeds",
+        "1",
+        "--out",
+        str(out),
+        env_extra={"PIPELINE_TEST_TOKEN": token},
+        timeout=900,
+    )
     entries = read_json(out / "claims.json")
     assert len(entries) >= 60 and all(verdict(e) == e["verdict"] for e in entries)
     assert {"id", "where", "claim", "document", "measured", "interval", "verdict", "why"} <= set(entries[0])

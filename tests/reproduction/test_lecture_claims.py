@@ -13,8 +13,12 @@ from tests.conftest import read_json, run_recipe
 def summaries(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("lecture")
     out = {}
-    for name, args in (("check_setup", []), ("rl_basics", ["--episodes", "40"]), ("returns_discounting", []),
-                       ("policy_comparison", ["--episodes", "30"])):
+    for name, args in (
+        ("check_setup", []),
+        ("rl_basics", ["--episodes", "40"]),
+        ("returns_discounting", []),
+        ("policy_comparison", ["--episodes", "30"]),
+    ):
         run_recipe(name, *args, "--out", str(tmp / name))
         out[name] = read_json(tmp / name / "summary.json")
     return out
@@ -22,9 +26,12 @@ def summaries(tmp_path_factory):
 
 def test_every_lecture_claim_has_a_verdict_its_rule_gives(summaries):
     s = summaries
-    entries = [*lecture.setup_claims(s["check_setup"]), *lecture.returns_claims(s["returns_discounting"]),
-               *lecture.random_policy_claims(s["rl_basics"]),
-               *lecture.comparison_claims(s["policy_comparison"], s["policy_comparison"], seed=0)]
+    entries = [
+        *lecture.setup_claims(s["check_setup"]),
+        *lecture.returns_claims(s["returns_discounting"]),
+        *lecture.random_policy_claims(s["rl_basics"]),
+        *lecture.comparison_claims(s["policy_comparison"], s["policy_comparison"], seed=0),
+    ]
     by_id = {e["id"]: e for e in entries}
     assert len(entries) >= 35 and all(verdict(e) == e["verdict"] for e in entries)
     assert by_id["exp03-0.9"]["verdict"] == "reproduced" and by_id["exp03-0.99"]["verdict"] == "reproduced"

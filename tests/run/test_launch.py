@@ -30,8 +30,16 @@ def test_the_flags_rebuild_the_config_exactly(name, cfg):
 
 
 def test_the_command_gives_the_numbers_of_the_recipe_run_here(tmp_path):
-    cfg = a2c.Config(frames=640, num_envs=4, hidden=(8,), eval_every=320, eval_episodes=2, test_episodes=3,
-                     progress=False, out=tmp_path / "command")
+    cfg = a2c.Config(
+        frames=640,
+        num_envs=4,
+        hidden=(8,),
+        eval_every=320,
+        eval_episodes=2,
+        test_episodes=3,
+        progress=False,
+        out=tmp_path / "command",
+    )
     by_command = run_recipe("a2c_cartpole", cfg)
     here = load_recipe("a2c_cartpole")[1](dataclasses.replace(cfg, out=tmp_path / "here"))
     assert by_command["test"]["returns"] == here["test"]["returns"]

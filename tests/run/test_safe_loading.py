@@ -23,8 +23,19 @@ from pipeline.run.errors import ConfigError
 from pipeline.run.rundir import save_torch
 from tests.conftest import ROOT, read_json, run_recipe
 
-TINY = ["--frames", "640", "--num-envs", "4", "--eval-every", "0", "--eval-episodes", "2", "--test-episodes", "2",
-        "--no-progress"]
+TINY = [
+    "--frames",
+    "640",
+    "--num-envs",
+    "4",
+    "--eval-every",
+    "0",
+    "--eval-episodes",
+    "2",
+    "--test-episodes",
+    "2",
+    "--no-progress",
+]
 
 
 @dataclasses.dataclass
@@ -57,8 +68,10 @@ def crafted(path: pathlib.Path, payload: Payload, shape: str = "checkpoint") -> 
 
 def snapshot(directory: pathlib.Path) -> dict:
     """Every file and folder under ``directory``: bytes and modification time."""
-    return {p.relative_to(directory): (p.read_bytes() if p.is_file() else None, p.stat().st_mtime_ns)
-            for p in sorted(directory.rglob("*"))} | {".": (None, directory.stat().st_mtime_ns)}
+    return {
+        p.relative_to(directory): (p.read_bytes() if p.is_file() else None, p.stat().st_mtime_ns)
+        for p in sorted(directory.rglob("*"))
+    } | {".": (None, directory.stat().st_mtime_ns)}
 
 
 def one_line(message: str) -> str:
@@ -152,7 +165,9 @@ def test_a_torch_envs_state_and_a_record_load_safely_and_restore_exactly(tmp_pat
     twin = cls(3, max_steps=5, seed=99)
     twin.load_env_state_dict(loaded["env"])
     mine, theirs = twin.env_state_dict(), env.env_state_dict()
-    assert all(torch.equal(mine[k], theirs[k]) for k in ("state", "steps", "returns")) and mine["rngs"] == theirs["rngs"]
+    assert (
+        all(torch.equal(mine[k], theirs[k]) for k in ("state", "steps", "returns")) and mine["rngs"] == theirs["rngs"]
+    )
     for _ in range(3):  # new episodes: each copy's next draw from its restored generator
         assert torch.equal(twin.reset()["observation"], env.reset()["observation"])
 
@@ -163,8 +178,13 @@ def test_resume_of_a_crafted_checkpoint_exits_2_with_one_line_and_changes_nothin
     marker = tmp_path / "marker"
     crafted(run_copy / "checkpoint.pt", system_payload(marker))
     before = snapshot(run_copy)
-    proc = subprocess.run([sys.executable, "recipes/a2c_cartpole.py", "--resume", str(run_copy)], cwd=ROOT,
-                          capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "recipes/a2c_cartpole.py", "--resume", str(run_copy)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 2, proc.stderr[-2000:]
     line = one_line(proc.stderr)
     assert line.startswith("error: checkpoint ") and str(run_copy / "checkpoint.pt") in line
@@ -185,9 +205,18 @@ def test_a_truncated_or_missing_file_is_refused_in_one_line(run_copy):
         safe_load(run_copy / "absent.pt", "model")
 
 
-@pytest.mark.parametrize("intruder", [TrainingRecord(), np.zeros(3), np.float64(1.5), np.random.default_rng(0),
-                                      fractions.Fraction(1, 3), pathlib.Path("x")],
-                         ids=["project class", "ndarray", "numpy scalar", "numpy generator", "Fraction", "Path"])
+@pytest.mark.parametrize(
+    "intruder",
+    [
+        TrainingRecord(),
+        np.zeros(3),
+        np.float64(1.5),
+        np.random.default_rng(0),
+        fractions.Fraction(1, 3),
+        pathlib.Path("x"),
+    ],
+    ids=["project class", "ndarray", "numpy scalar", "numpy generator", "Fraction", "Path"],
+)
 def test_an_arbitrary_class_inside_a_genuine_checkpoint_is_refused(run_copy, intruder):
     """The allowlist holds only what is needed: a genuine checkpoint loads, and any other class put into it
     (this project's own, NumPy's, the standard library's) is refused."""
@@ -221,8 +250,11 @@ def old_style(ckpt: dict) -> dict:
         rngs.append(g)
     env["rngs"] = rngs
     old["env"] = env
-    old["record"] = {**ckpt["record"], "best_mean": np.float64(ckpt["record"]["best_mean"]),
-                     "evals": [{**e, "mean": np.float32(e["mean"])} for e in ckpt["record"]["evals"]]}
+    old["record"] = {
+        **ckpt["record"],
+        "best_mean": np.float64(ckpt["record"]["best_mean"]),
+        "evals": [{**e, "mean": np.float32(e["mean"])} for e in ckpt["record"]["evals"]],
+    }
     old["carrier"] = TensorDict(observation=torch.zeros(4, 4), batch_size=[4])
     return old
 
@@ -230,8 +262,13 @@ def old_style(ckpt: dict) -> dict:
 def convert(*args: str, in_process: bool = True) -> subprocess.CompletedProcess:
     """``python -m pipeline.run.convert_checkpoint ARGS``: as a command, or through its entry point in this process."""
     if not in_process:
-        return subprocess.run([sys.executable, "-m", "pipeline.run.convert_checkpoint", *args], cwd=ROOT,
-                              capture_output=True, text=True, timeout=300)
+        return subprocess.run(
+            [sys.executable, "-m", "pipeline.run.convert_checkpoint", *args],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=300,
+        )
     from pipeline.run import convert_checkpoint
     from pipeline.run.cli import run_cli
 

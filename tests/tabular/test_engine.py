@@ -41,9 +41,18 @@ def one_step(engine, pos, start, u_outcome, visits=None):
     u[0, 0] = 1.0  # no exploration
     u[0, 1] = u_outcome
     visits = torch.zeros(engine.table.numel(), dtype=torch.float64) if visits is None else visits
-    return engine._loop(engine.table, torch.tensor(pos), torch.tensor(start), torch.zeros(B, dtype=torch.long),
-                        torch.zeros(B), torch.zeros((), dtype=torch.long), visits, u, engine._limit(None),
-                        engine._rates(engine.alpha, engine.eps_init, engine.eps_end))
+    return engine._loop(
+        engine.table,
+        torch.tensor(pos),
+        torch.tensor(start),
+        torch.zeros(B, dtype=torch.long),
+        torch.zeros(B),
+        torch.zeros((), dtype=torch.long),
+        visits,
+        u,
+        engine._limit(None),
+        engine._rates(engine.alpha, engine.eps_init, engine.eps_end),
+    )
 
 
 def hand_table():
@@ -57,10 +66,16 @@ def hand_table():
 
 def room_batch():
     s, a, s2 = [7, 7, 12, 17], [1, 1, 1, 3], [12, 12, 17, 18]
-    return TensorDict({"observation": torch.tensor(s), "action": torch.tensor(a),
-                       ("next", "observation"): torch.tensor(s2),
-                       ("next", "reward"): torch.tensor([[-1.0], [-1.0], [-1.0], [25.0]]),
-                       ("next", "terminated"): torch.tensor([[False], [False], [False], [True]])}, batch_size=[4])
+    return TensorDict(
+        {
+            "observation": torch.tensor(s),
+            "action": torch.tensor(a),
+            ("next", "observation"): torch.tensor(s2),
+            ("next", "reward"): torch.tensor([[-1.0], [-1.0], [-1.0], [25.0]]),
+            ("next", "terminated"): torch.tensor([[False], [False], [False], [True]]),
+        },
+        batch_size=[4],
+    )
 
 
 @pytest.mark.parametrize("bonus", [0.0, 2.0])
@@ -98,8 +113,9 @@ def test_planning_round_is_the_planning_loss_sgd_step():
     engine.model.load_state_dict(model.state_dict())
     u = torch.rand(1, 8, generator=torch.Generator().manual_seed(0))
     u[0, 0] = 0.1  # the first visited pair: (7, DOWN)
-    Q = engine._plan(engine.table, torch.zeros(100, dtype=torch.float64), *engine.model.tensors(), u,
-                     torch.tensor(True))
+    Q = engine._plan(
+        engine.table, torch.zeros(100, dtype=torch.float64), *engine.model.tensors(), u, torch.tensor(True)
+    )
     pairs = model.sample_pairs(u[0])
     opt = torch.optim.SGD(q.parameters(), lr=1.0)
     DynaPlanningLoss(q, model, gamma=0.9)(pairs)["loss_planning"].backward()
@@ -115,15 +131,17 @@ def test_engine_rewards_walls_entrance_and_episode_log():
     engine = engine_on(mdp, torch.zeros(25, 4), 3, alpha=0.0)
     # all-zero table: greedy is UP (first maximum); from 6 UP is a wall, from 12 UP is 7, from 13 UP is 8
     pos = [6, 12, 13]
-    Q, pos, start, length, ret, finished, visits, err, live, log, _ = one_step(engine, pos, [6, 7, 6],
-                                                                               intended(mdp, pos, [0, 0, 0]))
+    Q, pos, start, length, ret, finished, visits, err, live, log, _ = one_step(
+        engine, pos, [6, 7, 6], intended(mdp, pos, [0, 0, 0])
+    )
     assert ret.tolist() == [WALL_REWARD, ENTRANCE_REWARD, -1.0]
     assert pos.tolist() == [6, 7, 8] and length.tolist() == [1, 1, 1] and int(finished) == 0
     assert log[0, 0].isnan().all()  # nobody finished
     # truncation at max_steps ends the episode, logs return and length, resets the agent
     engine = engine_on(room_mdp(max_steps=1), torch.zeros(25, 4), 1)
-    Q, pos, start, length, ret, finished, visits, err, live, log, _ = one_step(engine, [12], [6],
-                                                                               intended(mdp, [12], [0]))
+    Q, pos, start, length, ret, finished, visits, err, live, log, _ = one_step(
+        engine, [12], [6], intended(mdp, [12], [0])
+    )
     assert int(finished) == 1 and log[0, :, 0].tolist() == [-1.0, 1.0, 0.0]  # return, length, not a success
     assert length.tolist() == [0] and int(pos[0]) == int(start[0]) and int(pos[0]) in (6, 7, 8)
 
@@ -154,9 +172,18 @@ def test_epsilon_one_draws_uniform_actions():
     engine = engine_on(mdp, torch.zeros(25, 4), n, alpha=0.0, eps_init=1.0, eps_end=1.0)
     u = torch.zeros(1, 3, n)
     u[0, 0] = torch.rand(n, generator=torch.Generator().manual_seed(2))
-    out = engine._loop(engine.table, torch.full((n,), 12), torch.full((n,), 6), torch.zeros(n, dtype=torch.long),
-                       torch.zeros(n), torch.zeros((), dtype=torch.long), torch.zeros(100, dtype=torch.float64), u,
-                       engine._limit(None), engine._rates(0.0, 1.0, 1.0))
+    out = engine._loop(
+        engine.table,
+        torch.full((n,), 12),
+        torch.full((n,), 6),
+        torch.zeros(n, dtype=torch.long),
+        torch.zeros(n),
+        torch.zeros((), dtype=torch.long),
+        torch.zeros(100, dtype=torch.float64),
+        u,
+        engine._limit(None),
+        engine._rates(0.0, 1.0, 1.0),
+    )
     tol = 4 * (0.25 * 0.75 / n) ** 0.5
     for cell in (7, 17, 11, 13):
         assert abs((out[1] == cell).float().mean().item() - 0.25) < tol
@@ -168,8 +195,18 @@ def test_compiled_equals_eager_and_same_seed_same_numbers(planning, bonus):
     runs = []
     for compile in (False, True, True):
         table = torch.zeros(81, 4)
-        engine = TabularEngine(mdp, table, num_envs=8, alpha=0.1, gamma=0.9, seed=5, steps_per_call=64,
-                               compile=compile, planning=planning, bonus=bonus)
+        engine = TabularEngine(
+            mdp,
+            table,
+            num_envs=8,
+            alpha=0.1,
+            gamma=0.9,
+            seed=5,
+            steps_per_call=64,
+            compile=compile,
+            planning=planning,
+            bonus=bonus,
+        )
         engine.compile_now()
         batches = [engine.run_call() for _ in range(10)]
         runs.append((table, torch.cat([b["episode_reward"] for b in batches]), engine.finished))
@@ -188,8 +225,13 @@ def test_engine_refuses_bad_arguments():
         engine_on(mdp, torch.zeros(25, 4), 0)
     with pytest.raises(ConfigError, match="planning"):
         engine_on(mdp, torch.zeros(25, 4), 2, planning=-1)
-    for bad in ({"decay": 0.0}, {"gamma": 1.0}, {"alpha": -0.1}, {"eps_init": 0.1, "eps_end": 0.5},
-                {"bonus": float("nan")}):
+    for bad in (
+        {"decay": 0.0},
+        {"gamma": 1.0},
+        {"alpha": -0.1},
+        {"eps_init": 0.1, "eps_end": 0.5},
+        {"bonus": float("nan")},
+    ):
         with pytest.raises(ConfigError, match=next(iter(bad))):
             engine_on(mdp, torch.zeros(25, 4), 2, **bad)
 
@@ -213,8 +255,10 @@ def test_failed_compilation_falls_back_to_the_same_eager_loop():
         table = torch.zeros(49, 4)
         engine = engine_on(mdp, table, 4, alpha=0.1, eps_init=1.0, seed=2, steps_per_call=64, compile=broken)
         if broken:
+
             def no_compiler(*args):
                 raise RuntimeError("C++ compile error: cc not found")
+
             engine._call = no_compiler
             with pytest.warns(RuntimeWarning, match="running it eagerly"):
                 engine.compile_now()

@@ -10,13 +10,35 @@ The chain itself (env -> Collector -> GAE -> A2CLoss -> optimiser -> logger) and
 """
 
 from pipeline.algos.a2c.config import (  # noqa: F401
-    RECIPE, Config, ENV_DEFAULTS, PRESETS, config_for, budget_frames, budget_text, validate, resumed_config,
+    ENV_DEFAULTS,
+    PRESETS,
+    RECIPE,
+    Config,
+    budget_frames,
+    budget_text,
+    config_for,
     lr_at,
+    resumed_config,
+    validate,
 )
 from pipeline.algos.a2c.parts import (  # noqa: F401
-    compile_networks, make_models, make_optimizer, make_reward_scaling, set_lr, out_of_budget, progress_bar,
-    log_window, prepare, save_state, read_state, load_state,
+    compile_networks,
+    load_state,
+    log_window,
+    make_models,
+    make_optimizer,
+    make_reward_scaling,
+    out_of_budget,
+    prepare,
+    progress_bar,
+    read_state,
+    save_state,
+    set_lr,
 )
 from pipeline.algos.a2c.report import (  # noqa: F401
-    summarize, plot_curves, read_summary, load_actor, report,
+    load_actor,
+    plot_curves,
+    read_summary,
+    report,
+    summarize,
 )

@@ -13,13 +13,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-
 from pipeline.algos.protocol import ProtocolConfig, validate_protocol
 from pipeline.algos.record import TrainingRecord
 from pipeline.envs import action_kind, require_vector_observation
 from pipeline.modules.actor_critic import ACTIVATIONS
 from pipeline.run.errors import ConfigError
-
 
 RECIPE = "a2c_cartpole"
 
@@ -96,8 +94,16 @@ class Config(ProtocolConfig):
 
 # Defaults that differ per env id, from the studies in docs/benchmarks.md (CartPole's are Config's own)
 ENV_DEFAULTS = {
-    "Pendulum-v1": {"steps": 8, "gamma": 0.9, "gae_lambda": 0.9, "optimizer": "adam", "lr": 1e-3,
-                    "reward_scale": 0.1, "frames": 2_000_000, "eval_every": 100_000},
+    "Pendulum-v1": {
+        "steps": 8,
+        "gamma": 0.9,
+        "gae_lambda": 0.9,
+        "optimizer": "adam",
+        "lr": 1e-3,
+        "reward_scale": 0.1,
+        "frames": 2_000_000,
+        "eval_every": 100_000,
+    },
 }
 
 
@@ -109,11 +115,27 @@ ENV_DEFAULTS = {
 # metrics, whose clip 0.1 it keeps): entropy coefficient 0.01, critic coefficient 1 (MSE).
 PRESETS = {
     "project": {},
-    "coursework": {"optimizer": "adam", "lr": 0.003, "lr_schedule": "constant", "optim_eps": 1e-8,
-                   "max_grad_norm": 0.1, "hidden": (128,), "shared": True, "activation": "relu", "num_envs": 24,
-                   "steps": 5, "gamma": 0.99, "gae_lambda": 1.0, "normalize_advantage": False, "entropy_coef": 0.01,
-                   "critic_coef": 1.0, "critic_loss": "l2", "vector_steps": 100_000, "early_stop": 0,
-                   "eval_every": 100_000},
+    "coursework": {
+        "optimizer": "adam",
+        "lr": 0.003,
+        "lr_schedule": "constant",
+        "optim_eps": 1e-8,
+        "max_grad_norm": 0.1,
+        "hidden": (128,),
+        "shared": True,
+        "activation": "relu",
+        "num_envs": 24,
+        "steps": 5,
+        "gamma": 0.99,
+        "gae_lambda": 1.0,
+        "normalize_advantage": False,
+        "entropy_coef": 0.01,
+        "critic_coef": 1.0,
+        "critic_loss": "l2",
+        "vector_steps": 100_000,
+        "early_stop": 0,
+        "eval_every": 100_000,
+    },
 }
 
 
@@ -162,30 +184,37 @@ def validate(cfg: Config) -> None:
     if not cfg.max_grad_norm > 0 or not cfg.optim_eps > 0:  # NaN fails both
         raise ConfigError(f"--max-grad-norm and --optim-eps must be > 0, got {cfg.max_grad_norm}, {cfg.optim_eps}")
     if not (0 <= cfg.entropy_coef < float("inf")) or not (0 <= cfg.critic_coef < float("inf")):
-        raise ConfigError(f"--entropy-coef and --critic-coef must be finite and >= 0, got {cfg.entropy_coef}, "
-                          f"{cfg.critic_coef}")
+        raise ConfigError(
+            f"--entropy-coef and --critic-coef must be finite and >= 0, got {cfg.entropy_coef}, {cfg.critic_coef}"
+        )
     for name in ("episodes", "vector_steps"):
         if getattr(cfg, name) is not None and getattr(cfg, name) < 1:
             raise ConfigError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(cfg, name)}")
     if cfg.episodes is not None and cfg.vector_steps is not None:
-        raise ConfigError(f"give one budget: --episodes {cfg.episodes} and --vector-steps {cfg.vector_steps} were both "
-                          "given (--vector-steps None or --episodes None)")
+        raise ConfigError(
+            f"give one budget: --episodes {cfg.episodes} and --vector-steps {cfg.vector_steps} were both "
+            "given (--vector-steps None or --episodes None)"
+        )
     if cfg.preset not in PRESETS:
         raise ConfigError(f"--preset must be one of {tuple(PRESETS)}, got {cfg.preset!r}")
     if not 0 < cfg.lr < 1:
         raise ConfigError(f"--lr must be in (0, 1), got {cfg.lr}")
     if not 0 <= cfg.gamma <= 1 or not 0 <= cfg.gae_lambda <= 1:
         raise ConfigError(f"--gamma and --gae-lambda must be in [0, 1], got {cfg.gamma}, {cfg.gae_lambda}")
-    for name, value, allowed in (("optimizer", cfg.optimizer, ("adam", "rmsprop")),
-                                 ("critic-loss", cfg.critic_loss, ("l2", "l1", "smooth_l1")),
-                                 ("lr-schedule", cfg.lr_schedule, ("constant", "linear")),
-                                 ("activation", cfg.activation, tuple(ACTIVATIONS))):
+    for name, value, allowed in (
+        ("optimizer", cfg.optimizer, ("adam", "rmsprop")),
+        ("critic-loss", cfg.critic_loss, ("l2", "l1", "smooth_l1")),
+        ("lr-schedule", cfg.lr_schedule, ("constant", "linear")),
+        ("activation", cfg.activation, tuple(ACTIVATIONS)),
+    ):
         if value not in allowed:
             raise ConfigError(f"--{name} must be one of {allowed}, got {value!r}")
     require_vector_observation(cfg.env_id, "A2C's networks")
     if cfg.preset == "coursework" and action_kind(cfg.env_id) == "continuous":
-        raise ConfigError(f"--preset coursework is the report's A2C for discrete actions (a softmax over actions "
-                          f"on a shared trunk); {cfg.env_id!r} has continuous ones: use --preset project")
+        raise ConfigError(
+            f"--preset coursework is the report's A2C for discrete actions (a softmax over actions "
+            f"on a shared trunk); {cfg.env_id!r} has continuous ones: use --preset project"
+        )
     if cfg.shared and action_kind(cfg.env_id) == "continuous":
         raise ConfigError(f"--shared is for discrete actions; {cfg.env_id!r} has continuous ones")
     if not 0 < cfg.reward_scale < float("inf"):

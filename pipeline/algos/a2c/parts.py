@@ -13,7 +13,7 @@ from torchrl.modules import MLP
 from pipeline.algos.a2c.config import Config, budget_frames, resumed_config, validate
 from pipeline.algos.record import TrainingRecord
 from pipeline.modules.actor_critic import make_actor_critic
-from pipeline.run.checkpoint import (env_state, load_checkpoint, load_env_state, restore_rng, save_checkpoint)
+from pipeline.run.checkpoint import env_state, load_checkpoint, load_env_state, restore_rng, save_checkpoint
 from pipeline.run.errors import ConfigError
 from pipeline.run.progress import progress
 
@@ -39,8 +39,18 @@ def make_models(env, cfg: Config, device: torch.device):
     or, when compiling fails, rebuilt eager from the same torch RNG state (the same weights as an eager run)."""
     rng = torch.get_rng_state() if cfg.compile else None
     cuda_rng = torch.cuda.get_rng_state_all() if cfg.compile and torch.cuda.is_available() else None
-    build = lambda: make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared, device=device,  # noqa: E731
-                                      log_std_init=cfg.log_std_init, loc_bound=cfg.loc_bound)
+
+    def build():
+        return make_actor_critic(
+            env,
+            cfg.hidden,
+            cfg.activation,
+            cfg.shared,
+            device=device,  # noqa: E731
+            log_std_init=cfg.log_std_init,
+            loc_bound=cfg.loc_bound,
+        )
+
     actor, critic = build()
     if cfg.compile and not compile_networks([actor, critic], device):
         torch.set_rng_state(rng)
@@ -77,8 +87,12 @@ def out_of_budget(cfg: Config, record: TrainingRecord) -> bool:
 
 
 def progress_bar(cfg: Config, record: TrainingRecord):
-    return progress(total=cfg.episodes or budget_frames(cfg), initial=record.episodes if cfg.episodes else record.frames,
-                    unit="ep" if cfg.episodes else "frames", enabled=cfg.progress)
+    return progress(
+        total=cfg.episodes or budget_frames(cfg),
+        initial=record.episodes if cfg.episodes else record.frames,
+        unit="ep" if cfg.episodes else "frames",
+        enabled=cfg.progress,
+    )
 
 
 def log_window(record: TrainingRecord, logger) -> None:
@@ -100,8 +114,16 @@ def prepare(cfg: Config) -> tuple[Config, dict | None]:
 
 def save_state(run_dir: Path, loss_module, optim, collector, env, record: TrainingRecord) -> None:
     """Checkpoint everything a resumed run needs to finish equal to one go."""
-    save_checkpoint(run_dir, {"loss_module": loss_module.state_dict(), "optimizer": optim.state_dict(),
-                              "collector": collector.state_dict(), "env": env_state(env), "record": record.state()})
+    save_checkpoint(
+        run_dir,
+        {
+            "loss_module": loss_module.state_dict(),
+            "optimizer": optim.state_dict(),
+            "collector": collector.state_dict(),
+            "env": env_state(env),
+            "record": record.state(),
+        },
+    )
 
 
 def read_state(run_dir: Path) -> dict:

@@ -12,16 +12,22 @@ from pipeline.algos.a2c.config import Config, budget_text, resumed_config
 from pipeline.algos.record import TrainingRecord
 from pipeline.envs import make_env
 from pipeline.modules.actor_critic import make_actor_critic
-from pipeline.run.checkpoint import (safe_load)
+from pipeline.run.checkpoint import safe_load
 from pipeline.run.errors import ConfigError
 from pipeline.run.rundir import save_figure
 
 
 def summarize(cfg: Config, record: TrainingRecord, test_last: dict, test_best: dict) -> dict:
     """The run's ``summary.json``: the budget, the record's figures and the 100-play tests."""
-    return {"env_id": cfg.env_id, "preset": cfg.preset, "reward_threshold": record.threshold,
-            "budget": budget_text(cfg), **record.summary(),
-            "test": test_last, "test_best": test_best}
+    return {
+        "env_id": cfg.env_id,
+        "preset": cfg.preset,
+        "reward_threshold": record.threshold,
+        "budget": budget_text(cfg),
+        **record.summary(),
+        "test": test_last,
+        "test_best": test_best,
+    }
 
 
 def plot_curves(record: TrainingRecord, run_dir: Path) -> None:
@@ -38,7 +44,7 @@ def plot_curves(record: TrainingRecord, run_dir: Path) -> None:
     ax.legend()
     save_figure(fig, run_dir / "learning_curve.png")
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.5))
-    for ax, name in zip(axes, ("actor", "critic", "entropy", "total")):
+    for ax, name in zip(axes, ("actor", "critic", "entropy", "total"), strict=False):
         ax.plot(record.losses[name], lw=0.6)
         ax.set(xlabel="update", title=f"{name} loss")
     save_figure(fig, run_dir / "loss_curves.png")
@@ -56,8 +62,9 @@ def load_actor(run_dir: Path, which: str = "last", env_id: str | None = None):
     if not path.exists():
         raise ConfigError(f"{str(run_dir)!r} has no {path.name}; is it a finished a2c_cartpole run?")
     env = make_env(env_id or cfg.env_id)
-    actor, critic = make_actor_critic(env, cfg.hidden, cfg.activation, cfg.shared, log_std_init=cfg.log_std_init,
-                                      loc_bound=cfg.loc_bound)
+    actor, critic = make_actor_critic(
+        env, cfg.hidden, cfg.activation, cfg.shared, log_std_init=cfg.log_std_init, loc_bound=cfg.loc_bound
+    )
     loss_module = A2CLoss(actor, critic)
     loss_module.load_state_dict(safe_load(path, "model"))  # tensors only: a crafted file cannot run code
     env.close()
@@ -69,17 +76,23 @@ def report(s: dict, run_dir: Path) -> str:
     if s["reward_threshold"] is None:
         solve = f"no reward threshold for {s['env_id']}: the test's mean return is the measure"
     elif s["frames_to_solve"] is not None:
-        solve = (f"first reached {s['reward_threshold']:.0f} after {s['frames_to_solve']:,} frames "
-                 f"({s['seconds_to_solve']:.1f} s)")
+        solve = (
+            f"first reached {s['reward_threshold']:.0f} after {s['frames_to_solve']:,} frames "
+            f"({s['seconds_to_solve']:.1f} s)"
+        )
     else:
         solve = "never reached the threshold"
-    lines = [f"{s['env_id']}: {s['frames']:,} frames in {s['train_seconds']:.1f} s of training "
-             f"({s['frames'] / max(s['train_seconds'], 1e-9):,.0f} frames/s); evaluation {solve}",
-             f"{'model':<6} {'plays':>5} {'mean':>8} {'std':>7} {'min':>6} {'max':>6} {'var':>9} {'95% CI':>17} "
-             f"{'solved':>6}"]
+    lines = [
+        f"{s['env_id']}: {s['frames']:,} frames in {s['train_seconds']:.1f} s of training "
+        f"({s['frames'] / max(s['train_seconds'], 1e-9):,.0f} frames/s); evaluation {solve}",
+        f"{'model':<6} {'plays':>5} {'mean':>8} {'std':>7} {'min':>6} {'max':>6} {'var':>9} {'95% CI':>17} "
+        f"{'solved':>6}",
+    ]
     for name, t in (("last", s["test"]), ("best", s["test_best"])):
-        lines.append(f"{name:<6} {t['episodes']:>5} {t['mean']:>8.1f} {t['std']:>7.1f} {t['min']:>6.0f} "
-                     f"{t['max']:>6.0f} {t['var']:>9.1f} [{t['ci_low']:>7.1f}, {t['ci_high']:>7.1f}] "
-                     f"{str(t['solved_plays']) if t['solved_plays'] is not None else '-':>6}")
+        lines.append(
+            f"{name:<6} {t['episodes']:>5} {t['mean']:>8.1f} {t['std']:>7.1f} {t['min']:>6.0f} "
+            f"{t['max']:>6.0f} {t['var']:>9.1f} [{t['ci_low']:>7.1f}, {t['ci_high']:>7.1f}] "
+            f"{str(t['solved_plays']) if t['solved_plays'] is not None else '-':>6}"
+        )
     lines.append(f"run directory: {run_dir}")
     return "\n".join(lines)

@@ -21,13 +21,43 @@ Q-learning with its options on any finite MDP, tested equal to the chain).
 """
 
 from pipeline.algos.tabular.config import (  # noqa: F401
-    RECIPE, ENGINES, MAX_SIZE, PRESETS, REPORT_FIGURES, REPORT_FIGURE_NAMES, Config, PROGRESS, resumed, resolve,
-    validate, at_size, engine_of, learner_of,
-)
-from pipeline.algos.tabular.task import (  # noqa: F401
-    Task, make_task, EpisodeLog, initial_value, entry_of, prepare, tasks_left,
+    ENGINES,
+    MAX_SIZE,
+    PRESETS,
+    PROGRESS,
+    RECIPE,
+    REPORT_FIGURE_NAMES,
+    REPORT_FIGURES,
+    Config,
+    at_size,
+    engine_of,
+    learner_of,
+    resolve,
+    resumed,
+    validate,
 )
 from pipeline.algos.tabular.report import (  # noqa: F401
-    UNDISCOUNTED, epsilon_greedy, one_action_mdp, policy_figures, exploration_of, save_outputs, render_path,
-    why_gamma, steps_text, why_steps, report, report_beside, capped_text, summarize,
+    UNDISCOUNTED,
+    capped_text,
+    epsilon_greedy,
+    exploration_of,
+    one_action_mdp,
+    policy_figures,
+    render_path,
+    report,
+    report_beside,
+    save_outputs,
+    steps_text,
+    summarize,
+    why_gamma,
+    why_steps,
+)
+from pipeline.algos.tabular.task import (  # noqa: F401
+    EpisodeLog,
+    Task,
+    entry_of,
+    initial_value,
+    make_task,
+    prepare,
+    tasks_left,
 )

@@ -1,7 +1,7 @@
 """Tabular learning's config: its fields, the presets (and the coursework report's figures), the checks.
 
-    >>> resolve(Config(preset="coursework")).gamma
-    0.9
+>>> resolve(Config(preset="coursework")).gamma
+0.9
 """
 
 from __future__ import annotations
@@ -13,33 +13,62 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-
 from pipeline.envs import check_env_id
 from pipeline.losses.q_learning import RULES
 from pipeline.run.config import RunConfig
 from pipeline.run.errors import ConfigError
 from pipeline.tabular.mdp import TOY_TEXT
 
-
 RECIPE = "qmaze_tabular"
 ENGINES = ("auto", "fused", "collector")
 MAX_SIZE = 200  # 40,000 states: the exact solvers and a [S, 4, K] table stay well inside memory here
 PRESETS = {
-    "solve": {"sizes": (40,), "episodes": 500, "toy_text_episodes": 2000, "gamma": 0.99, "alpha": 0.1, "optimistic": True, "planning": 8},
-    "coursework": {"sizes": (15, 20, 30, 40), "episodes": 2000, "toy_text_episodes": 2000, "gamma": 0.9, "alpha": 0.1, "optimistic": False,
-                   "planning": 0},
+    "solve": {
+        "sizes": (40,),
+        "episodes": 500,
+        "toy_text_episodes": 2000,
+        "gamma": 0.99,
+        "alpha": 0.1,
+        "optimistic": True,
+        "planning": 8,
+    },
+    "coursework": {
+        "sizes": (15, 20, 30, 40),
+        "episodes": 2000,
+        "toy_text_episodes": 2000,
+        "gamma": 0.9,
+        "alpha": 0.1,
+        "optimistic": False,
+        "planning": 0,
+    },
     # the report's Fig 2.2 ran 2,000 episodes at sizes 15 and 20, 500 at 30 and 40: a size's budget, else "episodes"
-    "fig2.2": {"sizes": (15, 20, 30, 40), "episodes": 500, "size_episodes": {15: 2000, 20: 2000}, "toy_text_episodes": 2000,
-               "gamma": 0.8, "alpha": 0.01, "optimistic": False, "planning": 0},
+    "fig2.2": {
+        "sizes": (15, 20, 30, 40),
+        "episodes": 500,
+        "size_episodes": {15: 2000, 20: 2000},
+        "toy_text_episodes": 2000,
+        "gamma": 0.8,
+        "alpha": 0.01,
+        "optimistic": False,
+        "planning": 0,
+    },
 }
 # The coursework report's tables, per preset and size: (average time steps per episode, average rewards per
 # episode, training time in seconds), over its training episodes (Fig 2.1: 2,000 each; Fig 2.2: 2,000 at sizes 15
 # and 20, 500 at 30 and 40), one agent, no episode cap.
 REPORT_FIGURES = {
-    "coursework": {15: (28.519, 132.506, 16.68), 20: (43.891, 257.7375, 31.06), 30: (79.324, 638.112, 86.48),
-                   40: (113.7745, 1227.969, 376.33)},
-    "fig2.2": {15: (57.71, 42.42, 37.06), 20: (56.15, 220.70, 178.76), 30: (8816.48, -34227.82, 589.52),
-               40: (41764.41, -163114.16, 10912.74)},
+    "coursework": {
+        15: (28.519, 132.506, 16.68),
+        20: (43.891, 257.7375, 31.06),
+        30: (79.324, 638.112, 86.48),
+        40: (113.7745, 1227.969, 376.33),
+    },
+    "fig2.2": {
+        15: (57.71, 42.42, 37.06),
+        20: (56.15, 220.70, 178.76),
+        30: (8816.48, -34227.82, 589.52),
+        40: (41764.41, -163114.16, 10912.74),
+    },
 }
 REPORT_FIGURE_NAMES = {"coursework": "Fig 2.1", "fig2.2": "Fig 2.2"}
 
@@ -55,13 +84,15 @@ class Config(RunConfig):
     env_id: str | None = None
     """A gymnasium toy-text id (FrozenLake-v1, FrozenLake8x8-v1, CliffWalking-v1, Taxi-v4) instead of the maze."""
     episodes: int | None = None
-    """Training episodes, counted over all parallel envs (preset: solve 500, toy-text 2000; coursework 2000; fig2.2 500)."""
+    """Training episodes, counted over all parallel envs.
+
+    Preset defaults: solve 500, toy-text 2000; coursework 2000; fig2.2 500."""
     episodes_per_size: tuple[int, ...] | None = None
     """Episodes of each of --sizes in order, over --episodes (fig2.2 without --episodes: 2000 at sizes 15, 20)."""
     num_envs: int = 100
     """Parallel envs B (at most --episodes)."""
     engine: str = "auto"
-    """fused (q_learning, any finite MDP), collector (the TorchRL chain, every rule), or auto: fused where it applies."""
+    """fused (q_learning, any finite MDP), collector (the TorchRL chain, every rule), or auto (fused if it applies)."""
     steps: int = 8
     """Collector engine: steps per env between updates (frames per batch = num_envs * steps)."""
     fused_steps: int = 256
@@ -126,15 +157,22 @@ def resolve(cfg: Config) -> Config:
     if per_size is None and cfg.episodes is None and cfg.env_id is None and "size_episodes" in p:
         per_size = tuple(p["size_episodes"].get(s, p["episodes"]) for s in sizes)
     return dataclasses.replace(
-        cfg, sizes=sizes, episodes_per_size=per_size,
+        cfg,
+        sizes=sizes,
+        episodes_per_size=per_size,
         episodes=(p["toy_text_episodes"] if cfg.env_id else p["episodes"]) if cfg.episodes is None else cfg.episodes,
-        gamma=p["gamma"] if cfg.gamma is None else cfg.gamma, alpha=p["alpha"] if cfg.alpha is None else cfg.alpha,
-        planning=p["planning"] if cfg.planning is None else cfg.planning)
+        gamma=p["gamma"] if cfg.gamma is None else cfg.gamma,
+        alpha=p["alpha"] if cfg.alpha is None else cfg.alpha,
+        planning=p["planning"] if cfg.planning is None else cfg.planning,
+    )
 
 
 def _finite(name: str, value: float, low: float, high: float, low_open=False, high_open=False) -> None:
-    ok = math.isfinite(value) and (value > low if low_open else value >= low) and \
-        (value < high if high_open else value <= high)
+    ok = (
+        math.isfinite(value)
+        and (value > low if low_open else value >= low)
+        and (value < high if high_open else value <= high)
+    )
     if not ok:
         lo, hi = "(" if low_open else "[", ")" if high_open else "]"
         raise ConfigError(f"--{name} must be in {lo}{low}, {high}{hi}, got {value}")
@@ -145,8 +183,9 @@ def validate(cfg: Config) -> None:
     if cfg.env_id is not None:
         check_env_id(cfg.env_id)
         if cfg.env_id not in TOY_TEXT:
-            raise ConfigError(f"--env-id must be a toy-text env with a transition table, one of {TOY_TEXT}, "
-                              f"got {cfg.env_id!r}")
+            raise ConfigError(
+                f"--env-id must be a toy-text env with a transition table, one of {TOY_TEXT}, got {cfg.env_id!r}"
+            )
     if not cfg.sizes:
         raise ConfigError("--sizes needs at least one size")
     for size in cfg.sizes:
@@ -159,12 +198,17 @@ def validate(cfg: Config) -> None:
         raise ConfigError(f"--planning must be >= 0, got {cfg.planning}")
     if cfg.episodes_per_size is not None:
         if cfg.env_id is not None or len(cfg.episodes_per_size) != len(cfg.sizes):
-            raise ConfigError(f"--episodes-per-size needs one budget per maze size ({len(cfg.sizes)}, no --env-id), "
-                              f"got {len(cfg.episodes_per_size)}")
+            raise ConfigError(
+                f"--episodes-per-size needs one budget per maze size ({len(cfg.sizes)}, no --env-id), "
+                f"got {len(cfg.episodes_per_size)}"
+            )
         if min(cfg.episodes_per_size) < 1:
             raise ConfigError(f"--episodes-per-size must be >= 1, got {min(cfg.episodes_per_size)}")
-    least = ("the least of --episodes-per-size", min(cfg.episodes_per_size)) if cfg.episodes_per_size is not None \
+    least = (
+        ("the least of --episodes-per-size", min(cfg.episodes_per_size))
+        if cfg.episodes_per_size is not None
         else ("--episodes", cfg.episodes)
+    )
     if cfg.num_envs > least[1]:
         raise ConfigError(f"--num-envs must be at most {least[0]} = {least[1]}, got {cfg.num_envs}")
     if cfg.engine not in ENGINES:
@@ -207,7 +251,16 @@ def learner_of(cfg: Config, init: float) -> dict:
     if cfg.planning:
         name = f"Dyna-Q (n={cfg.planning})"
     extras = [f"initial value {init:g}"] + ([f"count bonus {cfg.bonus:g}"] if cfg.bonus else [])
-    return {"learner": f"{name}, " + ", ".join(extras),
-            "learner_options": {"rule": cfg.rule, "init": init, "bonus": cfg.bonus, "planning": cfg.planning,
-                                "alpha": cfg.alpha, "gamma": cfg.gamma, "eps_decay": cfg.eps_decay,
-                                "eps_end": cfg.eps_end}}
+    return {
+        "learner": f"{name}, " + ", ".join(extras),
+        "learner_options": {
+            "rule": cfg.rule,
+            "init": init,
+            "bonus": cfg.bonus,
+            "planning": cfg.planning,
+            "alpha": cfg.alpha,
+            "gamma": cfg.gamma,
+            "eps_decay": cfg.eps_decay,
+            "eps_end": cfg.eps_end,
+        },
+    }

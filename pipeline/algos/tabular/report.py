@@ -8,17 +8,16 @@ from pathlib import Path
 
 import torch
 
-from pipeline.algos.tabular.config import REPORT_FIGURES, REPORT_FIGURE_NAMES, Config
+from pipeline.algos.tabular.config import REPORT_FIGURE_NAMES, REPORT_FIGURES, Config
 from pipeline.algos.tabular.task import Task
-from pipeline.run.config import config_dict
 from pipeline.envs.maze_layout import save_layout
 from pipeline.envs.maze_render import draw_maze
 from pipeline.modules.exploration import epsilon_at
+from pipeline.run.config import config_dict
 from pipeline.run.rundir import save_figure, save_torch, write_text
-from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.dp import expected_steps, policy_evaluation
+from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.scoring import Optimum, episode_statistics, greedy_path, start_values
-
 
 UNDISCOUNTED = 1.0 - 1e-9  # the gamma (policy evaluation needs one below 1) of an episode's expected total reward
 
@@ -38,8 +37,17 @@ def one_action_mdp(mdp: FiniteMDP, pi: torch.Tensor) -> FiniteMDP:
     def flat(t):
         return t.reshape(S, 1, A * K)
 
-    return FiniteMDP(flat(mdp.next), flat(pi[:, :, None] * mdp.prob), flat(mdp.reward), flat(mdp.done),
-                     flat(mdp.success), mdp.starts, mdp.start_prob, mdp.max_steps, name=f"{mdp.name} (one policy)")
+    return FiniteMDP(
+        flat(mdp.next),
+        flat(pi[:, :, None] * mdp.prob),
+        flat(mdp.reward),
+        flat(mdp.done),
+        flat(mdp.success),
+        mdp.starts,
+        mdp.start_prob,
+        mdp.max_steps,
+        name=f"{mdp.name} (one policy)",
+    )
 
 
 def policy_figures(mdp: FiniteMDP, pi: torch.Tensor) -> dict:
@@ -51,8 +59,7 @@ def policy_figures(mdp: FiniteMDP, pi: torch.Tensor) -> dict:
     finite = math.isfinite(mean_steps)
     total = start_values(policy_evaluation(mdp.dp_model, pi, UNDISCOUNTED), mdp) if finite else None
     success, length = episode_statistics(one_action_mdp(mdp, pi), torch.zeros(mdp.num_states, dtype=torch.long))
-    return {"steps": mean_steps if finite else None, "reward": total, "capped_success": success,
-            "capped_steps": length}
+    return {"steps": mean_steps if finite else None, "reward": total, "capped_success": success, "capped_steps": length}
 
 
 def exploration_of(cfg: Config, task: Task, opt: Optimum, greedy: torch.Tensor, episodes: int) -> dict:
@@ -65,12 +72,16 @@ def exploration_of(cfg: Config, task: Task, opt: Optimum, greedy: torch.Tensor, 
     schedule = ("exponential", cfg.eps_init, cfg.eps_end, cfg.eps_decay)
     final = epsilon_at(episodes, *schedule)
     mean = sum(epsilon_at(k, *schedule) for k in range(episodes)) / episodes
-    return {"exploration": {
-        "final_epsilon": final, "mean_epsilon": mean,
-        "fewest_at_final_epsilon": policy_figures(mdp, epsilon_greedy(opt.fewest_policy, final, A)),
-        "fewest_at_mean_epsilon": policy_figures(mdp, epsilon_greedy(opt.fewest_policy, mean, A)),
-        "learned_at_final_epsilon": policy_figures(mdp, epsilon_greedy(greedy, final, A)),
-        "random": policy_figures(mdp, torch.full((mdp.num_states, A), 1.0 / A, dtype=torch.float64))}}
+    return {
+        "exploration": {
+            "final_epsilon": final,
+            "mean_epsilon": mean,
+            "fewest_at_final_epsilon": policy_figures(mdp, epsilon_greedy(opt.fewest_policy, final, A)),
+            "fewest_at_mean_epsilon": policy_figures(mdp, epsilon_greedy(opt.fewest_policy, mean, A)),
+            "learned_at_final_epsilon": policy_figures(mdp, epsilon_greedy(greedy, final, A)),
+            "random": policy_figures(mdp, torch.full((mdp.num_states, A), 1.0 / A, dtype=torch.float64)),
+        }
+    }
 
 
 def save_outputs(cfg: Config, task: Task, opt: Optimum, qmodule, greedy: torch.Tensor, out: Path) -> None:
@@ -83,13 +94,24 @@ def save_outputs(cfg: Config, task: Task, opt: Optimum, qmodule, greedy: torch.T
     path = greedy_path(task.mdp, greedy, cap, seed=cfg.seed + 1)
     write_text(out / "maze.txt", render_path(task.layout, path) + "\n")
     values = qmodule.module.values.max(-1).values
-    save_figure(draw_maze(task.layout, values=values, policy=greedy, entrances=starts, title=f"learned (size {size})"),
-                out / "learned_policy.png")
+    save_figure(
+        draw_maze(task.layout, values=values, policy=greedy, entrances=starts, title=f"learned (size {size})"),
+        out / "learned_policy.png",
+    )
     opt_values = opt.V_star.mean(0) if opt.V_star.ndim == 2 else opt.V_star
-    save_figure(draw_maze(task.layout, values=opt_values, policy=opt.fewest_policy, entrances=starts,
-                          title=f"optimum: V* and fewest-steps policy (size {size})"), out / "optimal_policy.png")
-    save_figure(draw_maze(task.layout, path=path, title=f"a greedy episode ({len(path) - 1} steps)"),
-                out / "greedy_path.png")
+    save_figure(
+        draw_maze(
+            task.layout,
+            values=opt_values,
+            policy=opt.fewest_policy,
+            entrances=starts,
+            title=f"optimum: V* and fewest-steps policy (size {size})",
+        ),
+        out / "optimal_policy.png",
+    )
+    save_figure(
+        draw_maze(task.layout, path=path, title=f"a greedy episode ({len(path) - 1} steps)"), out / "greedy_path.png"
+    )
 
 
 def render_path(layout: torch.Tensor, path: list[int]) -> str:
@@ -111,14 +133,18 @@ def why_gamma(r: dict, gamma: float) -> str:
     worth = r["size"] ** 2 * gamma ** r["optimal_expected_steps"]
     vg = r["vstar_greedy_expected_steps"]
     if vg is not None and vg <= 1.01 * r["optimal_expected_steps"]:
-        return (f"size {r['size']}: at gamma {gamma} V*'s own greedy policy is the fewest-steps path "
-                f"({vg:,.1f} expected steps), so learning V* solves the maze.")
-    return (f"size {r['size']}: at gamma {gamma} the exit's {r['size'] ** 2:,} points, {r['optimal_expected_steps']:.0f} "
-            f"expected steps away, are worth {r['size'] ** 2:,} x {gamma}^{r['optimal_expected_steps']:.0f} = "
-            f"{worth:.1e} at the entrance, so V* barely points at the exit: its own greedy policy needs "
-            f"{'inf' if vg is None else f'{vg:,.0f}'} expected steps against {r['optimal_expected_steps']:.1f} "
-            f"for the fewest-steps policy and reaches the exit within the cap with probability "
-            f"{r['optimal_success']:.1%} (use gamma 0.99, the solve preset).")
+        return (
+            f"size {r['size']}: at gamma {gamma} V*'s own greedy policy is the fewest-steps path "
+            f"({vg:,.1f} expected steps), so learning V* solves the maze."
+        )
+    return (
+        f"size {r['size']}: at gamma {gamma} the exit's {r['size'] ** 2:,} points, {r['optimal_expected_steps']:.0f} "
+        f"expected steps away, are worth {r['size'] ** 2:,} x {gamma}^{r['optimal_expected_steps']:.0f} = "
+        f"{worth:.1e} at the entrance, so V* barely points at the exit: its own greedy policy needs "
+        f"{'inf' if vg is None else f'{vg:,.0f}'} expected steps against {r['optimal_expected_steps']:.1f} "
+        f"for the fewest-steps policy and reaches the exit within the cap with probability "
+        f"{r['optimal_success']:.1%} (use gamma 0.99, the solve preset)."
+    )
 
 
 def steps_text(x) -> str:
@@ -130,33 +156,44 @@ def why_steps(r: dict, preset: str) -> str:
     x = r["exploration"]
     fin, mean, rnd = x["fewest_at_final_epsilon"], x["fewest_at_mean_epsilon"], x["random"]
     theirs = REPORT_FIGURES[preset].get(r["size"])
-    said = (f"; the report's {REPORT_FIGURE_NAMES[preset]}: {theirs[0]:,.1f} steps and {theirs[1]:,.1f} reward "
-            f"per episode" if theirs else "")
+    said = (
+        f"; the report's {REPORT_FIGURE_NAMES[preset]}: {theirs[0]:,.1f} steps and {theirs[1]:,.1f} reward per episode"
+        if theirs
+        else ""
+    )
     reward = "" if rnd["reward"] is None else f", reward {rnd['reward']:,.0f}"
-    return (f"size {r['size']}: epsilon ends at {x['final_epsilon']:.2f} ({x['mean_epsilon']:.2f} "
-            f"on average over the {r['episodes']:,} episodes); with no cap the epsilon-greedy episodes of the "
-            f"fewest-steps policy take {steps_text(fin['steps'])} expected steps at {x['final_epsilon']:.2f} and "
-            f"{steps_text(mean['steps'])} at {x['mean_epsilon']:.2f} (the policy itself "
-            f"{r['optimal_expected_steps']:,.1f}), our learned table's {steps_text(x['learned_at_final_epsilon']['steps'])}"
-            f" at {x['final_epsilon']:.2f}, the uniform random walk's {steps_text(rnd['steps'])}{reward}; within "
-            f"our cap of {r['episode_cap']:,} steps the random walk reaches the exit with probability "
-            f"{rnd['capped_success']:.1%} in {rnd['capped_steps']:,.0f} expected steps{said}.")
+    return (
+        f"size {r['size']}: epsilon ends at {x['final_epsilon']:.2f} ({x['mean_epsilon']:.2f} "
+        f"on average over the {r['episodes']:,} episodes); with no cap the epsilon-greedy episodes of the "
+        f"fewest-steps policy take {steps_text(fin['steps'])} expected steps at {x['final_epsilon']:.2f} and "
+        f"{steps_text(mean['steps'])} at {x['mean_epsilon']:.2f} (the policy itself "
+        f"{r['optimal_expected_steps']:,.1f}), our learned table's {steps_text(x['learned_at_final_epsilon']['steps'])}"
+        f" at {x['final_epsilon']:.2f}, the uniform random walk's {steps_text(rnd['steps'])}{reward}; within "
+        f"our cap of {r['episode_cap']:,} steps the random walk reaches the exit with probability "
+        f"{rnd['capped_success']:.1%} in {rnd['capped_steps']:,.0f} expected steps{said}."
+    )
 
 
 def report(summary: dict) -> str:
     """The printed table: training figures, the greedy policy's exact figures against the optimum."""
     c = summary["config"]
-    lines = [f"preset {c['preset']}: {summary['runs'][0]['learner']}; alpha {c['alpha']}, gamma {c['gamma']}, "
-             f"epsilon decay {c['eps_decay']} per episode, {c['num_envs']} envs",
-             f"{'task':>14} {'episodes':>8} {'avg steps':>10} {'train s':>8} {'compile s':>9} {'success':>8} "
-             f"{'gap':>6} {'E[steps]':>9} {'fewest':>8} {'optimal success':>15}"]
+    lines = [
+        f"preset {c['preset']}: {summary['runs'][0]['learner']}; alpha {c['alpha']}, gamma {c['gamma']}, "
+        f"epsilon decay {c['eps_decay']} per episode, {c['num_envs']} envs",
+        f"{'task':>14} {'episodes':>8} {'avg steps':>10} {'train s':>8} {'compile s':>9} {'success':>8} "
+        f"{'gap':>6} {'E[steps]':>9} {'fewest':>8} {'optimal success':>15}",
+    ]
     for r in summary["runs"]:
-        lines.append(f"{r['size'] or r['env_id']:>14} {r['episodes']:>8} {r['avg_steps_per_episode']:>10.1f} "
-                     f"{r['train_seconds']:>8.1f} {r['compile_seconds']:>9.1f} {r['greedy_success_rate']:>8.1%} "
-                     f"{r['normalised_gap']:>6.3f} {steps_text(r['greedy_expected_steps']):>9} "
-                     f"{r['optimal_expected_steps']:>8.1f} {r['optimal_success']:>15.1%}")
-    lines.append("success, E[steps]: exact, for the greedy policy within the episode cap; gap: normalised value gap "
-                 "to V* from the start; fewest: the fewest expected steps any policy needs")
+        lines.append(
+            f"{r['size'] or r['env_id']:>14} {r['episodes']:>8} {r['avg_steps_per_episode']:>10.1f} "
+            f"{r['train_seconds']:>8.1f} {r['compile_seconds']:>9.1f} {r['greedy_success_rate']:>8.1%} "
+            f"{r['normalised_gap']:>6.3f} {steps_text(r['greedy_expected_steps']):>9} "
+            f"{r['optimal_expected_steps']:>8.1f} {r['optimal_success']:>15.1%}"
+        )
+    lines.append(
+        "success, E[steps]: exact, for the greedy policy within the episode cap; gap: normalised value gap "
+        "to V* from the start; fewest: the fewest expected steps any policy needs"
+    )
     if c["preset"] in REPORT_FIGURES:
         lines += report_beside(summary)
     lines += summary["why_gamma"] + summary.get("why_steps", [])
@@ -168,26 +205,32 @@ def report_beside(summary: dict) -> list[str]:
     """The coursework report's columns (its Fig 2.1 or 2.2) beside ours and the exact judge's, per size."""
     c = summary["config"]
     theirs = REPORT_FIGURES[c["preset"]]
-    lines = [f"the coursework report's {REPORT_FIGURE_NAMES[c['preset']]} (one agent, no episode cap) beside ours "
-             f"({c['num_envs']} agent{'s sharing' if c['num_envs'] > 1 else ' with'} one table, episodes capped at "
-             f"{c['max_steps_factor']} x size^2 steps) "
-             f"and the exact judge's (our greedy policy)",
-             f"{'size':>5} {'episodes':>8} | {'avg steps per episode':>21} | {'avg reward per episode':>23} | "
-             f"{'training time s':>15} | {'hit the cap':>20} | {'success':>8} {'E[steps]':>9} {'fewest':>8}",
-             f"{'':>14} | {'report':>10} {'ours':>10} | {'report':>11} {'ours':>11} | {'report':>7} {'ours':>7} | "
-             f"{'ours (cap)':>20} |"]
+    lines = [
+        f"the coursework report's {REPORT_FIGURE_NAMES[c['preset']]} (one agent, no episode cap) beside ours "
+        f"({c['num_envs']} agent{'s sharing' if c['num_envs'] > 1 else ' with'} one table, episodes capped at "
+        f"{c['max_steps_factor']} x size^2 steps) "
+        f"and the exact judge's (our greedy policy)",
+        f"{'size':>5} {'episodes':>8} | {'avg steps per episode':>21} | {'avg reward per episode':>23} | "
+        f"{'training time s':>15} | {'hit the cap':>20} | {'success':>8} {'E[steps]':>9} {'fewest':>8}",
+        f"{'':>14} | {'report':>10} {'ours':>10} | {'report':>11} {'ours':>11} | {'report':>7} {'ours':>7} | "
+        f"{'ours (cap)':>20} |",
+    ]
     for r in summary["runs"]:
         t = theirs.get(r["size"])
         rs, rr, rt = (f"{t[0]:,.1f}", f"{t[1]:,.1f}", f"{t[2]:,.1f}") if t else ("-", "-", "-")
-        lines.append(f"{r['size']:>5} {r['episodes']:>8} | {rs:>10} {r['avg_steps_per_episode']:>10,.1f} | "
-                     f"{rr:>11} {r['avg_reward_per_episode']:>11,.1f} | {rt:>7} {r['train_seconds']:>7.1f} | "
-                     f"{capped_text(r):>20} | {r['greedy_success_rate']:>8.1%} "
-                     f"{steps_text(r['greedy_expected_steps']):>9} {r['optimal_expected_steps']:>8.1f}")
+        lines.append(
+            f"{r['size']:>5} {r['episodes']:>8} | {rs:>10} {r['avg_steps_per_episode']:>10,.1f} | "
+            f"{rr:>11} {r['avg_reward_per_episode']:>11,.1f} | {rt:>7} {r['train_seconds']:>7.1f} | "
+            f"{capped_text(r):>20} | {r['greedy_success_rate']:>8.1%} "
+            f"{steps_text(r['greedy_expected_steps']):>9} {r['optimal_expected_steps']:>8.1f}"
+        )
     capped = sum(r["capped_episodes"] for r in summary["runs"])
-    lines.append(f"hit the cap: {capped:,} of our {sum(r['episodes'] for r in summary['runs']):,} training episodes "
-                 f"were cut at the cap, so where that count is not 0 the cap bounds our average steps and reward "
-                 f"(--max-steps-factor lifts it); success, E[steps]: exact, for the greedy policy within the cap; "
-                 f"fewest: the fewest expected steps any policy needs")
+    lines.append(
+        f"hit the cap: {capped:,} of our {sum(r['episodes'] for r in summary['runs']):,} training episodes "
+        f"were cut at the cap, so where that count is not 0 the cap bounds our average steps and reward "
+        f"(--max-steps-factor lifts it); success, E[steps]: exact, for the greedy policy within the cap; "
+        f"fewest: the fewest expected steps any policy needs"
+    )
     return lines
 
 
@@ -196,8 +239,11 @@ def capped_text(r: dict) -> str:
 
 
 def summarize(cfg: Config, runs: list[dict]) -> dict:
-    summary = {"config": config_dict(cfg), "runs": runs,
-               "why_gamma": [s for s in (why_gamma(r, cfg.gamma) for r in runs) if s]}
+    summary = {
+        "config": config_dict(cfg),
+        "runs": runs,
+        "why_gamma": [s for s in (why_gamma(r, cfg.gamma) for r in runs) if s],
+    }
     if cfg.preset in REPORT_FIGURES:
         summary["why_steps"] = [why_steps(r, cfg.preset) for r in runs if "exploration" in r]
     return summary

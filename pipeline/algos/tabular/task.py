@@ -50,14 +50,17 @@ class EpisodeLog:
 
     def add(self, returns: list, lengths: list) -> None:
         cfg = self.cfg
-        for r, n in zip(returns, lengths):
+        for r, n in zip(returns, lengths, strict=False):
             k = len(self.returns)
             if k >= cfg.episodes:
                 return
             self.logger.log_scalar(f"train/{self.tag}/episode_return", r, step=k)
             self.logger.log_scalar(f"train/{self.tag}/episode_length", n, step=k)
-            self.logger.log_scalar(f"train/{self.tag}/epsilon",
-                                   epsilon_at(k, "exponential", cfg.eps_init, cfg.eps_end, cfg.eps_decay), step=k)
+            self.logger.log_scalar(
+                f"train/{self.tag}/epsilon",
+                epsilon_at(k, "exponential", cfg.eps_init, cfg.eps_end, cfg.eps_decay),
+                step=k,
+            )
             self.returns.append(r), self.lengths.append(n)
             self.bar.update(1)
 
@@ -73,20 +76,38 @@ def initial_value(cfg: Config, task: Task) -> float:
     return float(task.mdp.reward.max()) if PRESETS[cfg.preset]["optimistic"] else 0.0
 
 
-def entry_of(cfg: Config, task: Task, opt: Optimum, log: EpisodeLog, score: dict, init: float, engine: str,
-             frames: int, train_seconds: float, compile_seconds: float) -> dict:
+def entry_of(
+    cfg: Config,
+    task: Task,
+    opt: Optimum,
+    log: EpisodeLog,
+    score: dict,
+    init: float,
+    engine: str,
+    frames: int,
+    train_seconds: float,
+    compile_seconds: float,
+) -> dict:
     """One task's entry of the summary: the learner, the training figures, the exact score and the optimum."""
     return {
-        "size": task.size, "env_id": cfg.env_id or "QMaze", "engine": engine, **learner_of(cfg, init),
-        "episodes": len(log.returns), "frames": frames, "train_seconds": train_seconds,
-        "compile_seconds": compile_seconds, "steps_per_second": frames / max(train_seconds, 1e-9),
+        "size": task.size,
+        "env_id": cfg.env_id or "QMaze",
+        "engine": engine,
+        **learner_of(cfg, init),
+        "episodes": len(log.returns),
+        "frames": frames,
+        "train_seconds": train_seconds,
+        "compile_seconds": compile_seconds,
+        "steps_per_second": frames / max(train_seconds, 1e-9),
         "avg_steps_per_episode": sum(log.lengths) / len(log.lengths),
         "avg_reward_per_episode": sum(log.returns) / len(log.returns),
         # the cap bounds the averages above (the coursework report had none); an episode that reaches the exit at
         # exactly the cap's step counts too
-        "episode_cap": task.mdp.max_steps, "capped_episodes": sum(n >= task.mdp.max_steps for n in log.lengths),
+        "episode_cap": task.mdp.max_steps,
+        "capped_episodes": sum(n >= task.mdp.max_steps for n in log.lengths),
         "final_epsilon": epsilon_at(len(log.returns), "exponential", cfg.eps_init, cfg.eps_end, cfg.eps_decay),
-        **score, **opt.summary(),
+        **score,
+        **opt.summary(),
     }
 
 
@@ -103,4 +124,4 @@ def prepare(cfg: Config) -> tuple[Config, list]:
 
 def tasks_left(cfg: Config, done: list) -> list:
     """The sizes still to run (``[None]`` for a gymnasium env)."""
-    return ([None] if cfg.env_id is not None else list(cfg.sizes))[len(done):]
+    return ([None] if cfg.env_id is not None else list(cfg.sizes))[len(done) :]
