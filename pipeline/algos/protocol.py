@@ -43,16 +43,18 @@ def validate_protocol(cfg: ProtocolConfig) -> None:
     """Refuse bad protocol fields, an unknown env id or backend, with one :class:`ConfigError`."""
     for name in ("eval_episodes", "test_episodes"):
         if getattr(cfg, name) < 1:
-            raise ConfigError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(cfg, name)}")
+            raise ConfigError(f"{name} must be >= 1, got {getattr(cfg, name)}", name)
     for name in ("eval_every", "early_stop"):
         if getattr(cfg, name) < 0:
-            raise ConfigError(f"--{name.replace('_', '-')} must be >= 0, got {getattr(cfg, name)}")
+            raise ConfigError(f"{name} must be >= 0, got {getattr(cfg, name)}", name)
     time_limit(cfg.env_id)  # unknown ids refused here, before any directory is made
     if cfg.backend not in BACKENDS:
-        raise ConfigError(f"--backend must be one of {BACKENDS}, got {cfg.backend!r}")
+        raise ConfigError(f"backend must be one of {BACKENDS}, got {cfg.backend!r}", "backend")
     if cfg.backend == "torch" and cfg.env_id not in TORCH_ENVS:
         raise ConfigError(
-            f"--backend torch runs {', '.join(sorted(TORCH_ENVS))} only, got --env-id {cfg.env_id!r}; use auto or gym"
+            f"backend torch runs {', '.join(sorted(TORCH_ENVS))} only, got env_id {cfg.env_id!r}; use auto or gym",
+            "backend",
+            "env_id",
         )
 
 

@@ -70,20 +70,20 @@ def validate(cfg: Config) -> None:
     validate_protocol(cfg)
     for name in ("seeds", "frames", "batch_episodes"):
         if getattr(cfg, name) < 1:
-            raise ConfigError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(cfg, name)}")
+            raise ConfigError(f"{name} must be >= 1, got {getattr(cfg, name)}", name)
     if cfg.episodes is not None and cfg.episodes < 1:
-        raise ConfigError(f"--episodes must be >= 1, got {cfg.episodes}")
+        raise ConfigError(f"episodes must be >= 1, got {cfg.episodes}", "episodes")
     if cfg.baseline not in VARIANTS:
-        raise ConfigError(f"--baseline must be one of {tuple(VARIANTS)}, got {cfg.baseline!r}")
+        raise ConfigError(f"baseline must be one of {tuple(VARIANTS)}, got {cfg.baseline!r}", "baseline")
     for name in ("lr", "critic_lr"):
         if not 0 < getattr(cfg, name) < 1:
-            raise ConfigError(f"--{name.replace('_', '-')} must be in (0, 1), got {getattr(cfg, name)}")
+            raise ConfigError(f"{name} must be in (0, 1), got {getattr(cfg, name)}", name)
     if not 0 <= cfg.gamma <= 1:
-        raise ConfigError(f"--gamma must be in [0, 1], got {cfg.gamma}")
+        raise ConfigError(f"gamma must be in [0, 1], got {cfg.gamma}", "gamma")
     if not 0 <= cfg.max_grad_norm < float("inf"):
-        raise ConfigError(f"--max-grad-norm must be finite and >= 0, got {cfg.max_grad_norm}")
+        raise ConfigError(f"max_grad_norm must be finite and >= 0, got {cfg.max_grad_norm}", "max_grad_norm")
     if any(h < 1 for h in cfg.critic_hidden):
-        raise ConfigError(f"--critic-hidden must be positive widths, got {list(cfg.critic_hidden)}")
+        raise ConfigError(f"critic_hidden must be positive widths, got {list(cfg.critic_hidden)}", "critic_hidden")
     require_discrete(cfg.env_id, "reinforce_linear's softmax policy")
 
 

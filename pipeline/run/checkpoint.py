@@ -80,7 +80,7 @@ def load_checkpoint(run_dir: Path) -> dict[str, Any]:
     them to the model's device); the caller restores torch's RNG with :func:`restore_rng`."""
     path = Path(run_dir) / CHECKPOINT
     if not path.exists():
-        raise ConfigError(f"--resume {str(run_dir)!r} has no {CHECKPOINT}")
+        raise ConfigError(f"resume {str(run_dir)!r} has no {CHECKPOINT}", "resume")
     return safe_load(path, "checkpoint")
 
 

@@ -87,18 +87,21 @@ def run_cli(
     a recipe whose defaults depend on one flag, such as A2C's on ``--env-id``.
 
     A :class:`ConfigError` (from the config's validation or from a factory) is printed as
-    ``error: <message>`` without a traceback; so is tyro's own parse error (an unparsable value, an
-    unknown option), built from its structured event instead of its framed box.
+    ``error: <message>`` without a traceback, its fields written as this command line's flags; so is tyro's
+    own parse error (an unparsable value, an unknown option), built from its structured event instead of its framed box.
     """
     try:
         cfg = _parse(config_cls, argv, defaults(argv) if defaults is not None else None)
-    except (ConfigError, _ParseError) as err:
+    except ConfigError as err:
+        print(f"error: {err.as_flags()}", file=sys.stderr)
+        raise SystemExit(2) from None
+    except _ParseError as err:
         print(f"error: {err}", file=sys.stderr)
         raise SystemExit(2) from None
     try:
         main(cfg)
     except ConfigError as err:
-        print(f"error: {err}", file=sys.stderr)
+        print(f"error: {err.as_flags()}", file=sys.stderr)
         raise SystemExit(2) from None
     except KeyboardInterrupt:  # Ctrl-C outside a recipe's own checkpointing loop: one line, not a traceback
         print("interrupted", file=sys.stderr)

@@ -35,18 +35,20 @@ def prepare_run_dir(out: str | Path | None, recipe: str, overwrite: bool = False
     """
     path = Path(out) if out is not None else default_run_dir(recipe)
     if path.exists() and not path.is_dir():
-        raise ConfigError(f"--out {str(path)!r} exists and is not a directory")
+        raise ConfigError(f"out {str(path)!r} exists and is not a directory", "out")
     if not overwrite and any((path / m).exists() for m in _MARKERS):
         raise ConfigError(
-            f"--out {str(path)!r} already holds a run (config.json or summary.json); "
-            "choose another directory or pass --overwrite"
+            f"out {str(path)!r} already holds a run (config.json or summary.json); "
+            "choose another directory or pass overwrite",
+            "out",
+            "overwrite",
         )
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise ConfigError(f"--out {str(path)!r} cannot be created: {err.strerror or err}") from None
+        raise ConfigError(f"out {str(path)!r} cannot be created: {err.strerror or err}", "out") from None
     if not os.access(path, os.W_OK):
-        raise ConfigError(f"--out {str(path)!r} is not writable")
+        raise ConfigError(f"out {str(path)!r} is not writable", "out")
     return path
 
 
@@ -72,7 +74,8 @@ def acquire_lock(run_dir: Path) -> Path:
             if pid and pid != os.getpid() and _alive(pid):
                 raise ConfigError(
                     f"{str(run_dir)!r} is in use by process {pid} (a run is writing there); "
-                    "wait for it or choose another --out"
+                    "wait for it or choose another out",
+                    "out",
                 ) from None
             lock.unlink(missing_ok=True)  # stale: its writer is gone
             continue

@@ -54,7 +54,7 @@ def test_each_preset_resolves_to_its_setting():
     ):
         with pytest.raises(ConfigError):
             tabular.validate(tabular.resolve(tabular.Config(preset="fig2.2", **bad)))
-    with pytest.raises(ConfigError, match="--preset must be one of"):
+    with pytest.raises(ConfigError, match="^preset must be one of"):
         tabular.resolve(tabular.Config(preset="fast"))
 
 

@@ -151,7 +151,7 @@ def config_for(env_id: str, preset: str = "project", **overrides) -> Config:
         ('adam', 0.001)
     """
     if preset not in PRESETS:
-        raise ConfigError(f"--preset must be one of {tuple(PRESETS)}, got {preset!r}")
+        raise ConfigError(f"preset must be one of {tuple(PRESETS)}, got {preset!r}", "preset")
     own = ENV_DEFAULTS.get(env_id, {}) if preset == "project" else {}
     return Config(**{"env_id": env_id, **own, **PRESETS[preset], "preset": preset, **overrides})
 
@@ -176,66 +176,77 @@ def validate(cfg: Config) -> None:
     positive = {"num_envs": cfg.num_envs, "steps": cfg.steps, "frames": cfg.frames}
     for name, value in positive.items():
         if value < 1:
-            raise ConfigError(f"--{name.replace('_', '-')} must be >= 1, got {value}")
+            raise ConfigError(f"{name} must be >= 1, got {value}", name)
     if cfg.log_every < 1:
-        raise ConfigError(f"--log-every must be >= 1, got {cfg.log_every}")
+        raise ConfigError(f"log_every must be >= 1, got {cfg.log_every}", "log_every")
     if cfg.checkpoint_every < 0:
-        raise ConfigError(f"--checkpoint-every must be >= 0, got {cfg.checkpoint_every}")
+        raise ConfigError(f"checkpoint_every must be >= 0, got {cfg.checkpoint_every}", "checkpoint_every")
     if not cfg.max_grad_norm > 0 or not cfg.optim_eps > 0:  # NaN fails both
-        raise ConfigError(f"--max-grad-norm and --optim-eps must be > 0, got {cfg.max_grad_norm}, {cfg.optim_eps}")
+        raise ConfigError(
+            f"max_grad_norm and optim_eps must be > 0, got {cfg.max_grad_norm}, {cfg.optim_eps}",
+            "max_grad_norm",
+            "optim_eps",
+        )
     if not (0 <= cfg.entropy_coef < float("inf")) or not (0 <= cfg.critic_coef < float("inf")):
         raise ConfigError(
-            f"--entropy-coef and --critic-coef must be finite and >= 0, got {cfg.entropy_coef}, {cfg.critic_coef}"
+            f"entropy_coef and critic_coef must be finite and >= 0, got {cfg.entropy_coef}, {cfg.critic_coef}",
+            "entropy_coef",
+            "critic_coef",
         )
     for name in ("episodes", "vector_steps"):
         if getattr(cfg, name) is not None and getattr(cfg, name) < 1:
-            raise ConfigError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(cfg, name)}")
+            raise ConfigError(f"{name} must be >= 1, got {getattr(cfg, name)}", name)
     if cfg.episodes is not None and cfg.vector_steps is not None:
         raise ConfigError(
-            f"give one budget: --episodes {cfg.episodes} and --vector-steps {cfg.vector_steps} were both "
-            "given (--vector-steps None or --episodes None)"
+            f"give one budget: episodes {cfg.episodes} and vector_steps {cfg.vector_steps} were both "
+            "given (vector_steps None or episodes None)",
+            "episodes",
+            "vector_steps",
         )
     if cfg.preset not in PRESETS:
-        raise ConfigError(f"--preset must be one of {tuple(PRESETS)}, got {cfg.preset!r}")
+        raise ConfigError(f"preset must be one of {tuple(PRESETS)}, got {cfg.preset!r}", "preset")
     if not 0 < cfg.lr < 1:
-        raise ConfigError(f"--lr must be in (0, 1), got {cfg.lr}")
+        raise ConfigError(f"lr must be in (0, 1), got {cfg.lr}", "lr")
     if not 0 <= cfg.gamma <= 1 or not 0 <= cfg.gae_lambda <= 1:
-        raise ConfigError(f"--gamma and --gae-lambda must be in [0, 1], got {cfg.gamma}, {cfg.gae_lambda}")
+        raise ConfigError(
+            f"gamma and gae_lambda must be in [0, 1], got {cfg.gamma}, {cfg.gae_lambda}", "gamma", "gae_lambda"
+        )
     for name, value, allowed in (
         ("optimizer", cfg.optimizer, ("adam", "rmsprop")),
-        ("critic-loss", cfg.critic_loss, ("l2", "l1", "smooth_l1")),
-        ("lr-schedule", cfg.lr_schedule, ("constant", "linear")),
+        ("critic_loss", cfg.critic_loss, ("l2", "l1", "smooth_l1")),
+        ("lr_schedule", cfg.lr_schedule, ("constant", "linear")),
         ("activation", cfg.activation, tuple(ACTIVATIONS)),
     ):
         if value not in allowed:
-            raise ConfigError(f"--{name} must be one of {allowed}, got {value!r}")
+            raise ConfigError(f"{name} must be one of {allowed}, got {value!r}", name)
     require_vector_observation(cfg.env_id, "A2C's networks")
     if cfg.preset == "coursework" and action_kind(cfg.env_id) == "continuous":
         raise ConfigError(
-            f"--preset coursework is the report's A2C for discrete actions (a softmax over actions "
-            f"on a shared trunk); {cfg.env_id!r} has continuous ones: use --preset project"
+            f"preset coursework is the report's A2C for discrete actions (a softmax over actions "
+            f"on a shared trunk); {cfg.env_id!r} has continuous ones: use preset project",
+            "preset",
         )
     if cfg.shared and action_kind(cfg.env_id) == "continuous":
-        raise ConfigError(f"--shared is for discrete actions; {cfg.env_id!r} has continuous ones")
+        raise ConfigError(f"shared is for discrete actions; {cfg.env_id!r} has continuous ones", "shared")
     if not 0 < cfg.reward_scale < float("inf"):
-        raise ConfigError(f"--reward-scale must be finite and > 0, got {cfg.reward_scale}")
+        raise ConfigError(f"reward_scale must be finite and > 0, got {cfg.reward_scale}", "reward_scale")
     if not -20 <= cfg.log_std_init <= 5:
-        raise ConfigError(f"--log-std-init must be in [-20, 5], got {cfg.log_std_init}")
+        raise ConfigError(f"log_std_init must be in [-20, 5], got {cfg.log_std_init}", "log_std_init")
     if not (cfg.loc_bound is None or 0 < cfg.loc_bound <= 20):
-        raise ConfigError(f"--loc-bound must be in (0, 20] or None (unbounded), got {cfg.loc_bound}")
+        raise ConfigError(f"loc_bound must be in (0, 20] or None (unbounded), got {cfg.loc_bound}", "loc_bound")
     if not cfg.hidden or min(cfg.hidden) < 1:
-        raise ConfigError(f"--hidden must be positive widths, got {list(cfg.hidden)}")
+        raise ConfigError(f"hidden must be positive widths, got {list(cfg.hidden)}", "hidden")
 
 
 def resumed_config(run_dir: Path) -> Config:
     """The config stored in a run directory, for ``--resume``."""
     path = Path(run_dir) / "config.json"
     if not path.exists():
-        raise ConfigError(f"--resume {str(run_dir)!r} has no config.json")
+        raise ConfigError(f"resume {str(run_dir)!r} has no config.json", "resume")
     try:
         stored = json.loads(path.read_text())["config"]
     except (json.JSONDecodeError, KeyError, TypeError):
-        raise ConfigError(f"--resume {str(run_dir)!r}: config.json is not a run config") from None
+        raise ConfigError(f"resume {str(run_dir)!r}: config.json is not a run config", "resume") from None
     fields = {f.name for f in dataclasses.fields(Config)}
     # fields a run made by an earlier version did not have keep that version's behaviour
     stored = {"loc_bound": None, "log_every": 1, **{k: v for k, v in stored.items() if k in fields}}

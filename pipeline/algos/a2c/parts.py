@@ -132,7 +132,7 @@ def read_state(run_dir: Path) -> dict:
     ckpt = load_checkpoint(run_dir)  # tensors and plain data only (weights_only): a crafted file is refused
     needed = {"loss_module", "optimizer", "collector", "env", "record", "torch_rng"}
     if not isinstance(ckpt, dict) or needed - set(ckpt):
-        raise ConfigError(f"--resume {str(run_dir)!r}: checkpoint.pt is not an A2C checkpoint")
+        raise ConfigError(f"resume {str(run_dir)!r}: checkpoint.pt is not an A2C checkpoint", "resume")
     return ckpt
 
 

@@ -143,14 +143,16 @@ def resumed(run_dir: Path) -> tuple[Config, list]:
         stored = {k: (tuple(v) if isinstance(v, list) else v) for k, v in stored.items() if k in fields}
         cfg = Config(**{**stored, "out": Path(run_dir), "resume": Path(run_dir), "overwrite": True})
     except (OSError, ValueError, KeyError, TypeError):
-        raise ConfigError(f"--resume {str(run_dir)!r} is not a readable qmaze_tabular run (config.json)") from None
+        raise ConfigError(
+            f"resume {str(run_dir)!r} is not a readable qmaze_tabular run (config.json)", "resume"
+        ) from None
     return cfg, done
 
 
 def resolve(cfg: Config) -> Config:
     """``cfg`` with every None field taken from its preset (the resolved config is what runs and is stored)."""
     if cfg.preset not in PRESETS:
-        raise ConfigError(f"--preset must be one of {tuple(PRESETS)}, got {cfg.preset!r}")
+        raise ConfigError(f"preset must be one of {tuple(PRESETS)}, got {cfg.preset!r}", "preset")
     p = PRESETS[cfg.preset]
     sizes = p["sizes"] if cfg.sizes is None else tuple(cfg.sizes)
     per_size = None if cfg.episodes_per_size is None else tuple(cfg.episodes_per_size)
@@ -175,7 +177,7 @@ def _finite(name: str, value: float, low: float, high: float, low_open=False, hi
     )
     if not ok:
         lo, hi = "(" if low_open else "[", ")" if high_open else "]"
-        raise ConfigError(f"--{name} must be in {lo}{low}, {high}{hi}, got {value}")
+        raise ConfigError(f"{name} must be in {lo}{low}, {high}{hi}, got {value}", name)
 
 
 def validate(cfg: Config) -> None:
@@ -184,52 +186,55 @@ def validate(cfg: Config) -> None:
         check_env_id(cfg.env_id)
         if cfg.env_id not in TOY_TEXT:
             raise ConfigError(
-                f"--env-id must be a toy-text env with a transition table, one of {TOY_TEXT}, got {cfg.env_id!r}"
+                f"env_id must be a toy-text env with a transition table, one of {TOY_TEXT}, got {cfg.env_id!r}",
+                "env_id",
             )
     if not cfg.sizes:
-        raise ConfigError("--sizes needs at least one size")
+        raise ConfigError("sizes needs at least one size", "sizes")
     for size in cfg.sizes:
         if not 5 <= size <= MAX_SIZE:
-            raise ConfigError(f"--sizes must be in [5, {MAX_SIZE}], got {size}")
+            raise ConfigError(f"sizes must be in [5, {MAX_SIZE}], got {size}", "sizes")
     for name in ("episodes", "num_envs", "steps", "fused_steps", "max_steps_factor", "model_slots"):
         if getattr(cfg, name) < 1:
-            raise ConfigError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(cfg, name)}")
+            raise ConfigError(f"{name} must be >= 1, got {getattr(cfg, name)}", name)
     if cfg.planning < 0:
-        raise ConfigError(f"--planning must be >= 0, got {cfg.planning}")
+        raise ConfigError(f"planning must be >= 0, got {cfg.planning}", "planning")
     if cfg.episodes_per_size is not None:
         if cfg.env_id is not None or len(cfg.episodes_per_size) != len(cfg.sizes):
             raise ConfigError(
-                f"--episodes-per-size needs one budget per maze size ({len(cfg.sizes)}, no --env-id), "
-                f"got {len(cfg.episodes_per_size)}"
+                f"episodes_per_size needs one budget per maze size ({len(cfg.sizes)}, no env_id), "
+                f"got {len(cfg.episodes_per_size)}",
+                "episodes_per_size",
+                "env_id",
             )
         if min(cfg.episodes_per_size) < 1:
-            raise ConfigError(f"--episodes-per-size must be >= 1, got {min(cfg.episodes_per_size)}")
+            raise ConfigError(f"episodes_per_size must be >= 1, got {min(cfg.episodes_per_size)}", "episodes_per_size")
     least = (
-        ("the least of --episodes-per-size", min(cfg.episodes_per_size))
+        ("the least of episodes_per_size", min(cfg.episodes_per_size))
         if cfg.episodes_per_size is not None
-        else ("--episodes", cfg.episodes)
+        else ("episodes", cfg.episodes)
     )
     if cfg.num_envs > least[1]:
-        raise ConfigError(f"--num-envs must be at most {least[0]} = {least[1]}, got {cfg.num_envs}")
+        raise ConfigError(f"num_envs must be at most {least[0]} = {least[1]}, got {cfg.num_envs}", "num_envs")
     if cfg.engine not in ENGINES:
-        raise ConfigError(f"--engine must be one of {ENGINES}, got {cfg.engine!r}")
+        raise ConfigError(f"engine must be one of {ENGINES}, got {cfg.engine!r}", "engine")
     if cfg.rule not in RULES:
-        raise ConfigError(f"--rule must be one of {RULES}, got {cfg.rule!r}")
+        raise ConfigError(f"rule must be one of {RULES}, got {cfg.rule!r}", "rule")
     if cfg.engine == "fused" and cfg.rule != "q_learning":
-        raise ConfigError(f"--engine fused runs q_learning only (got rule {cfg.rule!r}); use --engine collector")
+        raise ConfigError(f"engine fused runs q_learning only (got rule {cfg.rule!r}); use engine collector", "engine")
     if cfg.rule != "q_learning" and cfg.planning > 0:
-        raise ConfigError(f"--planning runs with q_learning only (got rule {cfg.rule!r}); use --planning 0")
+        raise ConfigError(f"planning runs with q_learning only (got rule {cfg.rule!r}); use planning 0", "planning")
     _finite("alpha", cfg.alpha, 0, 1, low_open=True)
     _finite("gamma", cfg.gamma, 0, 1, high_open=True)
-    _finite("eps-decay", cfg.eps_decay, 0, 1, low_open=True)
-    _finite("eps-init", cfg.eps_init, 0, 1)
-    _finite("eps-end", cfg.eps_end, 0, cfg.eps_init)
+    _finite("eps_decay", cfg.eps_decay, 0, 1, low_open=True)
+    _finite("eps_init", cfg.eps_init, 0, 1)
+    _finite("eps_end", cfg.eps_end, 0, cfg.eps_init)
     _finite("bonus", cfg.bonus, 0, 1e12)
     _finite("slip", cfg.slip, 0, 1)
     if cfg.init is not None:
         _finite("init", cfg.init, -1e12, 1e12)
     if cfg.maze_seed is not None and not 0 <= cfg.maze_seed < 2**63:
-        raise ConfigError(f"--maze-seed must be in [0, 2**63), got {cfg.maze_seed}")
+        raise ConfigError(f"maze_seed must be in [0, 2**63), got {cfg.maze_seed}", "maze_seed")
 
 
 def at_size(cfg: Config, size: int | None) -> Config:
