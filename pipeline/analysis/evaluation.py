@@ -57,7 +57,7 @@ def evaluate(
         env = make_env(env_id, num_envs=n, backend=backend, device=device, max_episode_steps=max_episode_steps)
         parts.append(_run(env, policy, n, limit, seed + start, exploration))
         env.close()
-    out = torch.cat(parts)
+    out = TensorDict.cat(parts)
     out["seeds"] = torch.arange(seed, seed + episodes)
     return out
 

@@ -55,7 +55,7 @@ def summarize(
     """
     x = _as_tensor(values)
     n = x.numel()
-    out = {
+    out: dict[str, float | None] = {
         "n": n,
         "mean": x.mean().item(),
         "std": x.std().item() if n > 1 else 0.0,
@@ -121,7 +121,7 @@ def compare(a, b, seed: int = 0, paired: bool | None = None) -> dict:
         mw_u, mw_p = 0.5 * na.size * nb.size, 1.0  # all values identical: no evidence of a difference
     else:
         mw_u, mw_p = sps.mannwhitneyu(na, nb, alternative="two-sided")
-    out = {
+    out: dict[str, float | None] = {
         "welch_t": float(welch_t),
         "welch_p": float(welch_p),
         "mannwhitney_p": float(mw_p),

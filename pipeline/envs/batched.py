@@ -128,11 +128,12 @@ class BatchedPhysicsEnv(EnvBase):
         if not len(rows):
             return
         draws = np.stack([self.draw_reset(self._rngs[i]) for i in rows], axis=1)
+        index: np.ndarray | torch.Tensor = rows
+        values: np.ndarray | torch.Tensor = draws
         if self._xp is torch:
-            rows = torch.as_tensor(rows, device=self.device)
-            draws = torch.as_tensor(draws, device=self.device)
-        self._sim.columns[:, rows] = draws
-        self._sim.steps[rows] = 0
+            index, values = torch.as_tensor(rows, device=self.device), torch.as_tensor(draws, device=self.device)
+        self._sim.columns[:, index] = values
+        self._sim.steps[index] = 0
         self._sim.returns[rows] = 0
 
     def _tensor(self, array, dtype: torch.dtype, shape, fresh: bool = False) -> torch.Tensor:

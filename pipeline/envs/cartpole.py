@@ -105,7 +105,7 @@ class CartPoleEnv(BatchedPhysicsEnv):
     state_dim = 4
 
     def __init__(self, num_envs: int = 1, *, max_steps: int | None = 500, device=None, seed: int | None = None):
-        self.env_id = {500: "CartPole-v1", 200: "CartPole-v0"}.get(max_steps, "CartPole")
+        self.env_id = {500: "CartPole-v1", 200: "CartPole-v0"}.get(max_steps or 0, "CartPole")
         super().__init__(num_envs, max_steps=max_steps, device=device, seed=seed)
 
     def physics(self, columns, action, xp):

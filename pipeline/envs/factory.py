@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import difflib
 import functools
+from typing import Any
 
 import gymnasium as gym
 import torch
@@ -137,7 +138,7 @@ def reward_threshold(env_id: str) -> float | None:
 def _gym_base(env_id: str, num_envs: int, device, max_episode_steps: int | None) -> tuple[EnvBase, dict]:
     """The TorchRL env over gymnasium, and ``{index: gymnasium env}`` of the gymnasium objects it steps
     (kept by us, so that their spaces can be seeded without reaching into TorchRL's wrappers)."""
-    make_kwargs = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
+    make_kwargs: dict[str, Any] = {} if max_episode_steps is None else {"max_episode_steps": max_episode_steps}
     gym_envs: dict = {}
     if num_envs == 1:
         gym_envs[0] = gym.make(env_id, **make_kwargs)

@@ -47,7 +47,7 @@ class DynaPlanningLoss(LossModule):
         target = expected_targets(
             table.detach().reshape(-1), pair, A, self.gamma, m.next_state, m.count, m.reward_sum, m.terminated, m.slots
         )
-        if self.bonus > 0:
+        if self.visits is not None and self.bonus > 0:
             target = target + exploration_bonus(self.visits.counts, pair, self.bonus).to(target.dtype)
         err = table.reshape(-1)[pair] - target
         weight = 1.0 / torch.bincount(pair).to(err.dtype)[pair]

@@ -75,7 +75,7 @@ class TabularTDLoss(LossModule):
     def forward(self, tensordict: TensorDictBase) -> TensorDict:
         tables = self.table.tables
         s, a, r, s2, terminated = self._gather(tensordict)
-        if self.bonus > 0:
+        if self.visits is not None and self.bonus > 0:
             flat = (s * tables.shape[-1] + a).flatten()
             r = r + exploration_bonus(self.visits.counts, flat, self.bonus).reshape(r.shape).to(r.dtype)
         keep = 1.0 - terminated.float()

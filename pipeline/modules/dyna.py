@@ -37,6 +37,8 @@ def exploration_bonus(counts: torch.Tensor, pair: torch.Tensor, beta: float) -> 
 class VisitCounts(nn.Module):
     """``n(s, a)``: how often each pair was tried (real transitions only)."""
 
+    counts: torch.Tensor
+
     def __init__(self, num_states: int, num_actions: int):
         super().__init__()
         self.num_actions = num_actions
@@ -61,6 +63,14 @@ class DynaModel(nn.Module):
         >>> model.count.view(8, 2)[1].tolist(), model.num_visited.item()
         ([1.0, 2.0], 1)
     """
+
+    next_state: torch.Tensor
+    count: torch.Tensor
+    reward_sum: torch.Tensor
+    terminated: torch.Tensor
+    used: torch.Tensor
+    visited: torch.Tensor
+    num_visited: torch.Tensor
 
     def __init__(self, num_states: int, num_actions: int, slots: int = 8):
         super().__init__()

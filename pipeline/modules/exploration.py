@@ -92,7 +92,7 @@ def epsilon_greedy(
         >>> from pipeline.modules.policies import cartpole_policy
         >>> from torchrl.data import Categorical
         >>> explorer = epsilon_greedy(cartpole_policy("angle_velocity"), Categorical(2), 0.1)
-        >>> float(explorer[-1].eps)
+        >>> round(float(explorer[-1].eps), 6)  # a float32 buffer
         0.1
     """
     return TensorDictSequential(policy, EpsilonGreedy(spec, eps_init, **kwargs))

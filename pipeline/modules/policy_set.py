@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from tensordict.nn import TensorDictSequential
 from torchrl.data import Categorical
 
@@ -10,7 +12,7 @@ from pipeline.modules.exploration import ScheduledEpsilonGreedy, epsilon_greedy
 from pipeline.modules.policies import CARTPOLE_HEURISTICS, heuristic_policy, random_policy
 
 EPSILONS = (0.0, 0.05, 0.1, 0.2, 0.4)
-DECAY = {"schedule": "exponential", "eps_init": 0.4, "eps_end": 0.0, "decay": 0.99}
+DECAY: dict[str, Any] = {"schedule": "exponential", "eps_init": 0.4, "eps_end": 0.0, "decay": 0.99}
 """The decaying schedule of ``decay_<base>``: epsilon = 0.4 * 0.99**t over the steps t of each episode."""
 
 

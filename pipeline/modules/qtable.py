@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 import torch
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
@@ -49,7 +51,7 @@ def q_value_module(
 
 def greedy_policy(qmodule: TensorDictModule) -> TensorDictSequential:
     """``argmax_a Q(s, a)`` through TorchRL's ``QValueModule`` (writes ``action``, ``chosen_action_value``)."""
-    num_actions = qmodule.module.num_actions
+    num_actions = cast(QTable, qmodule.module).num_actions
     return TensorDictSequential(qmodule, QValueModule(spec=Categorical(num_actions), action_space="categorical"))
 
 
@@ -58,6 +60,6 @@ def explorative_policy(
 ) -> TensorDictSequential:
     """Greedy policy followed by epsilon-greedy whose epsilon is ``eps_init * decay**k`` after
     ``k`` calls to ``policy[-1].step()`` (the recipe steps it once per finished episode)."""
-    num_actions = qmodule.module.num_actions
+    num_actions = cast(QTable, qmodule.module).num_actions
     explore = EpsilonGreedy(Categorical(num_actions), eps_init, eps_end, schedule="exponential", decay=decay)
     return TensorDictSequential(*greedy_policy(qmodule), explore)

@@ -189,7 +189,7 @@ def maze_claims(runs: dict[str, list[dict]], figures: dict[str, dict]) -> list[d
                 "seeds, must be at most 1.1",
             )
         )
-        by_size = {}
+        by_size: dict[int, list[float]] = {}
         for r in fig21:
             by_size.setdefault(r["size"], []).append(r["avg_steps_per_episode"] / r["size"] ** 2)
         sizes = sorted(by_size)

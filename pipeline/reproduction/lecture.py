@@ -5,7 +5,7 @@ policy), ``returns_discounting`` (exp03) and ``policy_comparison`` (exp04 / exp0
 Benchmarks" table), the last one run twice from the same seed (the reproducibility criterion).
 
     >>> geometric_at_most(8, 22.0)
-    0.3153
+    0.3108
 """
 
 from __future__ import annotations

@@ -95,9 +95,9 @@ class StopRequest:
     exits; a second signal falls back to the default behaviour (immediate stop).
     """
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.signum: int | None = None
-        self._previous = {}
+        self._previous: dict = {}
 
     @property
     def requested(self) -> bool:
