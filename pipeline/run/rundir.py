@@ -183,3 +183,23 @@ def write_config(run_dir: Path, cfg: Any, seed: int, device: torch.device | str)
     record = {"config": _jsonable(cfg), **run_record(seed, device)}
     write_json(run_dir / "config.json", record)
     return record
+
+
+def read_config(run_dir: str | Path, config_cls: type, recipe: str, legacy: dict | None = None, **fixed: Any):
+    """The config a run directory stores (``config.json``, from :func:`write_config`) as ``config_cls``: the one
+    resume reader of the recipes.
+
+    Lists are read back as tuples and fields ``config_cls`` does not have are dropped; ``legacy`` gives the values
+    of fields a run of an earlier version did not store (that version's behaviour); ``out`` and ``resume`` point
+    at ``run_dir``, then ``fixed`` is applied. A directory without a readable run config is refused.
+    """
+    path = Path(run_dir) / "config.json"
+    if not path.is_file():
+        raise ConfigError(f"resume {str(run_dir)!r} has no config.json", "resume")
+    fields = {f.name for f in dataclasses.fields(config_cls)}
+    try:
+        stored = json.loads(path.read_text())["config"]
+        stored = {k: tuple(v) if isinstance(v, list) else v for k, v in stored.items() if k in fields}
+        return config_cls(**{**(legacy or {}), **stored, "out": Path(run_dir), "resume": Path(run_dir), **fixed})
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        raise ConfigError(f"resume {str(run_dir)!r}: config.json is not a {recipe} run config", "resume") from None

@@ -7,8 +7,6 @@ learning-rate schedule.
 
 from __future__ import annotations
 
-import dataclasses
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -18,6 +16,7 @@ from pipeline.algos.record import TrainingRecord
 from pipeline.envs import action_kind, require_vector_observation
 from pipeline.modules.actor_critic import ACTIVATIONS
 from pipeline.run.errors import ConfigError
+from pipeline.run.rundir import read_config
 
 RECIPE = "a2c_cartpole"
 
@@ -239,20 +238,9 @@ def validate(cfg: Config) -> None:
 
 
 def resumed_config(run_dir: Path) -> Config:
-    """The config stored in a run directory, for ``--resume``."""
-    path = Path(run_dir) / "config.json"
-    if not path.exists():
-        raise ConfigError(f"resume {str(run_dir)!r} has no config.json", "resume")
-    try:
-        stored = json.loads(path.read_text())["config"]
-    except (json.JSONDecodeError, KeyError, TypeError):
-        raise ConfigError(f"resume {str(run_dir)!r}: config.json is not a run config", "resume") from None
-    fields = {f.name for f in dataclasses.fields(Config)}
-    # fields a run made by an earlier version did not have keep that version's behaviour
-    stored = {"loc_bound": None, "log_every": 1, **{k: v for k, v in stored.items() if k in fields}}
-    stored["hidden"] = tuple(stored.get("hidden", (64, 64)))
-    stored["out"], stored["resume"] = Path(run_dir), Path(run_dir)
-    return Config(**stored)
+    """The config stored in a run directory, for ``--resume``; fields a run of an earlier version did not store
+    keep that version's behaviour."""
+    return read_config(run_dir, Config, "a2c_cartpole", legacy={"loc_bound": None, "log_every": 1, "hidden": (64, 64)})
 
 
 def lr_at(cfg: Config, record: TrainingRecord) -> float:

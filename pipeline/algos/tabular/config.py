@@ -17,6 +17,7 @@ from pipeline.envs import check_env_id
 from pipeline.losses.q_learning import RULES
 from pipeline.run.config import RunConfig
 from pipeline.run.errors import ConfigError
+from pipeline.run.rundir import read_config
 from pipeline.tabular.mdp import TOY_TEXT
 
 RECIPE = "qmaze_tabular"
@@ -136,16 +137,11 @@ PROGRESS = "runs_done.json"  # the finished sizes' entries, written after each s
 
 def resumed(run_dir: Path) -> tuple[Config, list]:
     """The stored config and the finished sizes of a run directory; read before anything is written."""
+    cfg = read_config(run_dir, Config, "qmaze_tabular", overwrite=True)
     try:
-        stored = json.loads((Path(run_dir) / "config.json").read_text())["config"]
         done = json.loads((Path(run_dir) / PROGRESS).read_text()) if (Path(run_dir) / PROGRESS).exists() else []
-        fields = {f.name for f in dataclasses.fields(Config)}
-        stored = {k: (tuple(v) if isinstance(v, list) else v) for k, v in stored.items() if k in fields}
-        cfg = Config(**{**stored, "out": Path(run_dir), "resume": Path(run_dir), "overwrite": True})
-    except (OSError, ValueError, KeyError, TypeError):
-        raise ConfigError(
-            f"resume {str(run_dir)!r} is not a readable qmaze_tabular run (config.json)", "resume"
-        ) from None
+    except (OSError, ValueError):
+        raise ConfigError(f"resume {str(run_dir)!r}: {PROGRESS} is not readable", "resume") from None
     return cfg, done
 
 
