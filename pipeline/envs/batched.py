@@ -9,9 +9,9 @@ gymnasium's vector env does, and steps in one trusted pass:
   ``step_mdp`` and the partial reset of the finished sub-envs, with no transform, spec check or key
   search; the tests prove it equal to :class:`~torchrl.envs.EnvBase`'s generic path and to the
   ``StepCounter`` + ``RewardSum`` chain, batch for batch.
-- On CPU the state is a numpy array: at these sizes a numpy operation costs ~1.5 µs and a torch one
-  ~7 µs, so the same equations (written once, for an array module ``xp``) run ~3x faster; on other
-  devices they run in torch.
+- On CPU the state is a numpy array (at these sizes a numpy operation is several times cheaper than a
+  torch one: docs/design.md), so the same equations, written once for an array module ``xp``, run in
+  numpy there and in torch on other devices.
 """
 
 from __future__ import annotations
@@ -57,7 +57,7 @@ class BatchedPhysicsEnv(EnvBase):
         self.max_steps = max_steps
         # numpy on CPU, torch elsewhere: the same equations in whichever is faster
         self._on_numpy = self.device.type == "cpu"
-        # the mutable state lives in a plain namespace: EnvBase's __setattr__ costs ~15 µs a call
+        # the mutable state lives in a plain namespace: EnvBase's __setattr__ is slow (docs/design.md)
         self._sim = SimpleNamespace()
         self._sim.columns = self._zeros(self.state_dim, num_envs, dtype="float64")  # one row per state variable
         self._sim.steps = self._zeros(num_envs, dtype="int64")  # steps of the current episodes

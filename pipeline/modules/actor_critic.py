@@ -1,4 +1,5 @@
-"""Actor and critic networks for discrete-action envs, built from the env's specs."""
+"""Actor and critic networks built from the env's specs: a softmax over discrete actions, a ``TanhNormal``
+over a bounded continuous action."""
 
 from __future__ import annotations
 
@@ -29,10 +30,11 @@ def make_actor_critic(
     log_std_init: float = 0.0,
     loc_bound: float | None = 2.5,
 ) -> tuple[ProbabilisticActor, ValueOperator]:
-    """A categorical ``ProbabilisticActor`` and a ``ValueOperator`` for ``env``.
+    """A ``ProbabilisticActor`` (categorical for a ``Categorical`` action spec, ``TanhNormal`` for a bounded
+    continuous one) and a ``ValueOperator`` for ``env``.
 
     Args:
-        env: reads ``observation_spec["observation"]`` and the ``Categorical`` ``action_spec``.
+        env: reads ``observation_spec["observation"]`` and the ``action_spec``.
         hidden: hidden layer widths (the coursework report's sweep: one layer of 32, 64 or 128; its best (128, 128)).
         activation: ``"tanh"``, ``"relu"`` or ``"elu"``.
         shared: one trunk for both heads (``ActorValueOperator``) instead of two networks (discrete only).
@@ -43,7 +45,8 @@ def make_actor_critic(
             seeds of A2C on Pendulum that collapsed to ~-1,500 without it); ``None``: unbounded.
 
     Returns:
-        ``(actor, critic)``: the actor writes ``logits``, ``action`` and ``action_log_prob``;
+        ``(actor, critic)``: the actor writes ``logits`` (discrete; ``loc`` and ``scale`` continuous),
+        ``action`` and ``action_log_prob``;
         the critic writes ``state_value``.
 
     Examples:
