@@ -21,12 +21,13 @@ from torchrl.objectives import ReinforceLoss
 from pipeline.algos import reinforce
 from pipeline.algos.protocol import evaluate_now, last_and_best_plays
 from pipeline.algos.record import TrainingRecord
-from pipeline.envs import make_env, reward_threshold
+from pipeline.envs import make_env, reward_threshold, time_limit
 from pipeline.modules.actor_critic import make_critic, make_linear_actor
 from pipeline.run.cli import run_cli
 from pipeline.run.config import config_dict, start_run
 from pipeline.run.logger import log_metadata, open_logger
 from pipeline.run.progress import progress
+from pipeline.run.resources import device_of, require, rollout_needs
 from pipeline.run.rundir import release_lock, save_torch, write_json
 
 Config = reinforce.Config
@@ -128,8 +129,26 @@ def train_one(cfg: Config, seed: int, baseline: bool, run_dir: Path, device: tor
     return summary
 
 
+def check_memory(cfg: Config) -> None:
+    """Refuse, before any directory is made, a run whose envs, batch of complete episodes or evaluation would need
+    more memory than is available (``pipeline.run.resources``)."""
+    batch = cfg.batch_episodes * (time_limit(cfg.env_id) or 1_000)  # complete episodes, up to the time limit
+    label = f"batch_episodes {cfg.batch_episodes} (up to {batch:,} frames a batch)"
+    needs = rollout_needs(
+        cfg.env_id,
+        envs=("batch_episodes", cfg.batch_episodes),
+        batch=(("batch_episodes",), batch, label),
+        hidden=cfg.critic_hidden,
+        backend=cfg.backend,
+        eval_episodes=cfg.eval_episodes,
+        test_episodes=cfg.test_episodes,
+    )
+    require(needs, device_of(cfg.device))
+
+
 def main(cfg: Config) -> dict:
     reinforce.validate(cfg)
+    check_memory(cfg)
     run = start_run(cfg, reinforce.RECIPE)
     if run.device.type == "cpu":
         torch.set_num_threads(1)

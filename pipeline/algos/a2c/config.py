@@ -16,6 +16,7 @@ from pipeline.algos.record import TrainingRecord
 from pipeline.envs import action_kind, require_vector_observation
 from pipeline.modules.actor_critic import ACTIVATIONS
 from pipeline.run.errors import ConfigError
+from pipeline.run.resources import device_of, require, rollout_needs
 from pipeline.run.rundir import read_config
 
 RECIPE = "a2c_cartpole"
@@ -235,6 +236,24 @@ def validate(cfg: Config) -> None:
         raise ConfigError(f"loc_bound must be in (0, 20] or None (unbounded), got {cfg.loc_bound}", "loc_bound")
     if not cfg.hidden or min(cfg.hidden) < 1:
         raise ConfigError(f"hidden must be positive widths, got {list(cfg.hidden)}", "hidden")
+    check_memory(cfg)
+
+
+def check_memory(cfg: Config) -> None:
+    """Refuse a run whose envs, batch or evaluation would need more memory than is available (an estimate from
+    the env's spaces and the sizes: ``pipeline.run.resources``), before any of it is taken."""
+    batch = cfg.num_envs * cfg.steps
+    label = f"num_envs {cfg.num_envs} x steps {cfg.steps} ({batch:,} frames a batch)"
+    needs = rollout_needs(
+        cfg.env_id,
+        envs=("num_envs", cfg.num_envs),
+        batch=(("num_envs", "steps"), batch, label),
+        hidden=cfg.hidden,
+        backend=cfg.backend,
+        eval_episodes=cfg.eval_episodes,
+        test_episodes=cfg.test_episodes,
+    )
+    require(needs, device_of(cfg.device))
 
 
 def resumed_config(run_dir: Path) -> Config:
