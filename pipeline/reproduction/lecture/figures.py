@@ -1,0 +1,61 @@
+"""The lecture's figures as data, and the spread claims they share."""
+
+from __future__ import annotations
+
+from scipy.stats import bootstrap
+
+from pipeline.analysis.claims import claim
+
+HEURISTIC, RANDOM = "angle_velocity", "random"
+EPS = "egreedy_angle_velocity_{}"
+# "Performance Benchmarks": policy -> (mean, its +-, success rate)
+BENCHMARKS = {
+    RANDOM: (22, 18, 0.0),
+    HEURISTIC: (480, 45, 0.85),
+    EPS.format(0.1): (430, 60, 0.75),
+    EPS.format(0.2): (350, 80, 0.60),
+}
+# exp04's "Expected Ranking" and exp02's "Expected Results": policy -> (mean, its +-)
+EXP04 = {HEURISTIC: (480, 50), EPS.format(0.2): (380, 70), RANDOM: (22, 20)}
+
+
+def geometric_at_most(k: int, mean: float) -> float:
+    """P(L <= k) for a geometric length (support 1, 2, ...) of the given mean."""
+    return round(1 - (1 - 1 / mean) ** k, 4)
+
+
+def _std_ci(returns: list[float], seed: int) -> list[float]:
+    if len(set(returns)) < 2:
+        return [0.0, 0.0]
+    r = bootstrap(
+        (returns,), lambda x, axis: x.std(axis, ddof=1), n_resamples=2000, method="percentile", random_state=seed
+    )
+    return [float(r.confidence_interval.low), float(r.confidence_interval.high)]
+
+
+def spread_claims(id, where, text, doc_mean, doc_pm, entry: dict, seed) -> list[dict]:
+    """The lecture's "mean +- x" against one policy's row of ``policy_comparison``'s summary (its mean's interval
+    is the recipe's own, TorchRL's ``bootstrap_estimate``; the standard deviation's is bootstrapped here)."""
+    n = len(entry["returns"])
+    return [
+        claim(
+            f"{id}-mean",
+            where,
+            f"{text}: mean {doc_mean}",
+            doc_mean,
+            entry["mean"],
+            "within",
+            [entry["ci_low"], entry["ci_high"]],
+            why=f"95% bootstrap interval of the mean over {n} episodes",
+        ),
+        claim(
+            f"{id}-spread",
+            where,
+            f"{text}: +- {doc_pm} (read as the episodes' standard deviation)",
+            doc_pm,
+            entry["std"],
+            "within",
+            _std_ci(entry["returns"], seed),
+            why=f"95% bootstrap interval of the standard deviation over {n} episodes",
+        ),
+    ]
