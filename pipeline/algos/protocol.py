@@ -11,12 +11,11 @@ import torch
 from pipeline.algos.record import TrainingRecord
 from pipeline.analysis.evaluation import evaluate, evaluate_env, plays_summary
 from pipeline.envs import reward_threshold, time_limit
-from pipeline.envs.factory import TORCH_ENVS
+from pipeline.envs.factory import BACKENDS, TORCH_ENVS, Backend
 from pipeline.run.config import RunConfig
 from pipeline.run.errors import ConfigError
 
 EVAL_SEED, TEST_SEED = 2_000_000, 1_000_000
-BACKENDS = ("auto", "torch", "gym")
 
 
 @dataclass(frozen=True)
@@ -25,7 +24,7 @@ class ProtocolConfig(RunConfig):
 
     env_id: str = "CartPole-v1"
     """Gymnasium id (CartPole-v0, CartPole-v1, Acrobot-v1, ...)."""
-    backend: str = "auto"
+    backend: Backend = "auto"
     """Env backend: auto (torch for CartPole and Pendulum), torch, gym."""
     eval_every: int = 10_000
     """Greedy evaluation every this many frames (0: only at the end)."""

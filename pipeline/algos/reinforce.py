@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import matplotlib.pyplot as plt
 import torch
@@ -34,14 +35,15 @@ from pipeline.run.errors import ConfigError
 from pipeline.run.rundir import save_figure
 
 RECIPE = "reinforce_linear"
-VARIANTS = {"without": (False,), "with": (True,), "both": (False, True)}
+Baseline = Literal["without", "with", "both"]
+VARIANTS = {"without": (False,), "with": (True,), "both": (False, True)}  # the runs of each Baseline
 
 
 @dataclass(frozen=True)
 class Config(ProtocolConfig):
     """REINFORCE with a linear softmax policy on a discrete-action gymnasium env."""
 
-    baseline: str = "both"
+    baseline: Baseline = "both"
     """with (a learned state-value baseline), without, or both (each trained on every seed)."""
     seeds: int = 3
     """Training seeds per variant: seed, seed + 1, ..."""

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import difflib
 import functools
-from typing import Any
+from typing import Any, Literal, get_args
 
 import gymnasium as gym
 import torch
@@ -26,7 +26,8 @@ from pipeline.envs.cartpole import CartPoleEnv
 from pipeline.envs.pendulum import PendulumEnv
 from pipeline.run.errors import ConfigError
 
-BACKENDS = ("auto", "torch", "gym")
+Backend = Literal["auto", "torch", "gym"]
+BACKENDS: tuple[str, ...] = get_args(Backend)
 # ids the torch backend implements: (env class, gymnasium's time limit)
 TORCH_ENVS = {"CartPole-v0": (CartPoleEnv, 200), "CartPole-v1": (CartPoleEnv, 500), "Pendulum-v1": (PendulumEnv, 200)}
 

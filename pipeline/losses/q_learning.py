@@ -10,13 +10,16 @@ once, by ``alpha`` towards the mean of its targets, instead of ``count`` times (
 
 from __future__ import annotations
 
+from typing import Literal, get_args
+
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.objectives import LossModule
 
 from pipeline.modules.dyna import VisitCounts, exploration_bonus
 
-RULES = ("q_learning", "sarsa", "double_q")
+Rule = Literal["q_learning", "sarsa", "double_q"]
+RULES: tuple[str, ...] = get_args(Rule)
 
 
 class TabularTDLoss(LossModule):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
 
 from pipeline.algos.protocol import ProtocolConfig, validate_protocol
 from pipeline.algos.record import TrainingRecord
@@ -20,6 +20,10 @@ from pipeline.run.resources import device_of, require, rollout_needs
 from pipeline.run.rundir import read_config
 
 RECIPE = "a2c_cartpole"
+LrSchedule = Literal["constant", "linear"]
+Optimizer = Literal["adam", "rmsprop"]
+CriticLoss = Literal["l2", "l1", "smooth_l1"]
+Activation = Literal["tanh", "relu", "elu"]  # the keys of pipeline.modules.actor_critic.ACTIVATIONS
 
 
 @dataclass(frozen=True)
@@ -51,9 +55,9 @@ class Config(ProtocolConfig):
     """Learning rate (4e-3 with 64 envs on CartPole: the study in docs/benchmarks.md). Config's defaults are
     CartPole's (Acrobot runs them too, untuned); the recipe's --env-id brings ENV_DEFAULTS (in Python:
     config_for(env_id))."""
-    lr_schedule: str = "linear"
+    lr_schedule: LrSchedule = "linear"
     """constant, or linear: annealed to 0 at the end of the budget (in the budget's unit, frames or episodes)."""
-    optimizer: str = "rmsprop"
+    optimizer: Optimizer = "rmsprop"
     """adam or rmsprop."""
     optim_eps: float = 1e-5
     """Epsilon of Adam / RMSprop."""
@@ -63,11 +67,11 @@ class Config(ProtocolConfig):
     """Entropy bonus coefficient (0, as rl-baselines3-zoo's CartPole A2C)."""
     critic_coef: float = 0.5
     """Critic loss coefficient."""
-    critic_loss: str = "l2"
+    critic_loss: CriticLoss = "l2"
     """Critic loss: l2, l1 or smooth_l1."""
     hidden: tuple[int, ...] = (64, 64)
     """Hidden layer widths of actor and critic."""
-    activation: str = "tanh"
+    activation: Activation = "tanh"
     """tanh, relu or elu."""
     shared: bool = False
     """One trunk for actor and critic."""
@@ -212,9 +216,9 @@ def validate(cfg: Config) -> None:
             f"gamma and gae_lambda must be in [0, 1], got {cfg.gamma}, {cfg.gae_lambda}", "gamma", "gae_lambda"
         )
     for name, value, allowed in (
-        ("optimizer", cfg.optimizer, ("adam", "rmsprop")),
-        ("critic_loss", cfg.critic_loss, ("l2", "l1", "smooth_l1")),
-        ("lr_schedule", cfg.lr_schedule, ("constant", "linear")),
+        ("optimizer", cfg.optimizer, get_args(Optimizer)),
+        ("critic_loss", cfg.critic_loss, get_args(CriticLoss)),
+        ("lr_schedule", cfg.lr_schedule, get_args(LrSchedule)),
         ("activation", cfg.activation, tuple(ACTIVATIONS)),
     ):
         if value not in allowed:

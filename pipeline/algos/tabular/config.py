@@ -11,17 +11,18 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
 
 from pipeline.envs import check_env_id
-from pipeline.losses.q_learning import RULES
+from pipeline.losses.q_learning import RULES, Rule
 from pipeline.run.config import RunConfig
 from pipeline.run.errors import ConfigError
 from pipeline.run.rundir import read_config
 from pipeline.tabular.mdp import TOY_TEXT
 
 RECIPE = "qmaze_tabular"
-ENGINES = ("auto", "fused", "collector")
+Engine = Literal["auto", "fused", "collector"]
+ENGINES: tuple[str, ...] = get_args(Engine)
 MAX_SIZE = 200  # 40,000 states: the exact solvers and a [S, 4, K] table stay well inside memory here
 PRESETS = {
     "solve": {
@@ -92,7 +93,7 @@ class Config(RunConfig):
     """Episodes of each of --sizes in order, over --episodes (fig2.2 without --episodes: 2000 at sizes 15, 20)."""
     num_envs: int = 100
     """Parallel envs B (at most --episodes)."""
-    engine: str = "auto"
+    engine: Engine = "auto"
     """fused (q_learning, any finite MDP), collector (the TorchRL chain, every rule), or auto (fused if it applies)."""
     steps: int = 8
     """Collector engine: steps per env between updates (frames per batch = num_envs * steps)."""
@@ -110,7 +111,7 @@ class Config(RunConfig):
     """Epsilon is multiplied by this once per finished episode."""
     eps_end: float = 0.0
     """Floor of epsilon."""
-    rule: str = "q_learning"
+    rule: Rule = "q_learning"
     """q_learning, sarsa or double_q."""
     init: float | None = None
     """Initial value of every Q entry (default: the preset's; solve: the largest reward of the MDP, optimistic)."""
