@@ -8,6 +8,7 @@ from torchrl.collectors import Evaluator
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType
 
+from pipeline.analysis.stats import summarize
 from pipeline.envs import make_env, time_limit
 
 MAX_ENVS_PER_ROLLOUT = 1000
@@ -86,25 +87,20 @@ def _run(env: EnvBase, policy, n: int, max_steps: int, seed: int, exploration) -
 def plays_summary(returns: torch.Tensor, success_at: float | None, seed: int = 0) -> dict:
     """The coursework report's "100 plays" figures: episodes, mean, std, min, max, var, 95% CI, solved plays.
 
-    The interval is a percentile bootstrap of the mean (``torchrl.collectors.bootstrap_estimate``,
-    seeded); ``solved_plays`` counts plays whose return reaches ``success_at`` (CartPole: its time limit).
+    The figures are :func:`pipeline.analysis.stats.summarize`'s (the interval: a percentile bootstrap of the
+    mean, ``torchrl.collectors.bootstrap_estimate``, seeded, 1,000 resamples); ``solved_plays`` counts plays
+    whose return reaches ``success_at`` (CartPole: its time limit).
     """
-    from torchrl.collectors import bootstrap_estimate
-
     returns = torch.as_tensor(returns).float()
     if returns.numel() == 0 or not torch.isfinite(returns).all():
         raise ValueError(f"returns must be a non-empty tensor of finite values, got {returns.tolist()[:5]}...")
-    ci = bootstrap_estimate(returns, statistic="mean", generator=torch.Generator().manual_seed(seed))
-    n = returns.numel()
+    s = summarize(returns, success_at, seed=seed, resamples=1000)
     return {
-        "episodes": n,
-        "mean": returns.mean().item(),
-        "std": returns.std().item() if n > 1 else 0.0,
-        "min": returns.min().item(),
-        "max": returns.max().item(),
-        "var": returns.var().item() if n > 1 else 0.0,
-        "ci_low": ci["ci_low"].item(),
-        "ci_high": ci["ci_high"].item(),
+        "episodes": s["n"],
+        **{k: s[k] for k in ("mean", "std", "min", "max")},
+        "var": s["std"] ** 2,
+        "ci_low": s["ci_low"],
+        "ci_high": s["ci_high"],
         "solved_plays": int((returns >= success_at).sum()) if success_at is not None else None,
         "returns": returns.tolist(),
     }
