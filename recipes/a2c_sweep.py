@@ -39,6 +39,7 @@ from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, start_run
 from pipeline.run.errors import ConfigError
 from pipeline.run.launch import run_recipe
+from pipeline.run.parallel import StudyConfig, ray_session
 from pipeline.run.rundir import save_figure, write_json, write_text
 
 METRICS = (
@@ -65,8 +66,9 @@ QUICK = {
 
 
 @dataclass(frozen=True)
-class Config(RunConfig):
-    """A2C hyperparameter sweep on Ray Tune."""
+class Config(RunConfig, StudyConfig):
+    """A2C hyperparameter sweep on Ray Tune (--cpus, --address and --resume as every study's: one trial per CPU;
+    --resume finishes the sweep in that directory, with its stored grid, without rerunning finished trials)."""
 
     preset: Literal["project", "coursework"] = "project"
     """The A2C of every trial: project (the main job's optimiser, schedule and networks, one hidden layer of the grid's
@@ -90,12 +92,6 @@ class Config(RunConfig):
     """A tiny grid of 3 trials (tests, a first try)."""
     test_episodes: int = 100
     """The final test plays of every trial."""
-    address: str | None = None
-    """Address of an existing Ray cluster (default: start Ray on this machine)."""
-    cpus: int | None = None
-    """CPUs Ray may use locally (default: all cores); one trial per CPU."""
-    resume: Path | None = None
-    """Finish the sweep in this directory (Ray Tune's restore): finished trials are not rerun."""
 
 
 def resolve_grid(cfg: Config) -> dict:
@@ -190,7 +186,6 @@ def run_trial(config: dict) -> None:
 
 def main(cfg: Config) -> dict:
     try:
-        import ray
         from ray import tune
     except ImportError:
         raise ConfigError('a2c_sweep needs Ray Tune: pip install -e ".[sweep]"') from None
@@ -226,11 +221,7 @@ def main(cfg: Config) -> dict:
     }
 
     t_start = time.perf_counter()
-    if cfg.address:
-        ray.init(address=cfg.address, log_to_driver=False)
-    else:
-        ray.init(num_cpus=cfg.cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False)
-    try:
+    with ray_session(cfg.cpus, cfg.address):  # Ray started here (or joined) and always shut down
         trainable = tune.with_resources(run_trial, {"cpu": 1})
         tune_dir = sweep_dir / "tune"
         name = f"sweep{len(list(tune_dir.glob('sweep*'))) if tune_dir.exists() else 0}"
@@ -242,8 +233,6 @@ def main(cfg: Config) -> dict:
                 run_config=tune.RunConfig(name=name, storage_path=str(tune_dir), verbose=0),
             ).fit()
         t_end = time.perf_counter()
-    finally:
-        ray.shutdown()
 
     rows = [
         json.loads((trial_dir_of(sweep_dir, p) / TRIAL_ROW).read_text())

@@ -2,11 +2,16 @@
 al. 2021, rliable): A2C, REINFORCE with a linear policy (with and without a baseline) and the best
 heuristic on CartPole-v1, K seeds each, one frame budget.
 
-    python recipes/compare_algorithms.py                         # 10 seeds, 200,000 frames each
+    python recipes/compare_algorithms.py                         # 10 seeds, 200,000 frames each, on every core
     python recipes/compare_algorithms.py --seeds 3 --frames 30000
+    python recipes/compare_algorithms.py --address ray://head:10001   # the runs on a Ray cluster
+    python recipes/compare_algorithms.py --resume runs/compare_algorithms/<stamp>   # finish a killed study
 
 Every learner runs the same protocol (greedy evaluation on fixed seeds every --eval-every frames, no early
-stop, the 100-play test of the last model); a run's score is its test mean. Prints the final IQM with
+stop, the 100-play test of the last model); a run's score is its test mean. The runs are independent: each is
+its recipe run as a command, as a Ray task on one of the local cores (``--cpus``) or a cluster's (``--address``),
+its result stored as it finishes, so that ``--resume`` reruns only the runs a killed study had not finished
+(``pipeline.run.parallel``). Prints the final IQM with
 bootstrap intervals, the probability of improvement of each pair, Holm-adjusted tests; writes
 sample-efficiency curves (IQM over seeds with 95% bands), performance profiles, TensorBoard.
 """
@@ -30,9 +35,8 @@ from pipeline.modules.policy_set import bases_for
 from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, config_dict, start_run
 from pipeline.run.errors import ConfigError
-from pipeline.run.launch import run_recipe
 from pipeline.run.logger import log_metadata, open_logger
-from pipeline.run.progress import progress
+from pipeline.run.parallel import StudyConfig, recipe_job_of, resumed, run_jobs, validate_study
 from pipeline.run.rundir import save_figure, write_json
 
 ALGORITHMS = ("a2c", "reinforce", "reinforce_baseline", "heuristic")
@@ -40,7 +44,7 @@ ENVS = ("CartPole-v1", "CartPole-v0", "Acrobot-v1")
 
 
 @dataclass(frozen=True)
-class Config(RunConfig):
+class Config(RunConfig, StudyConfig):
     """A2C, REINFORCE (with and without a baseline) and the best heuristic across seeds."""
 
     env_id: str = "CartPole-v1"
@@ -60,6 +64,7 @@ class Config(RunConfig):
 
 
 def validate(cfg: Config) -> None:
+    validate_study(cfg)
     if cfg.env_id not in ENVS:
         raise ConfigError(f"--env-id must be one of {ENVS}, got {cfg.env_id!r}")
     unknown = [a for a in cfg.algorithms if a not in ALGORITHMS]
@@ -77,8 +82,9 @@ def validate(cfg: Config) -> None:
         )
 
 
-def train_run(cfg: Config, algorithm: str, seed: int, out, device) -> dict:
-    """One learner on one seed under the shared protocol: its evaluations and its test."""
+def train_job(cfg: Config, algorithm: str, seed: int, out):
+    """One learner on one seed under the shared protocol, as a job: its recipe run as a command (its chain is
+    defined in its file only), the summary it writes read back."""
     common = dict(
         env_id=cfg.env_id,
         seed=seed,
@@ -90,12 +96,16 @@ def train_run(cfg: Config, algorithm: str, seed: int, out, device) -> dict:
         progress=False,
         device=cfg.device,
     )
-    if algorithm == "a2c":  # each recipe run as a command: its chain is defined in its file only
-        s = run_recipe("a2c_cartpole", a2c.Config(**common, out=out, overwrite=True))
-    else:
-        baseline = algorithm.endswith("baseline")
-        rcfg = reinforce.Config(**common, seeds=1, baseline="with" if baseline else "without", out=out, overwrite=True)
-        s = run_recipe("reinforce_linear", rcfg, summary=f"{reinforce.run_name(baseline, seed)}/summary.json")
+    key = f"{algorithm}_seed{seed}"
+    if algorithm == "a2c":
+        return recipe_job_of(key, "a2c_cartpole", a2c.Config(**common, out=out, overwrite=True))
+    baseline = algorithm.endswith("baseline")
+    rcfg = reinforce.Config(**common, seeds=1, baseline="with" if baseline else "without", out=out, overwrite=True)
+    return recipe_job_of(key, "reinforce_linear", rcfg, summary=f"{reinforce.run_name(baseline, seed)}/summary.json")
+
+
+def run_of(s: dict) -> dict:
+    """What the comparison keeps of a run's summary: its evaluations and its test."""
     return {
         "evaluations": s["evaluations"],
         "test": s["test"]["mean"],
@@ -127,6 +137,7 @@ def curve_of(run: dict, points: list[int]) -> list[float]:
 
 
 def main(cfg: Config) -> dict:
+    cfg = resumed(cfg)
     validate(cfg)
     run = start_run(cfg, "compare_algorithms")
     if run.device.type == "cpu":
@@ -134,17 +145,21 @@ def main(cfg: Config) -> dict:
     t0 = time.perf_counter()
     points = list(range(cfg.eval_every, cfg.frames + 1, cfg.eval_every))
 
-    # Train every learner on every seed; the heuristic has no training seed (its one test, K times)
-    runs = {a: [] for a in cfg.algorithms}
-    jobs = [(a, cfg.seed + k) for a in cfg.algorithms if a != "heuristic" for k in range(cfg.seeds)]
-    for algorithm, seed in progress(jobs, desc="training", unit="run"):
-        runs[algorithm].append(
-            train_run(cfg, algorithm, seed, run.dir / "runs" / f"{algorithm}_seed{seed}", run.device)
-        )
+    # Train every learner on every seed, the runs side by side; the heuristic has no training seed (its one test,
+    # K times)
+    learners = [a for a in cfg.algorithms if a != "heuristic"]
+    jobs = [
+        train_job(cfg, a, cfg.seed + k, run.dir.resolve() / "runs" / f"{a}_seed{cfg.seed + k}")
+        for a in learners
+        for k in range(cfg.seeds)
+    ]
+    done = run_jobs(jobs, run.dir / "results", cpus=cfg.cpus, address=cfg.address, on_result=print_done)
+    runs = {a: [run_of(done[f"{a}_seed{cfg.seed + k}"]) for k in range(cfg.seeds)] for a in learners}
     heuristic = None
     if "heuristic" in cfg.algorithms:
         heuristic, h = best_heuristic(cfg)
         runs["heuristic"] = [h] * cfg.seeds
+    runs = {a: runs[a] for a in cfg.algorithms}  # in the order asked for
 
     # Aggregate across seeds: curves, final IQM, pairs, profiles
     scores = {a: [r["test"] for r in rs] for a, rs in runs.items()}
@@ -197,6 +212,10 @@ def main(cfg: Config) -> dict:
     print(report(summary, cfg))
     print(f"wall time {wall:.0f} s; run directory: {run.dir}")
     return summary
+
+
+def print_done(job, summary: dict) -> None:
+    print(f"{job.key}: test {summary['test']['mean']:.1f}, {summary['train_seconds']:.1f} s of training", flush=True)
 
 
 def report(s: dict, cfg: Config) -> str:

@@ -5,7 +5,8 @@ model with 100 plays on both envs (the same test seeds for every model), prints 
 figure-9 table with 95% intervals over training seeds, the paired comparison of v0- against
 v1-trained models on each env, and says whether the coursework's surprise holds.
 
-    python recipes/cross_eval.py --seeds 5
+    python recipes/cross_eval.py --seeds 5                  # the 10 trainings side by side on every core (Ray)
+    python recipes/cross_eval.py --resume runs/cross_eval/<stamp>   # finish a killed run: finished models kept
     python recipes/cross_eval.py --v0-runs runs/a2c_cartpole/A runs/a2c_cartpole/B --v1-runs ...
     python recipes/cross_eval.py --v0-sweep runs/a2c_sweep/V0 --v1-sweep runs/a2c_sweep/V1   # Task 4 from the sweeps
 """
@@ -34,16 +35,15 @@ from pipeline.reproduction.coursework import fig9_table
 from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, start_run
 from pipeline.run.errors import ConfigError
-from pipeline.run.launch import run_recipe
 from pipeline.run.logger import log_metadata, open_logger
-from pipeline.run.progress import progress
+from pipeline.run.parallel import StudyConfig, recipe_job_of, resumed, run_jobs, validate_study
 from pipeline.run.rundir import save_figure, write_json
 
 ENVS = ("CartPole-v0", "CartPole-v1")
 
 
 @dataclass(frozen=True)
-class Config(RunConfig):
+class Config(RunConfig, StudyConfig):
     """Cross-test of A2C models trained on CartPole-v0 and CartPole-v1."""
 
     seeds: int = 5
@@ -68,6 +68,7 @@ class Config(RunConfig):
 
 
 def validate(cfg: Config) -> None:
+    validate_study(cfg)
     if cfg.seeds < 1 or cfg.plays < 2 or cfg.frames < 1 or cfg.early_stop < 0:
         raise ConfigError(
             f"--seeds and --frames must be >= 1, --plays >= 2 and --early-stop >= 0, got {cfg.seeds}, "
@@ -114,27 +115,29 @@ def train_models(cfg: Config, run_dir: Path) -> dict[str, list[Path]]:
         }
     if cfg.v0_runs:
         return {"CartPole-v0": list(cfg.v0_runs), "CartPole-v1": list(cfg.v1_runs)}
-    jobs = [(env_id, k) for env_id in ENVS for k in range(cfg.seeds)]
-    for env_id, k in progress(jobs, desc="training", unit="model"):
-        out = run_dir / "models" / f"{env_id}_seed{cfg.seed + k}"
-        run_recipe(
-            "a2c_cartpole",
-            a2c.Config(
+    # the trainings are independent: side by side on Ray (pipeline.run.parallel), each stored as it finishes
+    jobs = []
+    for env_id in ENVS:
+        for k in range(cfg.seeds):
+            out = run_dir.resolve() / "models" / f"{env_id}_seed{cfg.seed + k}"
+            model = a2c.Config(
                 env_id=env_id,
                 seed=cfg.seed + k,
                 frames=cfg.frames,
                 early_stop=cfg.early_stop,
                 out=out,
-                overwrite=cfg.overwrite,
+                overwrite=True,
                 progress=False,
                 device=cfg.device,
-            ),
-        )
-        runs[env_id].append(out)
+            )
+            jobs.append(recipe_job_of(f"{env_id}_seed{cfg.seed + k}", "a2c_cartpole", model))
+            runs[env_id].append(out)
+    run_jobs(jobs, run_dir / "results", cpus=cfg.cpus, address=cfg.address)
     return runs
 
 
 def main(cfg: Config) -> dict:
+    cfg = resumed(cfg)
     validate(cfg)
     run = start_run(cfg, "cross_eval")
     t0 = time.perf_counter()

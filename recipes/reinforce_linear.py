@@ -1,17 +1,22 @@
 """REINFORCE with a linear softmax policy (the lecture's bonus homework), stage by stage: env -> Collector of
 complete episodes -> reward-to-go -> ReinforceLoss -> Adam -> logger, with and without a learned baseline.
 
-    python recipes/reinforce_linear.py                          # both variants, 3 seeds each, CartPole-v1
+    python recipes/reinforce_linear.py                          # both variants, 3 seeds each, on every core
     python recipes/reinforce_linear.py --baseline with --seeds 5
     python recipes/reinforce_linear.py --env-id Acrobot-v1
 
 This file is the one definition of the REINFORCE chain (compare_algorithms runs it as a command, one seed and
-variant at a time); the pieces are in ``pipeline.algos.reinforce``.
+variant at a time); the pieces are in ``pipeline.algos.reinforce``. One run trains here, in this process; several
+(variants x seeds) run side by side, each this file as a command with ``--seeds 1`` (``pipeline.run.parallel``:
+Ray tasks on every local core, ``--cpus``, or a cluster, ``--address``), their results stored as they finish, so
+``--resume <run dir>`` trains only the runs a killed study had not finished.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -26,11 +31,15 @@ from pipeline.modules.actor_critic import make_critic, make_linear_actor
 from pipeline.run.cli import run_cli
 from pipeline.run.config import config_dict, start_run
 from pipeline.run.logger import log_metadata, open_logger
+from pipeline.run.parallel import StudyConfig, recipe_job_of, resumed, run_jobs, validate_study
 from pipeline.run.progress import progress
 from pipeline.run.resources import device_of, require, rollout_needs
 from pipeline.run.rundir import release_lock, save_torch, write_json
 
-Config = reinforce.Config
+
+@dataclass(frozen=True)
+class Config(reinforce.Config, StudyConfig):
+    """REINFORCE with a linear softmax policy on a discrete-action gymnasium env; its runs side by side."""
 
 
 def train_one(cfg: Config, seed: int, baseline: bool, run_dir: Path, device: torch.device) -> dict:
@@ -146,8 +155,28 @@ def check_memory(cfg: Config) -> None:
     require(needs, device_of(cfg.device))
 
 
+def one_run(cfg: Config, baseline: bool, seed: int, run_dir: Path):
+    """The job of one (variant, seed): this recipe as a command with ``--seeds 1``, into its own directory."""
+    key = f"{'with' if baseline else 'without'}_baseline_seed{seed}"
+    study = {"cpus": 1, "address": None, "resume": None} if isinstance(cfg, StudyConfig) else {}
+    child = dataclasses.replace(
+        cfg,
+        seed=seed,
+        seeds=1,
+        baseline="with" if baseline else "without",
+        out=run_dir.resolve() / "jobs" / key,
+        overwrite=True,
+        progress=False,
+        **study,
+    )
+    return recipe_job_of(key, reinforce.RECIPE, child, summary=f"{reinforce.run_name(baseline, seed)}/summary.json")
+
+
 def main(cfg: Config) -> dict:
+    cfg = resumed(cfg)
     reinforce.validate(cfg)
+    if isinstance(cfg, StudyConfig):
+        validate_study(cfg)
     check_memory(cfg)
     run = start_run(cfg, reinforce.RECIPE)
     if run.device.type == "cpu":
@@ -155,12 +184,18 @@ def main(cfg: Config) -> dict:
     top = open_logger(run.dir)
     log_metadata(top, run.record, config_dict(cfg))
     top.experiment.close()
-    # Every variant on every seed
-    runs = [
-        train_one(cfg, seed, baseline, run.dir / reinforce.run_name(baseline, seed), run.device)
-        for baseline in reinforce.VARIANTS[cfg.baseline]
-        for seed in range(cfg.seed, cfg.seed + cfg.seeds)
-    ]
+    # Every variant on every seed: one after another here (--cpus 1, and a Config without the study's fields, as
+    # a notebook builds), or side by side, each this recipe as a command; the same numbers either way (tested)
+    pairs = [(b, seed) for b in reinforce.VARIANTS[cfg.baseline] for seed in range(cfg.seed, cfg.seed + cfg.seeds)]
+    jobs = [one_run(cfg, b, seed, run.dir) for b, seed in pairs]
+    of_key = {job.key: pair for job, pair in zip(jobs, pairs, strict=True)}
+
+    def here(job):
+        baseline, seed = of_key[job.key]
+        return train_one(cfg, seed, baseline, run.dir / reinforce.run_name(baseline, seed), run.device)
+
+    cpus, address = getattr(cfg, "cpus", 1), getattr(cfg, "address", None)
+    runs = list(run_jobs(jobs, run.dir / "results", cpus=cpus, address=address, here=here).values())
     # Report: the table over seeds, the per-episode return bands, the evaluations
     summary = reinforce.aggregate(cfg, runs)
     reinforce.plot_returns(runs, run.dir / "episode_returns.png")

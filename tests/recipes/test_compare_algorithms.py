@@ -20,6 +20,8 @@ def test_quick_comparison_writes_curves_intervals_pairs_and_profiles(tmp_path):
         "2",
         "--test-episodes",
         "5",
+        "--cpus",
+        "1",  # one after another (tests/run/test_studies.py runs a study on Ray)
         "--out",
         str(out),
     )
@@ -50,8 +52,9 @@ def test_quick_comparison_writes_curves_intervals_pairs_and_profiles(tmp_path):
     assert [v for _, v in tags["eval/a2c/iqm_return"]] == pytest.approx(s["curves"]["a2c"]["estimate"])
     for png in ("sample_efficiency.png", "final_iqm.png", "performance_profiles.png"):
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
-    for k in range(2):  # every learner run has its own TensorBoard run
+    for k in range(2):  # every learner run has its own TensorBoard run, and its result stored for --resume
         assert (out / "runs" / f"reinforce_seed{k}" / "tb").is_dir() and (out / "runs" / f"a2c_seed{k}" / "tb").is_dir()
+        assert read_json(out / "results" / f"a2c_seed{k}.json")["result"]["test"]["mean"] == s["scores"]["a2c"][k]
 
 
 def test_probability_of_improvement_and_profiles_by_hand():

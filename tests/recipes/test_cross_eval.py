@@ -3,7 +3,7 @@ from tests.conftest import read_json, run_recipe
 
 def test_cross_eval_short(tmp_path):
     out = tmp_path / "ce"
-    run_recipe("cross_eval", "--seeds", "1", "--frames", "3000", "--plays", "10", "--out", str(out))
+    run_recipe("cross_eval", "--seeds", "1", "--frames", "3000", "--plays", "10", "--cpus", "1", "--out", str(out))
     s = read_json(out / "summary.json")
     combos = {(m["trained_on"], m["tested_on"]) for m in s["matrix"]}
     assert combos == {(a, b) for a in ("CartPole-v0", "CartPole-v1") for b in ("CartPole-v0", "CartPole-v1")}
