@@ -5,11 +5,13 @@ Protocol (as the main job runs it): greedy 20-episode evaluation every 10,000 fr
 after 3 in a row >= 475 (or at the 500,000-frame budget), then the 100-play test of the model at the stop;
 "solved" = test mean >= 475. Every configuration runs on the same training seeds (default 200-209, which
 no test and no benchmark uses). Frames to the stop do not depend on the machine's speed; seconds do, so
-run it on a quiet machine, one worker per core at most (``--workers``).
+run it on a quiet machine. The runs are Ray tasks (``pipeline.run.parallel``: one per local core by default,
+``--cpus N``, or a cluster's with ``--address``); each row is appended as it finishes, and a run whose row is there
+is not run again (a killed study resumes).
 
-    python benchmarks/study_a2c_defaults.py --workers 2        # writes docs/study_a2c/results.jsonl
+    python benchmarks/study_a2c_defaults.py                    # writes docs/study_a2c/results.jsonl
     python benchmarks/study_a2c_defaults.py --report           # the tables from those results
-    python benchmarks/study_a2c_defaults.py --study pendulum --workers 2   # docs/study_a2c/pendulum.jsonl
+    python benchmarks/study_a2c_defaults.py --study pendulum   # docs/study_a2c/pendulum.jsonl
 """
 
 from __future__ import annotations
@@ -17,12 +19,14 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import tempfile
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+
+from pipeline.algos import a2c
+from pipeline.run.parallel import recipe_job_of, run_jobs
 
 RESULTS = Path(__file__).resolve().parents[1] / "docs" / "study_a2c" / "results.jsonl"
 PENDULUM_RESULTS = RESULTS.with_name("pendulum.jsonl")
+WORK = Path(__file__).resolve().parents[1] / "runs" / "study_a2c_defaults"  # the runs' directories, resumable
 
 # name -> the Config fields that differ from a2c.Config's
 CONFIGS = {
@@ -68,16 +72,11 @@ PENDULUM_SEEDS = {
 }
 
 
-def run_pendulum(name: str, seed: int) -> dict:
-    import torch
+def pendulum_config(name: str, seed: int, out: Path) -> a2c.Config:
+    return a2c.config_for("Pendulum-v1", seed=seed, out=out, overwrite=True, progress=False, **PENDULUM[name])
 
-    from pipeline.algos import a2c
-    from pipeline.run.launch import run_recipe
 
-    torch.set_num_threads(1)
-    with tempfile.TemporaryDirectory() as tmp:
-        cfg = a2c.config_for("Pendulum-v1", seed=seed, out=Path(tmp) / "run", progress=False, **PENDULUM[name])
-        s = run_recipe("a2c_cartpole", cfg)
+def pendulum_row(name: str, seed: int, s: dict) -> dict:
     return {
         "config": name,
         "seed": seed,
@@ -101,16 +100,11 @@ def report_pendulum(rows: list[dict]) -> None:
             )
 
 
-def run_one(name: str, seed: int) -> dict:
-    import torch
+def cartpole_config(name: str, seed: int, out: Path) -> a2c.Config:
+    return a2c.Config(seed=seed, out=out, overwrite=True, progress=False, **CONFIGS[name])
 
-    from pipeline.algos import a2c
-    from pipeline.run.launch import run_recipe
 
-    torch.set_num_threads(1)
-    with tempfile.TemporaryDirectory() as tmp:
-        cfg = a2c.Config(seed=seed, out=Path(tmp) / "run", progress=False, **CONFIGS[name])
-        s = run_recipe("a2c_cartpole", cfg)
+def cartpole_row(name: str, seed: int, s: dict) -> dict:
     return {
         "config": name,
         "seed": seed,
@@ -139,6 +133,10 @@ def report(rows: list[dict]) -> None:
         )
 
 
+def slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name)[:60]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--study", choices=("cartpole", "pendulum"), default="cartpole")
@@ -150,7 +148,8 @@ def main() -> None:
         help="default: 200-209 (cartpole); 0-2, fewer for some settings (pendulum)",
     )
     parser.add_argument("--configs", nargs="+", default=None, help="default: all of the study's")
-    parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--cpus", type=int, default=None, help="runs at once here (default: all cores; 1: no Ray)")
+    parser.add_argument("--address", default=None, help="an existing Ray cluster to run on")
     parser.add_argument("--report", action="store_true", help="only print the tables of the stored results")
     args = parser.parse_args()
     pendulum = args.study == "pendulum"
@@ -170,16 +169,23 @@ def main() -> None:
             (n, s) for n in names for s in seeds_of(n) if not any(r["config"] == n and r["seed"] == s for r in done)
         ]
         results.parent.mkdir(parents=True, exist_ok=True)
-        with ProcessPoolExecutor(args.workers) as pool, results.open("a") as out:
-            for row in pool.map(run_pendulum if pendulum else run_one, *zip(*todo, strict=False)) if todo else ():
+        config_of, row_of = (pendulum_config, pendulum_row) if pendulum else (cartpole_config, cartpole_row)
+        work = WORK / args.study
+        keys = {f"{slug(n)}_seed{s}": (n, s) for n, s in todo}
+        jobs = [recipe_job_of(k, "a2c_cartpole", config_of(n, s, work / "runs" / k)) for k, (n, s) in keys.items()]
+
+        def append(job, summary):
+            row = row_of(*keys[job.key], summary)
+            with results.open("a") as out:
                 out.write(json.dumps(row) + "\n")
-                out.flush()
-                done.append(row)
-                print(
-                    f"{row['config']} seed {row['seed']}: {row['frames']:,} frames, {row['train_seconds']:.1f} s, "
-                    f"test {row['test_mean']:.1f}",
-                    flush=True,
-                )
+            done.append(row)
+            print(
+                f"{row['config']} seed {row['seed']}: {row['frames']:,} frames, {row['train_seconds']:.1f} s, "
+                f"test {row['test_mean']:.1f}",
+                flush=True,
+            )
+
+        run_jobs(jobs, work / "results", cpus=args.cpus, address=args.address, on_result=append)
     (report_pendulum if pendulum else report)(done)
 
 
