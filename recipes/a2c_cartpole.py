@@ -82,7 +82,9 @@ def main(cfg: Config) -> dict:
         )
 
         # Create logger (TensorBoard under <run>/tb) and the record of the run; a resumed run picks both up
-        record = TrainingRecord(threshold=reward_threshold(cfg.env_id), early_stop=cfg.early_stop)
+        record = TrainingRecord(
+            threshold=reward_threshold(cfg.env_id), early_stop=cfg.early_stop, loss_terms=("actor", "critic", "entropy")
+        )
         if ckpt is not None:
             record = a2c.load_state(ckpt, loss_module, optim, collector, env)
             logger = open_logger(run.dir, purge_step=record.frames + 1)
@@ -158,7 +160,7 @@ def main(cfg: Config) -> dict:
     env.close(raise_if_closed=False), eval_env.close(raise_if_closed=False)
 
     # Report: summary.json last (a run with one is a finished run), the plots, the printed table
-    summary = a2c.summarize(cfg, record, test_last, test_best)
+    summary = a2c.summarize(cfg, record, test_last, test_best, networks=(actor, critic))
     a2c.plot_curves(record, run.dir)
     write_json(run.dir / "summary.json", summary)
     release_lock(run.dir)

@@ -94,15 +94,8 @@ def train_one(cfg: Config, seed: int, baseline: bool, run_dir: Path, device: tor
 
         # Log
         finished = data["next", "episode_reward"][data["next", "done"].squeeze(-1)].squeeze(-1)
-        critic_loss = losses["loss_value"] if baseline else torch.zeros(())
-        metrics = record.add_update(
-            data.numel(),
-            finished,
-            {"loss_objective": losses["loss_actor"], "loss_critic": critic_loss},
-            loss,
-            advantage,
-            grad_norm,
-        )
+        optimised = losses if baseline else losses.exclude("loss_value")  # without a baseline no critic is fitted
+        metrics = record.add_update(data.numel(), finished, optimised, loss, advantage, grad_norm)
         record.train_seconds += time.perf_counter() - tick
         bar.update(len(finished) if cfg.episodes else data.numel())
         for key, value in metrics.items():

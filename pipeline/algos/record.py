@@ -14,6 +14,26 @@ import torch
 
 RECENT = 100  # episodes in the "recent" window (reward variance, progress bar)
 LAST_VALUE = ("train/episodes", "time/wall", "time/fps", "train/lr")  # logged as their window's last value
+# TorchRL's loss modules name their terms per algorithm (A2C and PPO: loss_objective, loss_critic, loss_entropy;
+# REINFORCE: loss_actor, loss_value; SAC: loss_actor, loss_qvalue, loss_alpha): the record files each term under
+# its role, so every learner logs loss/actor and loss/critic; a term of no listed role keeps its own name
+LOSS_ROLES = {
+    "loss_objective": "actor",
+    "loss_actor": "actor",
+    "loss_critic": "critic",
+    "loss_value": "critic",
+    "loss_qvalue": "critic",
+    "loss_entropy": "entropy",
+}
+
+
+def loss_role(key: str) -> str:
+    """The record's name of a loss module's output ``key`` (``loss_objective`` -> ``actor``, ``loss_foo`` -> ``foo``).
+
+    >>> loss_role("loss_value"), loss_role("loss_alpha")
+    ('critic', 'alpha')
+    """
+    return LOSS_ROLES.get(key, key.removeprefix("loss_"))
 
 
 @dataclass
@@ -23,37 +43,40 @@ class TrainingRecord:
     Args:
         threshold: the env's reward threshold (solving = an evaluation mean at or above it).
         early_stop: stop after this many evaluations in a row at the threshold (0: never).
+        loss_terms: loss roles (:func:`loss_role`) recorded at every update, 0.0 where the loss module returned no
+            such term (A2C's ``loss_entropy`` at an entropy coefficient of 0), so the run reports each of them.
     """
 
     threshold: float | None = None
     early_stop: int = 0
+    loss_terms: tuple = ()
     frames: int = 0
     updates: int = 0
     episodes: int = 0
     train_seconds: float = 0.0
     episode_returns: list = field(default_factory=list)
     episode_frames: list = field(default_factory=list)
-    losses: dict = field(default_factory=lambda: {"actor": [], "critic": [], "entropy": [], "total": []})
+    losses: dict = field(default_factory=dict)  # role (loss_role) -> per-update values; "total": the loss stepped on
     evals: list = field(default_factory=list)
     best_mean: float = float("-inf")
     best_state: dict | None = None
     log_window: dict = field(default_factory=dict)  # metric -> [sum, count, last] since the last logged window
 
     def add_update(self, frames: int, finished: torch.Tensor, losses, total, advantage, grad_norm) -> dict:
-        """Record one update; returns the namespaced metrics to log against frames."""
+        """Record one update; returns the namespaced metrics to log against frames.
+
+        ``losses``: the loss module's output (any TorchRL loss: its ``loss_*`` terms are filed by
+        :func:`loss_role`; pass only the terms that were optimised); ``total``: the loss the step was taken on."""
         self.frames += frames
         self.updates += 1
         self.episodes += finished.numel()
         self.episode_returns.extend(finished.tolist())
         self.episode_frames.extend([self.frames] * finished.numel())
-        values = {
-            "actor": losses["loss_objective"].item(),
-            "critic": losses["loss_critic"].item(),
-            "entropy": losses["loss_entropy"].item() if "loss_entropy" in losses.keys() else 0.0,
-            "total": total.item(),
-        }
+        values = {role: 0.0 for role in (*self.loss_terms, *self.losses) if role != "total"}
+        values.update({loss_role(k): losses[k].item() for k in losses.keys() if k.startswith("loss_")})
+        values["total"] = total.item()
         for k, v in values.items():
-            self.losses[k].append(v)
+            self.losses.setdefault(k, []).append(v)
         metrics = {f"loss/{k}": v for k, v in values.items()}
         metrics.update(
             {
@@ -150,10 +173,7 @@ class TrainingRecord:
             "min_reward": returns.min().item(),
             "max_reward": returns.max().item(),
             "reward_variance": returns.var().item() if returns.numel() > 1 else 0.0,
-            "mean_actor_loss": mean(self.losses["actor"]),
-            "mean_critic_loss": mean(self.losses["critic"]),
-            "mean_entropy_loss": mean(self.losses["entropy"]),
-            "mean_overall_loss": mean(self.losses["total"]),
+            **{("mean_overall_loss" if k == "total" else f"mean_{k}_loss"): mean(v) for k, v in self.losses.items()},
             "wall_time": self.train_seconds,
             **self.solve_points(),
             "evaluations": self.evals,
@@ -167,4 +187,4 @@ class TrainingRecord:
 
     @classmethod
     def from_state(cls, state: dict) -> TrainingRecord:
-        return cls(**state)
+        return cls(**{**state, "loss_terms": tuple(state.get("loss_terms", ()))})

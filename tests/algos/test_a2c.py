@@ -115,6 +115,22 @@ def test_a_failing_compile_warns_and_trains_eager_to_the_same_numbers(tmp_path, 
         fallback = train(_tiny(tmp_path, "fallback", compile=True))
     assert fallback["test"]["returns"] == eager["test"]["returns"]
     assert fallback["mean_overall_loss"] == eager["mean_overall_loss"]
+    assert not fallback["compiled"] and not eager["compiled"]  # the summary says the compile did not happen
+
+
+LOSS_MEANS = ("mean_actor_loss", "mean_critic_loss", "mean_entropy_loss", "mean_overall_loss")
+
+
+def test_a_compiled_run_is_compiled_and_matches_eager(tmp_path):
+    """``--compile`` compiles (the summary's ``compiled``) and trains to eager's numbers within a stated tolerance:
+    every loss mean within 1e-4 relative (compiled kernels may round differently) and the same episodes and
+    test returns (a rounding difference that flipped an action would show there)."""
+    eager = train(_tiny(tmp_path, "eager"))
+    compiled = train(_tiny(tmp_path, "compiled", compile=True))
+    assert compiled["compiled"] and not eager["compiled"]
+    for key in LOSS_MEANS:
+        assert compiled[key] == pytest.approx(eager[key], rel=1e-4, abs=1e-6), key
+    assert compiled["episodes"] == eager["episodes"] and compiled["test"]["returns"] == eager["test"]["returns"]
 
 
 @pytest.mark.slow
@@ -122,7 +138,9 @@ def test_compiled_runs_repeat_their_numbers(tmp_path):
     """Same seed, same numbers with --compile too (its kernels need not match eager's to the last bit)."""
     a = train(_tiny(tmp_path, "a", compile=True))
     b = train(_tiny(tmp_path, "b", compile=True))
-    assert a["test"]["returns"] == b["test"]["returns"] and a["mean_overall_loss"] == b["mean_overall_loss"]
+    assert a["compiled"] and b["compiled"]
+    assert a["test"]["returns"] == b["test"]["returns"]
+    assert all(a[k] == b[k] for k in LOSS_MEANS)
 
 
 def test_an_env_id_brings_its_own_defaults_and_flags_still_win():

@@ -67,8 +67,11 @@ def test_a_short_run_writes_its_directory(tmp_path):
         own = json.loads((Path(r["run_dir"]) / "summary.json").read_text())
         assert len(r["evaluations"]) >= 2 and len(own["episode_returns"]) == r["episodes"] > 0
         scalars = read_events(r["run_dir"])["scalars"]
-        for tag in ("loss/actor", "loss/critic", "train/episode_return", "eval/mean_return", "test/mean_return"):
+        for tag in ("loss/actor", "loss/total", "train/episode_return", "eval/mean_return", "test/mean_return"):
             assert tag in scalars, tag
+        # the critic's loss is logged where a critic is fitted (a baseline); REINFORCE has no entropy term
+        assert ("loss/critic" in scalars) == r["baseline"] and "loss/entropy" not in scalars
+        assert ("mean_critic_loss" in r) == r["baseline"] and "mean_entropy_loss" not in r
     for name in ("episode_returns.png", "evaluations.png", "summary.json", "config.json"):
         assert (cfg.out / name).stat().st_size > 0
     # a linear policy: 2 actions x (4 weights + 1 bias)
@@ -82,3 +85,90 @@ def test_the_default_linear_policy_solves_cartpole(tmp_path):
         reinforce.Config(seeds=1, baseline="with", seed=5, out=tmp_path / "run", progress=False)
     )
     assert s["runs"][0]["test"]["mean"] >= 475
+
+
+def _returns_to_go(reward: torch.Tensor, done: torch.Tensor, gamma: float) -> torch.Tensor:
+    """Each step's discounted return to the end of its episode, by hand (a flat batch of complete episodes)."""
+    out, running = torch.zeros_like(reward), 0.0
+    for t in reversed(range(len(reward))):
+        running = reward[t] + (0.0 if done[t] else gamma * running)
+        out[t] = running
+    return out
+
+
+@pytest.mark.parametrize("baseline", [False, True], ids=["without baseline", "with baseline"])
+def test_one_update_moves_the_linear_policy_along_advantage_times_grad_log_pi(tmp_path, monkeypatch, baseline):
+    """The recipe's own update, one of it, with the default normalisation: the actor's gradient is
+    ``-mean_t A_t grad log pi(a_t|s_t)`` (for a linear softmax ``(onehot(a) - pi) x^T``, written out by hand,
+    ``A`` the standardised return-to-go, less ``V(s)`` with a baseline) and Adam's first step moves each weight
+    by ``-lr * g / (|g| + eps)``."""
+    seen = {}
+    make_optimizer, advantages = reinforce.make_optimizer, reinforce.advantages
+
+    def spy_optimizer(cfg, actor, critic, with_baseline):
+        optim = make_optimizer(cfg, actor, critic, with_baseline)
+        seen.update(actor=actor, critic=critic, start=[p.detach().clone() for p in actor.parameters()])
+        step = optim.step
+
+        def spy_step(*args, **kwargs):
+            seen.setdefault("grads", [p.grad.clone() for p in actor.parameters()])
+            return step(*args, **kwargs)
+
+        optim.step = spy_step
+        return optim
+
+    def spy_advantages(data, critic, cfg, with_baseline):
+        if "data" not in seen:
+            with torch.no_grad():
+                value = critic(data.select(*critic.in_keys).clone())["state_value"]
+            seen.update(data=data.select("observation", "action", ("next", "reward"), ("next", "done")).clone())
+            seen["value"] = value
+        return advantages(data, critic, cfg, with_baseline)
+
+    monkeypatch.setattr(reinforce, "make_optimizer", spy_optimizer)
+    monkeypatch.setattr(reinforce, "advantages", spy_advantages)
+    cfg = reinforce.Config(frames=1, batch_episodes=4, eval_every=0, eval_episodes=1, test_episodes=1, progress=False)
+    assert cfg.normalize_advantage  # the default path
+    load_recipe("reinforce_linear")
+    import sys
+
+    summary = sys.modules["_recipe_reinforce_linear"].train_one(cfg, 0, baseline, tmp_path / "run", torch.device("cpu"))
+    assert summary["updates"] == 1
+    data = seen["data"]
+    x, a = data["observation"], data["action"]
+    reward, done = data["next", "reward"].squeeze(-1), data["next", "done"].squeeze(-1)
+    assert int(done.sum()) == 4 and bool(done[-1])  # complete episodes only
+    advantage = _returns_to_go(reward, done, cfg.gamma) - (seen["value"].squeeze(-1) if baseline else 0.0)
+    advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-8)
+    weight, bias = seen["start"]  # nn.Linear: W [actions, obs], b [actions]
+    pi = torch.softmax(x @ weight.T + bias, -1)
+    score = torch.nn.functional.one_hot(a, 2).float() - pi  # d log pi(a|s) / d logits
+    g_weight = -(advantage[:, None, None] * score[:, :, None] * x[:, None, :]).mean(0)
+    g_bias = -(advantage[:, None] * score).mean(0)
+    assert torch.allclose(seen["grads"][0], g_weight, atol=1e-5) and torch.allclose(seen["grads"][1], g_bias, atol=1e-5)
+    after = [p.detach() for p in seen["actor"].parameters()]
+    for p0, p1, g in zip(seen["start"], after, (g_weight, g_bias), strict=True):
+        assert torch.allclose(p1 - p0, -cfg.lr * g / (g.abs() + 1e-8), atol=1e-6)
+    # the step goes up the objective sum_t A_t log pi(a_t|s_t)
+    direction = torch.cat([-g_weight.flatten(), -g_bias])
+    moved = torch.cat([(p1 - p0).flatten() for p0, p1 in zip(seen["start"], after, strict=True)])
+    assert (moved @ direction).item() > 0
+
+
+@pytest.mark.parametrize("baseline", ["without", "with"])
+def test_a_short_run_with_the_default_normalisation_learns_cartpole(tmp_path, baseline):
+    """10,000 frames (about 2 s of training per variant): the 20-play test well above a random policy's
+    ~22 on CartPole-v1."""
+    s = load_recipe("reinforce_linear")[1](
+        reinforce.Config(
+            seeds=1,
+            baseline=baseline,
+            frames=10_000,
+            eval_every=0,
+            test_episodes=20,
+            out=tmp_path / "run",
+            progress=False,
+        )
+    )
+    assert reinforce.Config().normalize_advantage
+    assert s["runs"][0]["test"]["mean"] > 90, s["runs"][0]["test"]

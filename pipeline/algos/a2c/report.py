@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+from torchrl.modules import MLP
 from torchrl.objectives import A2CLoss
 
 from pipeline.algos.a2c.config import Config, budget_text, resumed_config
@@ -17,13 +18,22 @@ from pipeline.run.errors import ConfigError
 from pipeline.run.rundir import save_figure
 
 
-def summarize(cfg: Config, record: TrainingRecord, test_last: dict, test_best: dict) -> dict:
-    """The run's ``summary.json``: the budget, the record's figures and the 100-play tests."""
+def networks_compiled(networks) -> bool:
+    """Whether every MLP of ``networks`` (the actor and critic) runs compiled: ``nn.Module.compile`` in place, as
+    :func:`pipeline.algos.a2c.parts.compile_networks` does; False after its fallback to eager."""
+    mlps = [m for net in networks for m in net.modules() if isinstance(m, MLP)]
+    return bool(mlps) and all(getattr(m, "_compiled_call_impl", None) is not None for m in mlps)
+
+
+def summarize(cfg: Config, record: TrainingRecord, test_last: dict, test_best: dict, networks=()) -> dict:
+    """The run's ``summary.json``: the budget, the record's figures and the 100-play tests; ``compiled``: whether
+    ``networks`` (the actor and critic) ran compiled (a ``--compile`` that fell back to eager reads False)."""
     return {
         "env_id": cfg.env_id,
         "preset": cfg.preset,
         "reward_threshold": record.threshold,
         "budget": budget_text(cfg),
+        "compiled": networks_compiled(networks),
         **record.summary(),
         "test": test_last,
         "test_best": test_best,
@@ -45,7 +55,7 @@ def plot_curves(record: TrainingRecord, run_dir: Path) -> None:
     save_figure(fig, run_dir / "learning_curve.png")
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.5))
     for ax, name in zip(axes, ("actor", "critic", "entropy", "total"), strict=False):
-        ax.plot(record.losses[name], lw=0.6)
+        ax.plot(record.losses.get(name, []), lw=0.6)
         ax.set(xlabel="update", title=f"{name} loss")
     save_figure(fig, run_dir / "loss_curves.png")
 
