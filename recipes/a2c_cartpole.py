@@ -153,7 +153,8 @@ def main(cfg: Config) -> dict:
         evaluate_now(eval_env, actor, loss_module, record, cfg.env_id, logger)
     a2c.save_state(run.dir, loss_module, optim, collector, env, record)
     collector.shutdown()
-    test_last, test_best, last_state = last_and_best_plays(cfg, actor, loss_module, record, device, logger)
+    tested = None if finished_already else logger  # a finished run resumed: its test is in TensorBoard already
+    test_last, test_best, last_state = last_and_best_plays(cfg, actor, loss_module, record, device, tested)
     save_torch(run.dir / "last_model.pt", last_state)
     save_torch(run.dir / "best_model.pt", record.best_state or last_state)
     logger.experiment.close()

@@ -85,13 +85,15 @@ def plays_test(cfg: ProtocolConfig, actor, device) -> dict:
 def last_and_best_plays(
     cfg: ProtocolConfig, actor, model: torch.nn.Module, record: TrainingRecord, device, logger
 ) -> tuple[dict, dict, dict]:
-    """Test the last model and the best evaluated one (``model`` is left holding the last weights);
-    returns ``(test_last, test_best, last_state)``."""
+    """Test the last model and the best evaluated one (``model`` is left holding the last weights), logged unless
+    ``logger`` is None (a finished run resumed: its test is in TensorBoard already); returns
+    ``(test_last, test_best, last_state)``."""
     last_state = {k: v.clone() for k, v in model.state_dict().items()}
     test_last = plays_test(cfg, actor, device)
     model.load_state_dict(record.best_state or last_state)
     test_best = plays_test(cfg, actor, device)
     model.load_state_dict(last_state)
-    logger.log_scalar("test/mean_return", test_last["mean"], step=record.frames)
-    logger.log_scalar("test/best_model_mean_return", test_best["mean"], step=record.frames)
+    if logger is not None:
+        logger.log_scalar("test/mean_return", test_last["mean"], step=record.frames)
+        logger.log_scalar("test/best_model_mean_return", test_best["mean"], step=record.frames)
     return test_last, test_best, last_state

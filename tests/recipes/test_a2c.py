@@ -94,42 +94,53 @@ def _start(out, *extra):
     )
 
 
-def _wait_for_checkpoint(out, proc, min_frames):
+def _wait_for_checkpoint(out, proc, min_frames, min_evals=0):
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
         try:
-            if load_checkpoint(out)["record"]["frames"] >= min_frames:
+            record = load_checkpoint(out)["record"]
+            if record["frames"] >= min_frames and len(record["evals"]) >= min_evals:
                 return
         except (ConfigError, KeyError):  # not written yet (the writes are atomic: never half a file)
             pass
-        time.sleep(0.05)
+        time.sleep(0.02)
+
+
+SEED = ("--seed", "1")
+LOSS_MEANS = ("mean_actor_loss", "mean_critic_loss", "mean_entropy_loss", "mean_overall_loss")
 
 
 def _same_result(a, b):
-    assert [e["mean"] for e in a["evaluations"]] == [e["mean"] for e in b["evaluations"]]
-    for key in ("frames", "episodes", "mean_reward", "mean_overall_loss", "mean_critic_loss"):
+    untimed = lambda s: [{k: v for k, v in e.items() if k != "seconds"} for e in s["evaluations"]]  # noqa: E731
+    assert untimed(a) == untimed(b)
+    for key in ("frames", "updates", "episodes", "mean_reward", "min_reward", "max_reward", *LOSS_MEANS):
         assert a[key] == b[key], key
-    assert a["test"]["returns"] == b["test"]["returns"]
+    assert a["test"] == b["test"] and a["test_best"] == b["test_best"]
 
 
 def test_sigint_and_kill_9_resume_to_the_same_result_as_one_go(tmp_path):
     whole = tmp_path / "whole"
-    run_recipe("a2c_cartpole", *TINY, "--out", str(whole))
+    run_recipe("a2c_cartpole", *TINY, *SEED, "--out", str(whole))
     one_go = read_json(whole / "summary.json")
-    # SIGINT: a checkpoint, exit 130, resume equals one go
+    # at this seed the best evaluation is the first (before the cut), so the best model is not the last one
+    assert max(one_go["evaluations"], key=lambda e: e["mean"])["frames"] == 2000
+    assert one_go["test_best"]["returns"] != one_go["test"]["returns"]
+    # SIGINT after the first evaluation (2,000 of 6,000 frames): a checkpoint, exit 130, resume equals one go,
+    # the best model's test and every loss mean included
     cut = tmp_path / "cut"
-    proc = _start(cut)
-    _wait_for_checkpoint(cut, proc, 0)
+    proc = _start(cut, *SEED)
+    _wait_for_checkpoint(cut, proc, 2000, min_evals=1)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr[-2000:]
     assert "--resume" in stdout and "Traceback" not in stderr
-    assert load_checkpoint(cut)["record"]["frames"] < 6000
+    cut_record = load_checkpoint(cut)["record"]
+    assert 2000 <= cut_record["frames"] < 6000 and len(cut_record["evals"]) >= 1
     run_recipe("a2c_cartpole", "--resume", str(cut))
     _same_result(one_go, read_json(cut / "summary.json"))
     # kill -9 after a periodic checkpoint: the stale lock is taken over, TensorBoard holds each step once
     killed = tmp_path / "killed"
-    proc = _start(killed)
+    proc = _start(killed, *SEED)
     _wait_for_checkpoint(killed, proc, 1000)
     time.sleep(0.3)  # a few more updates logged after the checkpoint, then lost with the process
     proc.kill()
@@ -165,26 +176,49 @@ def test_a_run_in_use_is_refused_naming_its_writer(tmp_path):
     assert (busy / ".writer.lock").read_text().strip() == str(os.getpid())
 
 
-def test_learns_cartpole_v0_short(tmp_path):
-    """Learnability on a short budget: CartPole-v0 (200 steps) well above random."""
-    out = tmp_path / "v0"
+def test_the_default_run_solves_cartpole_v1_in_seconds(tmp_path):
+    """The default config on CartPole-v1 at the default seed: early-stopped at the threshold after 120,000 frames
+    (about 4 s of training; README's main command), the 20-play test at 475 or more (random: ~22)."""
+    out = tmp_path / "v1"
+    run_recipe("a2c_cartpole", "--test-episodes", "20", "--no-progress", "--out", str(out))
+    s = read_json(out / "summary.json")
+    assert s["env_id"] == "CartPole-v1" and s["reward_threshold"] == 475.0
+    assert s["frames"] <= 200_000 and s["frames_to_stable_solve"] is not None, s["frames"]
+    assert s["test"]["mean"] >= 475, s["test"]
+
+
+def _random_pendulum_return(episodes: int) -> float:
+    """Uniform random torques in [-2, 2] on the test's own seeds."""
+    import torch
+    from tensordict.nn import TensorDictModule
+
+    from pipeline.algos.protocol import TEST_SEED
+    from pipeline.analysis.evaluation import evaluate
+
+    g = torch.Generator().manual_seed(0)
+
+    class Uniform(torch.nn.Module):
+        def forward(self, obs):
+            return torch.rand(obs.shape[:-1] + (1,), generator=g) * 4 - 2
+
+    policy = TensorDictModule(Uniform(), in_keys=["observation"], out_keys=["action"])
+    return evaluate("Pendulum-v1", policy, episodes, TEST_SEED)["returns"].mean().item()
+
+
+def test_a_short_pendulum_run_improves_well_above_random(tmp_path):
+    """Pendulum-v1 on 100,000 frames (16 envs x 16 steps at 5e-3, about 6 s of training; the swing-up to -250 is
+    the slow test's 2M frames): the 10-play test mean at least 400 above random torques' (~-1,200) on the same
+    seeds."""
+    out = tmp_path / "pendulum"
     run_recipe(
         "a2c_cartpole",
-        "--env-id",
-        "CartPole-v0",
-        "--frames",
-        "40000",
-        "--eval-every",
-        "10000",
-        "--test-episodes",
-        "20",
-        "--no-progress",
-        "--out",
-        str(out),
+        *("--env-id", "Pendulum-v1", "--frames", "100000", "--num-envs", "16", "--steps", "16", "--lr", "5e-3"),
+        *("--eval-every", "0", "--test-episodes", "10", "--no-progress", "--out", str(out)),
     )
     s = read_json(out / "summary.json")
-    assert s["reward_threshold"] == 195.0
-    assert s["test_best"]["mean"] > 100, s["test_best"]
+    random_mean = _random_pendulum_return(10)
+    assert -1400 < random_mean < -1000, random_mean
+    assert s["test"]["mean"] > random_mean + 400, (s["test"]["mean"], random_mean)
 
 
 @pytest.mark.slow
@@ -229,11 +263,16 @@ def test_acrobot_runs_with_its_own_threshold(tmp_path):
 
 
 def test_resuming_a_finished_run_changes_nothing(tmp_path):
+    """The whole summary (timings included: a retrain would differ there) and every TensorBoard scalar's steps and
+    values stay as they were."""
+    from pipeline.run.logger import read_events
+
     out = tmp_path / "done"
     run_recipe("a2c_cartpole", *TINY, "--out", str(out))
-    before = read_json(out / "summary.json")
+    before, events_before = read_json(out / "summary.json"), read_events(out)["scalars"]
     run_recipe("a2c_cartpole", "--resume", str(out))
-    after = read_json(out / "summary.json")
-    assert after["frames"] == before["frames"] and after["test"]["returns"] == before["test"]["returns"]
+    assert read_json(out / "summary.json") == before
+    assert read_events(out)["scalars"] == events_before
+    assert before["train_seconds"] > 0 and len(events_before["test/mean_return"]) == 1
     proc = run_recipe("a2c_cartpole", "--eval-every", "-5", "--out", str(tmp_path / "x"), check=False)
     assert proc.returncode == 2 and "--eval-every must be >= 0" in proc.stderr
