@@ -1,8 +1,8 @@
 """Tabular TD learning on the slippery QMaze (or a gymnasium toy-text env), stage by stage, judged by the exact
 optimum: env -> Collector -> TabularTDLoss -> SGD(lr=alpha) -> logger, or the same learner on the fused engine.
 
-    python recipes/qmaze_tabular.py                          # size 40: a policy that reaches the exit, ~shortest
-    python recipes/qmaze_tabular.py --sizes 15 40 100
+    python recipes/qmaze_tabular.py                          # size 40: the fewest expected steps to the exit
+    python recipes/qmaze_tabular.py --sizes 15 40 100 200    # up to 500 where memory allows
     python recipes/qmaze_tabular.py --preset coursework      # the coursework report's Fig 2.1 (gamma 0.9), explained
     python recipes/qmaze_tabular.py --preset fig2.2          # its Fig 2.2 (alpha 0.01, gamma 0.8), beside its figures
     python recipes/qmaze_tabular.py --env-id FrozenLake-v1
@@ -113,17 +113,16 @@ def train_fused(cfg: Config, task: tabular.Task, table: torch.Tensor, log: tabul
         model_slots=cfg.model_slots,
         seed=cfg.seed,
         steps_per_call=cfg.fused_steps,
-        compile=cfg.compile,
+        compile=None if cfg.compile else False,  # None: the engine compiles once its estimate says that pays
     )
-    compile_seconds = engine.compile_now()
-    # Training loop: fused_steps steps per call, then log
+    # Training loop: fused_steps steps per call, then log (by default the engine compiles once it finds that pays)
     frames = 0
     while not log.done:
         batch = engine.run_call(cfg.episodes)
         frames += int(batch["frames"])
         log.add(batch["episode_reward"].tolist(), batch["step_count"].tolist())
         log.logger.log_scalar(f"loss/{log.tag}/td_error", batch["td_error"].item(), step=frames)
-    return frames, compile_seconds, engine.compiled
+    return frames, engine.compile_seconds, engine.compiled
 
 
 def main(cfg: Config) -> dict:
@@ -170,7 +169,7 @@ def main(cfg: Config) -> dict:
         # preset, what its exploration costs per episode
         greedy = qmodule.module.values.argmax(-1)
         score = score_policy(task.mdp, opt, greedy, cfg.gamma)
-        for name in ("greedy_success_rate", "normalised_gap", "greedy_expected_steps"):
+        for name in ("greedy_success_rate", "steps_ratio", "greedy_expected_steps", "normalised_gap"):
             logger.log_scalar(f"eval/{tag}/{name}", score[name], step=len(log.returns))
         runs.append(
             {

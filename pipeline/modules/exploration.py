@@ -13,6 +13,21 @@ from torchrl.modules import EGreedyModule
 SCHEDULES = ("constant", "linear", "exponential")
 
 
+def exponential(step, eps_init, eps_end, log_decay, exp=math.exp, maximum=max):
+    """The exponential schedule, ``max(eps_end, eps_init * decay**step)`` as ``exp(step * log(decay))``: the one
+    formula, for Python numbers (``math.exp``, ``max``) and tensors (``torch.exp``, ``torch.maximum``; the
+    tabular engine's compiled loop)."""
+    return maximum(eps_init * exp(step * log_decay), eps_end)
+
+
+def epsilon_tensor(steps: torch.Tensor, eps_init, eps_end, log_decay: float) -> torch.Tensor:
+    """:func:`exponential` for a tensor of step counts (``eps_init``, ``eps_end`` numbers or float64 tensors)."""
+    steps = steps.to(torch.float64)
+    return exponential(
+        steps, eps_init, torch.as_tensor(eps_end, dtype=torch.float64), log_decay, torch.exp, torch.maximum
+    )
+
+
 def epsilon_at(step: int, schedule: str, eps_init: float, eps_end: float, decay: float) -> float:
     """Epsilon after ``step`` calls to :meth:`EpsilonGreedy.step`.
 
@@ -28,7 +43,7 @@ def epsilon_at(step: int, schedule: str, eps_init: float, eps_end: float, decay:
         return max(eps_end, eps_init - (eps_init - eps_end) * step / decay)
     if schedule != "exponential":
         raise ValueError(f"schedule must be 'constant', 'linear' or 'exponential', got {schedule!r}")
-    return max(eps_end, eps_init * math.exp(step * math.log(decay)))
+    return exponential(step, eps_init, eps_end, math.log(decay))
 
 
 class EpsilonGreedy(EGreedyModule):
@@ -105,7 +120,7 @@ def epsilon_schedule(steps: torch.Tensor, schedule: str, eps_init: float, eps_en
         return torch.full_like(steps, eps_init)
     if schedule == "linear":
         return (eps_init - (eps_init - eps_end) * steps / decay).clamp(min=eps_end)
-    return (eps_init * torch.exp(steps * math.log(decay))).clamp(min=eps_end)
+    return epsilon_tensor(steps, eps_init, eps_end, math.log(decay))
 
 
 class ScheduledEpsilonGreedy(EpsilonGreedy):

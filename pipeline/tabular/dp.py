@@ -12,7 +12,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 import torch
+
+from pipeline.tabular import ssp
 
 
 @dataclass
@@ -106,23 +110,33 @@ def gym_model(env) -> TabularModel:
 
 
 def value_iteration(
-    model: TabularModel, gamma: float, tol: float = 1e-8, max_iter: int = 100_000, init: torch.Tensor | None = None
+    model: TabularModel,
+    gamma: float,
+    tol: float = 1e-8,
+    max_iter: int = 100_000,
+    init: torch.Tensor | None = None,
+    horizon: float | None = None,
 ):
     """``V*`` and ``Q*`` by value iteration, to within ``tol * max(1, max |V|)`` of the fixed point.
 
     ``init``: the starting ``V`` (default 0); the value of a good policy there saves most sweeps.
+    At ``gamma = 1`` (a stochastic shortest path, :mod:`pipeline.tabular.ssp`) the error after a sweep
+    that changed ``V`` by ``delta`` is about ``delta * horizon``, ``horizon`` the longest expected episode
+    of a near-optimal policy (needed there); below 1 it is ``delta * gamma / (1 - gamma)``.
 
     Returns:
         ``(V [..., S], Q [..., S, A], iterations)``.
     """
-    if not 0.0 <= gamma < 1.0:
-        raise ValueError(f"value iteration needs gamma in [0, 1), got {gamma}")
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"value iteration needs gamma in [0, 1], got {gamma}")
+    if gamma == 1.0 and not (horizon is not None and 0 < horizon < float("inf")):
+        raise ValueError(f"value iteration at gamma 1 needs a finite horizon > 0, got {horizon}")
     m = _double(model)
     V = torch.zeros(*_batch(m), m.num_states, dtype=torch.float64)
     if init is not None:
         V = V + init.double()
-    # stop when the error bound gamma / (1 - gamma) * delta is below tol * scale
-    factor = gamma / (1.0 - gamma) if gamma > 0 else 0.0
+    # stop when the error bound factor * delta is below tol * scale
+    factor = horizon if gamma == 1.0 else gamma / (1.0 - gamma) if gamma > 0 else 0.0
     for it in range(1, max_iter + 1):  # noqa: B007 (returned: the iterations taken)
         Q = m.backup(V, gamma)
         V_new = Q.max(-1).values
@@ -136,26 +150,28 @@ def value_iteration(
 def policy_evaluation(model: TabularModel, policy: torch.Tensor, gamma: float) -> torch.Tensor:
     """Exact value ``V^pi [..., S]`` of a tabular policy: one sparse LU solve of
     ``(I - gamma * P_pi) V = r_pi``, every reward variant (the maze's entrances) a right-hand side.
+    At ``gamma = 1`` the solve is on the states from which the episode surely ends, and the others are
+    worth ``-inf`` (:func:`~pipeline.tabular.ssp.ssp_evaluation`: every step costs).
 
     Args:
         policy: ``[S]`` actions (deterministic) or ``[S, A]`` action probabilities.
     """
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
-
-    if not 0.0 <= gamma < 1.0:
-        raise ValueError(f"policy evaluation needs gamma in [0, 1), got {gamma}")
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"policy evaluation needs gamma in [0, 1], got {gamma}")
     m = _double(model)
     S, A, K = m.next.shape
     pi = _as_probs(policy, A)
     r_pi = (pi * _reward_sa(m)).sum(-1)  # [..., S]
-    cont = (pi[:, :, None] * m.prob * (~m.done)).numpy()
-    rows = np.repeat(np.arange(S), A * K)
-    P = sp.csr_matrix((cont.reshape(-1), (rows, m.next.numpy().reshape(-1))), shape=(S, S))
-    lu = spla.splu((sp.identity(S, format="csc") - gamma * P).tocsc())
     batch = r_pi.shape[:-1]
     rhs = r_pi.reshape(-1, S).T.numpy()
-    V = lu.solve(np.ascontiguousarray(rhs))
+    if gamma == 1.0:
+        V = ssp.ssp_evaluation(m, pi.numpy(), rhs.T).T
+    else:
+        cont = (pi[:, :, None] * m.prob * (~m.done)).numpy()
+        rows = np.repeat(np.arange(S), A * K)
+        P = sp.csr_matrix((cont.reshape(-1), (rows, m.next.numpy().reshape(-1))), shape=(S, S))
+        lu = spla.splu((sp.identity(S, format="csc") - gamma * P).tocsc())
+        V = lu.solve(np.ascontiguousarray(rhs))
     return torch.from_numpy(np.ascontiguousarray(V.T)).reshape(*batch, S)
 
 
@@ -173,27 +189,12 @@ def expected_steps(model: TabularModel, policy: torch.Tensor) -> torch.Tensor:
     with probability 1; states that may never end get ``inf``, and so do states whose time is
     astronomically long (over 1e9, where the solve is ill-conditioned) or that can reach one.
     """
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
-
     S, A, K = model.next.shape
-    pi = _as_probs(policy, A).numpy()
-    p = pi[:, :, None] * model.prob.double().numpy()  # [S, A, K]
-    cont = p * (~model.done.numpy())
-    rows = np.repeat(np.arange(S), A * K)
-    P = sp.csr_matrix((cont.reshape(-1), (rows, model.next.numpy().reshape(-1))), shape=(S, S))
-    P.sum_duplicates()
-    # T is finite exactly on the states that cannot reach (with positive probability) a state
-    # from which no episode end is reachable: two backward searches on the transition graph
-    ends = (p * model.done.numpy()).sum((1, 2)) > 0
-    reverse = (P > 0).T.tocsr()
-    can_end = _reach(reverse, ends)
-    sure = ~_reach(reverse, ~can_end)
-    idx = np.flatnonzero(sure)
+    P, p_end = ssp.chain(model, _as_probs(policy, A).numpy())
+    idx = np.flatnonzero(ssp.sure_states(P, p_end))
     T = np.full(S, np.inf)
     if idx.size:
-        sub = P[idx][:, idx]
-        M = (sp.identity(idx.size, format="csc") - sub).tocsc()
+        M = (sp.identity(idx.size, format="csc") - P[idx][:, idx]).tocsc()
         sol = spla.spsolve(M, np.ones(idx.size))
         # a policy that fights its own drift has astronomically long (ill-conditioned) times:
         # report those as inf instead of round-off
@@ -205,56 +206,21 @@ def expected_steps(model: TabularModel, policy: torch.Tensor) -> torch.Tensor:
             # one (with positive probability) gets inf too, not a round-off value below the truth
             flagged = np.zeros(S, dtype=bool)
             flagged[idx[bad]] = True
-            T[_reach(reverse, flagged)] = np.inf
+            T[ssp.reach((P > 0).T.tocsr(), flagged)] = np.inf
     return torch.from_numpy(np.asarray(T, dtype=np.float64))
 
 
-def _reach(reverse, sources: np.ndarray) -> np.ndarray:
-    """States from which some state in ``sources`` is reachable (``reverse`` = transposed graph)."""
-    from scipy.sparse.csgraph import breadth_first_order
-
-    S = sources.size
-    if not sources.any():
-        return np.zeros(S, dtype=bool)
-    import scipy.sparse as sp
-
-    # a super-source linked to every source, searched on the reversed graph
-    src = np.flatnonzero(sources)
-    link = sp.csr_matrix((np.ones(src.size), (np.full(src.size, S), src)), shape=(S + 1, S + 1))
-    graph = sp.bmat([[reverse, None], [None, sp.csr_matrix((1, 1))]]).tocsr() + link
-    order = breadth_first_order(graph, S, directed=True, return_predecessors=False)
-    out = np.zeros(S + 1, dtype=bool)
-    out[order] = True
-    return out[:S]
-
-
-def min_expected_steps(model, tol: float = 1e-9, max_iter: int = 1_000_000) -> tuple[torch.Tensor, torch.Tensor]:
+def min_expected_steps(model) -> tuple[torch.Tensor, torch.Tensor]:
     """The fewest expected steps to an episode end from every state, and a policy achieving it.
 
-    Value iteration on the stochastic shortest-path problem (cost 1 per step, no discount),
-    from 0 upwards until the largest relative change is below ``tol``; the greedy policy is
-    then evaluated exactly by :func:`expected_steps`.
+    The stochastic shortest-path problem (cost 1 per step, no discount) by exact policy iteration
+    from a proper policy (:mod:`pipeline.tabular.ssp`); the policy is then evaluated by :func:`expected_steps`.
 
     Returns:
         ``(steps [S], policy [S])``.
     """
-    S = model.num_states
-    ssp = (
-        MovesModel(model.next_sk, model.done_sk, -torch.ones_like(model.next_sk, dtype=torch.float64), model.moves)
-        if isinstance(model, MovesModel)
-        else TabularModel(
-            model.next, model.prob.double(), -torch.ones(model.next.shape, dtype=torch.float64), model.done
-        )
-    )
-    V = torch.zeros(S, dtype=torch.float64)
-    for _ in range(max_iter):
-        Q = ssp.backup(V, 1.0)
-        V_new = Q.max(-1).values
-        if (V_new - V).abs().max().item() < tol * max(1.0, V_new.abs().max().item()):
-            V = V_new
-            break
-        V = V_new
-    policy = Q.argmax(-1)
+    cost = -torch.ones(model.num_states, model.next.shape[1], dtype=torch.float64)
+    _, policy, _ = ssp.policy_iteration(model, cost, ssp.proper_policy(model))
     return expected_steps(model, policy), policy
 
 

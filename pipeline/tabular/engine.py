@@ -1,11 +1,9 @@
 """The fast tabular engine: B agents on any known finite MDP (:class:`~pipeline.tabular.mdp.FiniteMDP`)
 sharing one Q table, with the epsilon-greedy policy, the env step, the TD update and Dyna-Q's
-planning updates fused into one compiled loop.
-
-Why it exists: through TorchRL's ``Collector`` every batched step costs ~0.6 ms of TensorDict
-work whatever the batch, so the chain runs below a plain NumPy loop. Here one call runs
-``steps_per_call`` steps of B agents as one ``torch._higher_order_ops.scan`` compiled by
-``torch.compile`` (C++ wrapper), and every step updates the table, like the textbook algorithm.
+planning updates fused into one loop: ``steps_per_call`` steps of B agents as one
+``torch._higher_order_ops.scan``, compiled by ``torch.compile`` (C++ wrapper) where that pays
+(:meth:`TabularEngine.run_call`), every step updating the table like the textbook algorithm. Why it
+exists, and what it costs against TorchRL's ``Collector``, is in docs/benchmarks.md.
 
 It is the Collector chain's learner, step for step (``tests/tabular/test_engine.py``):
 
@@ -13,51 +11,41 @@ It is the Collector chain's learner, step for step (``tests/tabular/test_engine.
   onto the episode's start; truncation after ``max_steps`` (bootstrapping from the last state);
   a new start at every reset;
 - the policy: epsilon-greedy on ``argmax_a Q(s, a)`` (first maximum, as ``QValueModule``),
-  epsilon ``max(eps_end, eps_init * decay**k)`` after ``k`` finished episodes;
+  epsilon :func:`~pipeline.modules.exploration.epsilon_at` after ``k`` finished episodes;
 - the update: one SGD step (``lr = alpha``) of :class:`~pipeline.losses.q_learning.TabularTDLoss`
-  (Q-learning) on the B transitions of the step, ``1 / count`` weight for a pair taken by several
-  agents, the count-based bonus ``beta / sqrt(n(s, a))`` on the reward
-  (:class:`~pipeline.modules.dyna.VisitCounts`);
+  (Q-learning) on the B transitions of the step (:func:`~pipeline.tabular.updates.td_update`);
 - Dyna-Q (``planning = n > 0``): after every call of ``T`` steps its ``T * B`` transitions are counted
   into :class:`~pipeline.modules.dyna.DynaModel`, then ``T`` rounds of ``n * B`` planning updates
-  (:class:`~pipeline.losses.dyna.DynaPlanningLoss`, SGD with ``lr = 1``: each drawn pair set to its
-  expected target on the model), ``n`` per real step and agent, as the chain does after each batch.
+  (:func:`~pipeline.tabular.updates.plan_rounds`), ``n`` per real step and agent, as the chain does
+  after each batch.
 
 Optimistic initial values are the table's initial value (``QTable(init=...)``).
-The random numbers are drawn outside the compiled loop from the engine's own generator, so
-the compiled and the eager engine (``compile=False``) follow the same trajectory (tested).
+The random numbers are drawn outside the loop from the engine's own generator, so the compiled and
+the eager engine follow the same trajectory (tested), and an engine may switch mid-run.
 """
 
 from __future__ import annotations
 
 import math
 import time
-import warnings
 
 import torch
 from tensordict import TensorDict
 from torch._higher_order_ops import scan
 
-from pipeline.modules.dyna import DynaModel, count_visits, expected_targets, exploration_bonus, sample_pairs
+from pipeline.modules.dyna import DynaModel, count_visits, exploration_bonus
+from pipeline.modules.exploration import epsilon_tensor
 from pipeline.run.errors import ConfigError
+from pipeline.tabular.compiling import CompiledLoops
 from pipeline.tabular.mdp import FiniteMDP
+from pipeline.tabular.updates import plan_rounds, td_update
 
-# uniforms per agent and step: explore? (below epsilon; rescaled, the random action), outcome, next start;
-# then 2 per planning update (pair, slot)
+# uniforms per agent and step: explore? (below epsilon; rescaled, the random action), outcome, next start
 _U_EXPLORE, _U_OUTCOME, _U_START = range(3)
 _NUM_U = 3
 
 
-def td_update(Q, pair, reward, nxt, terminated, gamma, num_actions, alpha_live):
-    """One SGD step of the Q-learning TD loss on a batch of transitions (flat table ``Q [S * A]``):
-    ``Q[pair] += alpha * mean over duplicates of (target - Q[pair])``. Returns ``(Q, |err| summed)``."""
-    target = reward + gamma * (~terminated).to(Q.dtype) * Q.view(-1, num_actions)[nxt].amax(-1)
-    err = target - Q[pair]
-    count = torch.zeros_like(Q).index_add(0, pair, torch.ones_like(err))
-    return Q.index_add(0, pair, alpha_live * err / count[pair]), err.abs().sum()
-
-
-class TabularEngine:
+class TabularEngine(CompiledLoops):
     """B agents on one finite MDP sharing one Q table, learning at every step.
 
     Args:
@@ -70,8 +58,10 @@ class TabularEngine:
         planning: Dyna-Q planning updates per real step and agent (0: plain Q-learning).
         model_slots: outcomes the Dyna model keeps per pair.
         seed: seed of the engine's generator.
-        steps_per_call: steps run by one compiled call.
-        compile: compile the loop with ``torch.compile`` (False: the same loop, eagerly).
+        steps_per_call: steps run by one call.
+        compile: compile the loops with ``torch.compile`` (True), run them eagerly (False: the same loops, the
+            same numbers), or None: eagerly until the calls still to run would cost more than compiling
+            (:meth:`run_call`; a toy-text env finishes in a few eager calls, a maze compiles after one).
 
     Examples:
         >>> from pipeline.envs.maze import MazeModel
@@ -98,7 +88,7 @@ class TabularEngine:
         model_slots: int = 8,
         seed: int = 0,
         steps_per_call: int = 16,
-        compile: bool = True,
+        compile: bool | None = True,
     ):
         S, A, K = mdp.next.shape
         if table.shape != (S, A):
@@ -110,13 +100,13 @@ class TabularEngine:
             )
         if not (
             0 <= alpha <= 1
-            and 0 <= gamma < 1
+            and 0 <= gamma <= 1
             and 0 < decay <= 1
             and 0 <= eps_end <= eps_init <= 1
             and 0 <= bonus < math.inf
         ):
             raise ConfigError(
-                f"need 0 <= alpha <= 1, 0 <= gamma < 1, 0 < decay <= 1, 0 <= eps_end <= eps_init <= 1 "
+                f"need 0 <= alpha <= 1, 0 <= gamma <= 1, 0 < decay <= 1, 0 <= eps_end <= eps_init <= 1 "
                 f"and a finite bonus >= 0, got alpha {alpha}, gamma {gamma}, decay {decay}, "
                 f"eps_end {eps_end}, eps_init {eps_init}, bonus {bonus}"
             )
@@ -148,23 +138,17 @@ class TabularEngine:
             "visits": torch.zeros(P, dtype=torch.float64, device=dev),
         }
         self.model = DynaModel(S, A, model_slots).to(dev) if planning else None
-        self.compiled = compile
-        opts = {"cpp_wrapper": True}
-        self._call = torch.compile(self._loop, dynamic=False, fullgraph=True, options=opts) if compile else self._loop
-        self._plan = (
-            torch.compile(self._plan_loop, dynamic=False, fullgraph=True, options=opts)
-            if compile and planning
-            else self._plan_loop
-        )
+        self.auto, self.compiled, self.compile_seconds = compile is None, False, 0.0
+        self._call, self._plan = self._loop, self._plan_loop
+        if compile:
+            self._compile()
+
+    num_uniforms = _NUM_U  # per agent and step
 
     @property
     def finished(self) -> int:
         """Episodes finished so far, over all agents."""
         return int(self.state["finished"])
-
-    @property
-    def num_uniforms(self) -> int:
-        return _NUM_U + 2 * self.planning
 
     def _draw_start(self, u: torch.Tensor) -> torch.Tensor:
         idx = torch.searchsorted(self._start_cum, u.to(self._start_cum.dtype), right=True)
@@ -190,7 +174,7 @@ class TabularEngine:
             visits = visits[0] if visits else None
             live = finished < limit  # learning stops at the step that finishes the budget's last episode
             alpha_live = (rates[0] * live).to(Q.dtype)
-            eps = torch.maximum(rates[1] * torch.exp(finished.to(torch.float64) * self.log_decay), rates[2])
+            eps = epsilon_tensor(finished, rates[1], rates[2], self.log_decay)
             u_explore = ut[_U_EXPLORE].to(torch.float64)
             random_action = (u_explore / eps.clamp(min=1e-300) * A).long().clamp(0, A - 1)
             action = torch.where(u_explore < eps, random_action, Q.view(-1, A)[pos].argmax(-1))
@@ -251,20 +235,11 @@ class TabularEngine:
         return Q_new.view_as(Q), pos, start, length, ret, finished, visits, err_sum, live_steps, log, transitions
 
     def _plan_loop(self, Q, visits, next_state, count, reward_sum, terminated, visited, num_visited, u, live):
-        """``T`` rounds of ``n * B`` expected planning updates (step size 1) on the learned model."""
-        A, slots = self.num_actions, self.model.slots
-
-        def round_(Q, ut):
-            pair = sample_pairs(visited, num_visited, ut)
-            target = expected_targets(Q, pair, A, self.gamma, next_state, count, reward_sum, terminated, slots)
-            if self.bonus > 0:
-                target = target + exploration_bonus(visits, pair, self.bonus).to(Q.dtype)
-            # step size 1: every drawn pair is set to its target (a pair drawn twice gets the same target)
-            target = torch.where(live & (num_visited > 0), target, Q[pair])
-            return Q.index_put((pair,), target), torch.zeros((), device=Q.device)
-
-        Q_new, _ = scan(round_, Q.clone().reshape(-1), u)
-        return Q_new.view_as(Q)
+        bonus = self.bonus
+        return plan_rounds(
+            Q, visits, next_state, count, reward_sum, terminated, visited, num_visited, u, live,
+            self.num_actions, self.model.slots, self.gamma, bonus,
+        )  # fmt: skip
 
     def _rates(self, alpha: float, eps_init: float, eps_end: float) -> torch.Tensor:
         return torch.tensor([alpha, eps_init, eps_end], dtype=torch.float64, device=self.table.device)
@@ -272,51 +247,23 @@ class TabularEngine:
     def _limit(self, episodes: int | None) -> torch.Tensor:
         return torch.tensor(2**62 if episodes is None else int(episodes), device=self.table.device)
 
-    def compile_now(self) -> float:
-        """Compile the loops (one call on throwaway copies, no random numbers drawn); returns its seconds.
-
-        Where compilation fails (no C++ compiler, say) the engine warns once and runs the same
-        loops eagerly: the same numbers, ~30x slower (``self.compiled`` then reads False)."""
-        if not self.compiled:
-            return 0.0
-        t0 = time.perf_counter()
-        dev = self.table.device
-        u = torch.zeros(self.steps_per_call, _NUM_U, self.num_envs, device=dev)
-        try:
-            self._call(
-                self.table.clone(),
-                *(v.clone() for v in self.state.values()),
-                u,
-                self._limit(None),
-                self._rates(0.0, 0.0, 0.0),
-            )
-            if self.planning:
-                up = torch.zeros(self.steps_per_call, self.planning * self.num_envs, device=dev)
-                self._plan(
-                    self.table.clone(),
-                    self.state["visits"],
-                    *(t.clone() for t in self.model.tensors()),
-                    up,
-                    torch.tensor(False, device=dev),
-                )
-        except Exception as err:  # inductor raises many kinds; the eager loop is the same computation
-            first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
-            warnings.warn(
-                f"torch.compile of the tabular engine failed ({type(err).__name__}: {first}); "
-                "running it eagerly (same numbers, slower)",
-                RuntimeWarning,
-                stacklevel=2,
-            )
-            self.compiled, self._call, self._plan = False, self._loop, self._plan_loop
-        return time.perf_counter() - t0
-
     def run_call(self, episodes: int | None = None) -> TensorDict:
         """Run ``steps_per_call`` steps, learning until ``episodes`` episodes have finished in all
         (None: no limit; past it the agents still move, but nothing is learned or counted); then, with
         Dyna-Q, count the call's transitions into the model and run its planning updates.
 
+        With ``compile=None`` the call runs eagerly and then compiles the loops if the calls still to run, at
+        this call's pace, pay for it (:meth:`_compile_pays`); the numbers are the same either way.
+
         Returns the finished episodes in the order they finished (``episode_reward``,
         ``step_count``, ``success``), ``td_error`` (mean absolute) and ``frames`` (env steps that learned)."""
+        t0, before = time.perf_counter(), self.finished
+        out = self._run_call(episodes)
+        if self.auto and self._compile_pays(time.perf_counter() - t0, before, episodes):
+            self.compile_now()
+        return out
+
+    def _run_call(self, episodes: int | None) -> TensorDict:
         dev, T, B = self.table.device, self.steps_per_call, self.num_envs
         u = torch.rand(T, _NUM_U, B, generator=self.rng, device=dev)
         live_before = self.finished < (2**62 if episodes is None else episodes)

@@ -15,8 +15,17 @@ import numpy as np
 import scipy.sparse as sp
 import torch
 
-from pipeline.tabular.dp import expected_steps, min_expected_steps, policy_evaluation, uniform_policy, value_iteration
+from pipeline.run.errors import ConfigError
+from pipeline.tabular.dp import (
+    _reward_sa,
+    expected_steps,
+    min_expected_steps,
+    policy_evaluation,
+    uniform_policy,
+    value_iteration,
+)
 from pipeline.tabular.mdp import FiniteMDP
+from pipeline.tabular.ssp import policy_iteration
 
 
 def start_values(V: torch.Tensor, mdp: FiniteMDP) -> float:
@@ -96,7 +105,11 @@ def solve_optimum(mdp: FiniteMDP, gamma: float) -> Optimum:
     model = mdp.dp_model
     steps_min, fewest = min_expected_steps(model)
     fewest_V = policy_evaluation(model, fewest, gamma)
-    V_star, Q_star, _ = value_iteration(model, gamma, init=fewest_V)
+    if gamma == 1.0:  # the stochastic shortest path (pipeline.tabular.ssp): warm start at a proper near-optimum
+        check_ssp(mdp)
+        V_star, Q_star = ssp_optimum(model, fewest)
+    else:
+        V_star, Q_star, _ = value_iteration(model, gamma, init=fewest_V)
     S, A = Q_star.shape[-2:]
     optimal = start_values(V_star, mdp)
     random_v = start_values(policy_evaluation(model, uniform_policy(S, A), gamma), mdp)
@@ -113,6 +126,32 @@ def solve_optimum(mdp: FiniteMDP, gamma: float) -> Optimum:
     )
 
 
+def check_ssp(mdp: FiniteMDP) -> None:
+    """Refuse gamma 1 where a step can be free: there an episode that never ends is not worth -inf, and the
+    undiscounted optimum need not exist (FrozenLake pays 0 per step)."""
+    live = (mdp.prob > 0) & ~mdp.done
+    if bool((mdp.reward[live] >= 0).any()):
+        raise ConfigError(
+            f"gamma 1 (the stochastic shortest path) needs every step that does not end an episode to cost "
+            f"(reward < 0); {mdp.name} has free steps: use gamma < 1",
+            "gamma",
+        )
+
+
+def ssp_optimum(model, fewest: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """Undiscounted ``V*, Q*`` (per reward variant): exact policy iteration on the variants' mean reward from
+    the fewest-steps policy, that policy's exact values per variant, then value iteration with the SSP
+    stopping rule (its horizon: the policy's longest expected episode)."""
+    reward_sa = _reward_sa(model)
+    mean_sa = reward_sa.reshape(-1, *reward_sa.shape[-2:]).mean(0)
+    _, policy, _ = policy_iteration(model, mean_sa, fewest)
+    init = policy_evaluation(model, policy, 1.0)
+    steps = expected_steps(model, policy)
+    horizon = float(steps[torch.isfinite(steps)].max())
+    V_star, Q_star, _ = value_iteration(model, 1.0, init=init, horizon=horizon)
+    return V_star, Q_star
+
+
 def _start_mean(x: torch.Tensor, mdp: FiniteMDP) -> float:
     return float((x[mdp.starts] * mdp.start_prob).sum())
 
@@ -125,12 +164,13 @@ def score_policy(mdp: FiniteMDP, opt: Optimum, policy: torch.Tensor, gamma: floa
     success, length = episode_statistics(mdp, policy)
     uncapped = _start_mean(expected_steps(mdp.dp_model, policy), mdp)
     return {
-        "greedy_value": value,
-        "normalised_gap": normalised_gap(opt.optimal_value, value, opt.random_value),
         "greedy_success_rate": success,
+        "steps_ratio": length / opt.optimal_expected_steps if opt.optimal_expected_steps else None,
         "greedy_expected_steps": length,
         "greedy_expected_steps_uncapped": finite_or_none(uncapped),
-        "steps_ratio": length / opt.optimal_expected_steps if opt.optimal_expected_steps else None,
+        "greedy_value": finite_or_none(value),
+        "value_gap": finite_or_none(opt.optimal_value - value),
+        "normalised_gap": normalised_gap(opt.optimal_value, value, opt.random_value),
     }
 
 

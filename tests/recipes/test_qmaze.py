@@ -106,7 +106,8 @@ def test_frozenlake_reaches_its_optimum(tmp_path):
     out = tmp_path / "fl"
     run_recipe("qmaze_tabular", "--env-id", "FrozenLake-v1", "--episodes", "1000", "--out", str(out))
     r = read_json(out / "summary.json")["runs"][0]
-    assert r["engine"] == "fused"
+    assert r["engine"] == "fused (eager)" and r["compile_seconds"] == 0.0  # a few eager calls beat compiling
+    assert read_json(out / "summary.json")["config"]["gamma"] == 0.99  # its steps are free: no gamma 1
     assert r["optimal_value"] == pytest.approx(0.5420, abs=1e-3)
     assert r["normalised_gap"] <= 0.05 and r["greedy_success_rate"] >= r["optimal_success"] - 0.08
     assert r["learner"].startswith("Dyna-Q (n=8), initial value 1")

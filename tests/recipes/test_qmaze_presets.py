@@ -15,7 +15,7 @@ def test_each_preset_resolves_to_its_setting():
         (40,),
         500,
         None,
-        0.99,
+        1.0,
         0.1,
         8,
     )

@@ -227,7 +227,7 @@ def test_engine_refuses_bad_arguments():
         engine_on(mdp, torch.zeros(25, 4), 2, planning=-1)
     for bad in (
         {"decay": 0.0},
-        {"gamma": 1.0},
+        {"gamma": 1.5},
         {"alpha": -0.1},
         {"eps_init": 0.1, "eps_end": 0.5},
         {"bonus": float("nan")},

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal, get_args
 
+from pipeline.algos.tabular.memory import check_sizes
 from pipeline.envs import check_env_id
 from pipeline.losses.q_learning import RULES, Rule
 from pipeline.run.config import RunConfig
@@ -23,13 +24,14 @@ from pipeline.tabular.mdp import TOY_TEXT
 RECIPE = "qmaze_tabular"
 Engine = Literal["auto", "fused", "collector"]
 ENGINES: tuple[str, ...] = get_args(Engine)
-MAX_SIZE = 200  # 40,000 states: the exact solvers and a [S, 4, K] table stay well inside memory here
+MAX_SIZE = 500  # the coursework report's largest; what fits below it is the memory estimate's (memory.py)
 PRESETS = {
     "solve": {
         "sizes": (40,),
         "episodes": 500,
         "toy_text_episodes": 2000,
-        "gamma": 0.99,
+        "gamma": 1.0,  # the stochastic shortest path: the fewest steps at every size (docs/reproduction/maze.md)
+        "toy_text_gamma": 0.99,  # FrozenLake's steps are free, so gamma 1 has no optimum there
         "alpha": 0.1,
         "optimistic": True,
         "planning": 8,
@@ -80,7 +82,8 @@ class Config(RunConfig):
     """Tabular TD learning on QMaze sizes (or a gymnasium toy-text env). Fields left at None take the preset's value."""
 
     preset: Literal["solve", "coursework", "fig2.2"] = "solve"
-    """solve (gamma 0.99, optimistic, Dyna-Q n=8), coursework (the report's Fig 2.1) or fig2.2 (its Fig 2.2)."""
+    """solve (gamma 1: the fewest expected steps; optimistic, Dyna-Q n=8), coursework (the report's Fig 2.1) or
+    fig2.2 (its Fig 2.2)."""
     sizes: tuple[int, ...] | None = None
     """Maze sizes to run, one after another (preset: solve 40; coursework and fig2.2 15 20 30 40)."""
     env_id: str | None = None
@@ -100,11 +103,12 @@ class Config(RunConfig):
     fused_steps: int = 256
     """Fused engine: steps per compiled call (it updates at every step)."""
     compile: bool = True
-    """Fused engine: compile the loop with torch.compile (False: run it eagerly, same numbers, slower)."""
+    """Fused engine: let it compile its loop with torch.compile once the calls left would cost more eagerly than
+    compiling (a toy-text env stays eager, a maze compiles); False: always eager (same numbers, slower)."""
     alpha: float | None = None
     """Learning rate of the TD update (SGD lr; preset 0.1; fig2.2 0.01)."""
     gamma: float | None = None
-    """Discount factor (preset: solve 0.99; coursework 0.9; fig2.2 0.8)."""
+    """Discount factor in (0, 1] (preset: solve 1, undiscounted, toy-text 0.99; coursework 0.9; fig2.2 0.8)."""
     eps_init: float = 1.0
     """Initial epsilon."""
     eps_decay: float = 0.999
@@ -160,7 +164,7 @@ def resolve(cfg: Config) -> Config:
         sizes=sizes,
         episodes_per_size=per_size,
         episodes=(p["toy_text_episodes"] if cfg.env_id else p["episodes"]) if cfg.episodes is None else cfg.episodes,
-        gamma=p["gamma"] if cfg.gamma is None else cfg.gamma,
+        gamma=(p.get("toy_text_gamma", p["gamma"]) if cfg.env_id else p["gamma"]) if cfg.gamma is None else cfg.gamma,
         alpha=p["alpha"] if cfg.alpha is None else cfg.alpha,
         planning=p["planning"] if cfg.planning is None else cfg.planning,
     )
@@ -190,7 +194,9 @@ def validate(cfg: Config) -> None:
         raise ConfigError("sizes needs at least one size", "sizes")
     for size in cfg.sizes:
         if not 5 <= size <= MAX_SIZE:
-            raise ConfigError(f"sizes must be in [5, {MAX_SIZE}], got {size}", "sizes")
+            raise ConfigError(
+                f"sizes must be in [5, {MAX_SIZE}] (the coursework report's largest), got {size}", "sizes"
+            )
     for name in ("episodes", "num_envs", "steps", "fused_steps", "max_steps_factor", "model_slots"):
         if getattr(cfg, name) < 1:
             raise ConfigError(f"{name} must be >= 1, got {getattr(cfg, name)}", name)
@@ -222,7 +228,7 @@ def validate(cfg: Config) -> None:
     if cfg.rule != "q_learning" and cfg.planning > 0:
         raise ConfigError(f"planning runs with q_learning only (got rule {cfg.rule!r}); use planning 0", "planning")
     _finite("alpha", cfg.alpha, 0, 1, low_open=True)
-    _finite("gamma", cfg.gamma, 0, 1, high_open=True)
+    _finite("gamma", cfg.gamma, 0, 1)
     _finite("eps_decay", cfg.eps_decay, 0, 1, low_open=True)
     _finite("eps_init", cfg.eps_init, 0, 1)
     _finite("eps_end", cfg.eps_end, 0, cfg.eps_init)
@@ -232,6 +238,8 @@ def validate(cfg: Config) -> None:
         _finite("init", cfg.init, -1e12, 1e12)
     if cfg.maze_seed is not None and not 0 <= cfg.maze_seed < 2**63:
         raise ConfigError(f"maze_seed must be in [0, 2**63), got {cfg.maze_seed}", "maze_seed")
+    if cfg.env_id is None:
+        check_sizes(cfg.sizes, cfg.model_slots, cfg.planning)
 
 
 def at_size(cfg: Config, size: int | None) -> Config:

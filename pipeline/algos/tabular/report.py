@@ -174,26 +174,71 @@ def why_steps(r: dict, preset: str) -> str:
     )
 
 
+def objective_of(gamma: float, r: dict) -> str:
+    """What the objective at ``gamma`` is for task ``r``: the shortest path, or not (and by how much)."""
+    if gamma == 1.0:
+        return "shortest path (undiscounted)"
+    vg = r["vstar_greedy_expected_steps"]
+    if vg is not None and vg <= 1.01 * r["optimal_expected_steps"]:
+        return f"discounted {gamma}: its optimum is the shortest path here"
+    return (
+        f"discounted {gamma}: not the shortest path (V*'s own greedy policy needs "
+        f"{steps_text(vg)} expected steps against {r['optimal_expected_steps']:,.1f})"
+    )
+
+
+def judge_of(gamma: float, runs: list[dict]) -> list[dict]:
+    """The judge's lead, per task: success within the cap and expected steps against the fewest possible,
+    then the value gap at the objective's own discount."""
+    return [
+        {
+            "task": r["size"] or r["env_id"],
+            "success": r["greedy_success_rate"],
+            "steps_ratio": r["steps_ratio"],
+            "expected_steps": r["greedy_expected_steps"],
+            "fewest_steps": r["optimal_expected_steps"],
+            "gamma": gamma,
+            "value_gap": r["value_gap"],
+            "normalised_gap": r["normalised_gap"],
+            "objective": objective_of(gamma, r),
+        }
+        for r in runs
+    ]
+
+
+def ratio_text(x) -> str:
+    return "-" if x is None else f"{x:.3f}x"
+
+
 def report(summary: dict) -> str:
-    """The printed table: training figures, the greedy policy's exact figures against the optimum."""
+    """The printed table: the greedy policy's success and steps against the fewest first, then the value gap
+    and the training figures."""
     c = summary["config"]
     lines = [
         f"preset {c['preset']}: {summary['runs'][0]['learner']}; alpha {c['alpha']}, gamma {c['gamma']}, "
         f"epsilon decay {c['eps_decay']} per episode, {c['num_envs']} envs",
-        f"{'task':>14} {'episodes':>8} {'avg steps':>10} {'train s':>8} {'compile s':>9} {'success':>8} "
-        f"{'gap':>6} {'E[steps]':>9} {'fewest':>8} {'optimal success':>15}",
+        f"{'task':>14} {'success':>8} {'steps ratio':>11} {'E[steps]':>9} {'fewest':>8} | {'value gap':>9} "
+        f"{'norm gap':>8} | {'episodes':>8} {'avg steps':>10} {'train s':>8} {'compile s':>9}",
     ]
     for r in summary["runs"]:
         lines.append(
-            f"{r['size'] or r['env_id']:>14} {r['episodes']:>8} {r['avg_steps_per_episode']:>10.1f} "
-            f"{r['train_seconds']:>8.1f} {r['compile_seconds']:>9.1f} {r['greedy_success_rate']:>8.1%} "
-            f"{r['normalised_gap']:>6.3f} {steps_text(r['greedy_expected_steps']):>9} "
-            f"{r['optimal_expected_steps']:>8.1f} {r['optimal_success']:>15.1%}"
+            f"{r['size'] or r['env_id']:>14} {r['greedy_success_rate']:>8.1%} {ratio_text(r['steps_ratio']):>11} "
+            f"{steps_text(r['greedy_expected_steps']):>9} {r['optimal_expected_steps']:>8.1f} | "
+            f"{steps_text(r['value_gap']):>9} {r['normalised_gap']:>8.3f} | {r['episodes']:>8} "
+            f"{r['avg_steps_per_episode']:>10.1f} {r['train_seconds']:>8.1f} {r['compile_seconds']:>9.1f}"
         )
     lines.append(
-        "success, E[steps]: exact, for the greedy policy within the episode cap; gap: normalised value gap "
-        "to V* from the start; fewest: the fewest expected steps any policy needs"
+        "success, E[steps]: exact, for the greedy policy within the episode cap; steps ratio: E[steps] over "
+        "fewest, the fewest expected steps any policy needs; value gap: V* - V of the greedy policy from the "
+        f"start at the objective's gamma {c['gamma']} (norm gap: over V* - V of the uniform random walk)"
     )
+    notes = {j["objective"] for j in summary.get("judge", []) if "not the shortest path" in j["objective"]}
+    if notes:
+        lines.append(
+            f"note: at gamma {c['gamma']} the objective is not the shortest path on "
+            f"{sum('not the shortest path' in j['objective'] for j in summary['judge'])} of the tasks, so a small "
+            "value gap does not mean few steps (why below)"
+        )
     if c["preset"] in REPORT_FIGURES:
         lines += report_beside(summary)
     lines += summary["why_gamma"] + summary.get("why_steps", [])
@@ -240,6 +285,7 @@ def capped_text(r: dict) -> str:
 
 def summarize(cfg: Config, runs: list[dict]) -> dict:
     summary = {
+        "judge": judge_of(cfg.gamma, runs),
         "config": config_dict(cfg),
         "runs": runs,
         "why_gamma": [s for s in (why_gamma(r, cfg.gamma) for r in runs) if s],

@@ -1,0 +1,50 @@
+"""The tabular engine's two updates, as plain tensor functions that ``torch.compile`` traces: the TD step
+of Q-learning on a batch of transitions and Dyna-Q's rounds of expected planning updates."""
+
+from __future__ import annotations
+
+import torch
+from torch._higher_order_ops import scan
+
+from pipeline.modules.dyna import expected_targets, exploration_bonus, sample_pairs
+
+
+def td_update(Q, pair, reward, nxt, terminated, gamma, num_actions, alpha_live):
+    """One SGD step of the Q-learning TD loss on a batch of transitions (flat table ``Q [S * A]``):
+    ``Q[pair] += alpha * mean over duplicates of (target - Q[pair])``. Returns ``(Q, |err| summed)``."""
+    target = reward + gamma * (~terminated).to(Q.dtype) * Q.view(-1, num_actions)[nxt].amax(-1)
+    err = target - Q[pair]
+    count = torch.zeros_like(Q).index_add(0, pair, torch.ones_like(err))
+    return Q.index_add(0, pair, alpha_live * err / count[pair]), err.abs().sum()
+
+
+def plan_rounds(
+    Q,
+    visits,
+    next_state,
+    count,
+    reward_sum,
+    terminated,
+    visited,
+    num_visited,
+    u,
+    live,
+    num_actions,
+    slots,
+    gamma,
+    bonus,
+):
+    """``T`` rounds of ``n * B`` expected planning updates (step size 1) on the learned model
+    (:class:`~pipeline.losses.dyna.DynaPlanningLoss` with SGD at ``lr = 1``), ``u [T, n * B]`` the pair draws."""
+
+    def round_(Q, ut):
+        pair = sample_pairs(visited, num_visited, ut)
+        target = expected_targets(Q, pair, num_actions, gamma, next_state, count, reward_sum, terminated, slots)
+        if bonus > 0:
+            target = target + exploration_bonus(visits, pair, bonus).to(Q.dtype)
+        # step size 1: every drawn pair is set to its target (a pair drawn twice gets the same target)
+        target = torch.where(live & (num_visited > 0), target, Q[pair])
+        return Q.index_put((pair,), target), torch.zeros((), device=Q.device)
+
+    Q_new, _ = scan(round_, Q.clone().reshape(-1), u)
+    return Q_new.view_as(Q)
