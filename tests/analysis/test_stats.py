@@ -43,16 +43,28 @@ def test_paired_difference_and_probability_of_improvement():
     assert out["paired_ci_low"] <= 3.25 <= out["paired_ci_high"]
 
 
-def test_bootstrap_interval_covers_the_true_mean_at_about_nominal_rate():
+def _coverage_and_width(confidence: float, trials: int = 200, n: int = 200) -> tuple[float, float]:
     rng = np.random.default_rng(0)
-    trials, hits = 200, 0
+    hits, widths = 0, []
     for k in range(trials):
-        x = rng.normal(5.0, 2.0, size=200)
-        s = summarize(x, seed=k, resamples=1000)
+        x = rng.normal(5.0, 2.0, size=n)
+        s = summarize(x, seed=k, resamples=1000, confidence=confidence)
         hits += s["ci_low"] <= 5.0 <= s["ci_high"]
-    rate = hits / trials
-    # nominal 95%; the percentile bootstrap runs slightly narrow; binomial sd at 200 trials ~ 1.5%
-    assert 0.89 <= rate <= 0.99, rate
+        widths.append(s["ci_high"] - s["ci_low"])
+    return hits / trials, float(np.mean(widths))
+
+
+def test_bootstrap_interval_covers_the_true_mean_at_about_nominal_rate_and_normal_width():
+    """95%: coverage within 4 binomial sd (1.5% at 200 trials) and the mean width within 4% of the normal
+    theory's 2 z sigma / sqrt(n) (a 90% interval is 16% narrower, a 99% one 31% wider); 50%: coverage about
+    half, and the width scales by z(0.75) / z(0.975)."""
+    rate, width = _coverage_and_width(0.95)
+    theory = 2 * sps.norm.ppf(0.975) * 2.0 / math.sqrt(200)
+    assert 0.89 <= rate <= 0.99, rate  # the percentile bootstrap runs slightly narrow
+    assert width == pytest.approx(theory, rel=0.04), (width, theory)
+    rate_50, width_50 = _coverage_and_width(0.5)
+    assert 0.38 <= rate_50 <= 0.62, rate_50  # binomial sd 3.5% at 200 trials
+    assert width_50 == pytest.approx(width * sps.norm.ppf(0.75) / sps.norm.ppf(0.975), rel=0.06)
 
 
 def test_summary_fields_and_iqm():

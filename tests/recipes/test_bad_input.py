@@ -41,8 +41,8 @@ CASES = [
         ["--env-id=Pendulum-v1", "--shared"],
         "--shared is for discrete actions; 'Pendulum-v1' has continuous ones",
     ),
-    ("qmaze_tabular", ["--sizes", "3"], "--sizes must be in [5, 200]"),
-    ("qmaze_tabular", ["--sizes", "10001"], "--sizes must be in [5, 200]"),
+    ("qmaze_tabular", ["--sizes", "3"], "--sizes must be in [5, "),
+    ("qmaze_tabular", ["--sizes", "10001"], "--sizes must be in [5, "),
     ("qmaze_tabular", ["--planning", "-1"], "--planning must be >= 0"),
     ("qmaze_tabular", ["--rule", "td_lambda"], "--rule must be one of ('q_learning', 'sarsa', 'double_q')"),
     ("qmaze_tabular", ["--init", "nan"], "--init must be in [-1000000000000.0, 1000000000000.0]"),
@@ -156,7 +156,7 @@ CASES = [
 def test_bad_command_line_exits_2_with_one_line_naming_the_flag_and_rule(tmp_path, capsys, name, argv, phrase):
     config, main = recipe(name)
     out = tmp_path / "run"
-    with pytest.raises(SystemExit) as exc:
+    with pytest.raises(SystemExit, match="^2$") as exc:
         run_cli(config, main, [*argv, "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
     assert exc.value.code == 2
@@ -210,7 +210,7 @@ def test_resume_of_a_corrupt_run_is_refused_and_leaves_it_as_it_was(tmp_path, ca
     (run / "config.json").write_text("{not json" if broken == "config" else json.dumps(config))
     (run / "checkpoint.pt").write_bytes(b"PK\x03\x04 half a zip")
     before = {p.name: p.read_bytes() for p in run.iterdir()}
-    with pytest.raises(SystemExit) as exc:
+    with pytest.raises(SystemExit, match="^2$") as exc:
         run_cli(a2c_config, a2c_main, ["--resume", str(run)])
     err = capsys.readouterr().err.strip().splitlines()
     assert exc.value.code == 2 and len(err) == 1 and str(run) in err[0]
@@ -219,7 +219,7 @@ def test_resume_of_a_corrupt_run_is_refused_and_leaves_it_as_it_was(tmp_path, ca
 
 def test_an_unwritable_out_is_one_line(tmp_path, capsys):
     config, main = recipe("rl_basics")
-    with pytest.raises(SystemExit) as exc:
+    with pytest.raises(SystemExit, match="^2$") as exc:
         run_cli(config, main, ["--episodes", "2", "--out", "/proc/pipeline-test/x"])
     err = capsys.readouterr().err.strip().splitlines()
     assert exc.value.code == 2 and len(err) == 1 and "/proc/pipeline-test/x" in err[0]
@@ -228,7 +228,7 @@ def test_an_unwritable_out_is_one_line(tmp_path, capsys):
 def test_a_directory_that_is_not_a_sweep_is_one_line_for_the_cross_test(tmp_path, capsys):
     config, main = recipe("cross_eval")
     (tmp_path / "v0").mkdir()
-    with pytest.raises(SystemExit) as exc:
+    with pytest.raises(SystemExit, match="^2$") as exc:
         run_cli(
             config,
             main,

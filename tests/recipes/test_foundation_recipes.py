@@ -57,7 +57,7 @@ def test_a_refused_run_keeps_the_earlier_results(tmp_path, capsys):
     run_cli(config, main, ["--episodes", "3", "--out", str(out)])
     before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
     capsys.readouterr()
-    with pytest.raises(SystemExit) as exc:
+    with pytest.raises(SystemExit, match="^2$") as exc:
         run_cli(config, main, ["--episodes", "3", "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
     assert exc.value.code == 2 and len(err) == 1 and "already holds a run" in err[0]

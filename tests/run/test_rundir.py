@@ -46,13 +46,13 @@ def test_cli_parse_errors_are_one_line_and_help_still_prints(capsys):
 
     ran = []
     for argv in (["--n", "abc"], ["--bogus", "1"], ["--flag", "maybe"]):
-        with pytest.raises(SystemExit) as exit_info:
+        with pytest.raises(SystemExit, match="^2$") as exit_info:
             run_cli(Tiny, ran.append, argv=argv)
         err = capsys.readouterr().err
         assert exit_info.value.code == 2 and err.startswith("error: ") and len(err.strip().splitlines()) == 1, err
     assert "--n" in err or "abc" in err or "maybe" in err
     assert not ran
-    with pytest.raises(SystemExit) as exit_info:
+    with pytest.raises(SystemExit, match="^0$") as exit_info:
         run_cli(Tiny, ran.append, argv=["--help"])
     assert exit_info.value.code == 0 and "--n" in capsys.readouterr().out
     run_cli(Tiny, ran.append, argv=["--n", "3", "--no-flag"])

@@ -109,7 +109,7 @@ def test_a_crafted_checkpoint_is_refused_in_one_line_and_runs_nothing(run_copy, 
     marker = tmp_path / "marker"
     crafted(run_copy / "checkpoint.pt", payload(marker))
     before = snapshot(run_copy)
-    with pytest.raises(ConfigError) as err:
+    with pytest.raises(ConfigError, match="something other than tensors and plain data") as err:
         load_checkpoint(run_copy)
     line = one_line(str(err.value))
     assert str(run_copy / "checkpoint.pt") in line and "something other than tensors and plain data" in line
@@ -123,7 +123,7 @@ def test_a_crafted_model_is_refused_in_one_line_and_runs_nothing(run_copy, tmp_p
     marker = tmp_path / "marker"
     crafted(run_copy / which, payload(marker), shape="model")
     before = snapshot(run_copy)
-    with pytest.raises(ConfigError) as err:
+    with pytest.raises(ConfigError, match="holds something other than tensors and plain data") as err:
         safe_load(run_copy / which, "model")
     line = one_line(str(err.value))
     assert line.startswith(f"model {str(run_copy / which)!r} holds something other than tensors and plain data")
