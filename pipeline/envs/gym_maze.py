@@ -2,9 +2,8 @@
 
 For Stable-Baselines3, CleanRL and other gymnasium users; the TorchRL envs are
 :class:`~pipeline.envs.maze.MazeEnv` and :class:`~pipeline.envs.maze.QMazeEnv`, with the same
-dynamics (the transition table here is built with numpy exactly as
-:class:`~pipeline.envs.maze.MazeModel` builds it; ``tests/envs/test_gym_maze.py`` checks that they
-agree). This module imports neither torchrl nor matplotlib at module level, so that
+dynamics (both read :func:`~pipeline.envs.maze_table.transition_table`; ``tests/envs/test_gym_maze.py``
+checks that they agree). This module imports neither torchrl nor matplotlib at module level, so that
 ``import pipeline`` (which calls :func:`register_envs`) stays cheap.
 
 Registered ids (``import pipeline`` registers them)::
@@ -20,36 +19,26 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from pipeline.envs.maze_layout import ENTRANCE, EXIT, WALL, entrance_candidates, prim_maze, validate_layout
+from pipeline.envs.maze_layout import entrance_candidates, prim_maze, validate_layout
+from pipeline.envs.maze_table import (  # noqa: F401 (the constants, re-exported)
+    DOWN,
+    ENTRANCE,
+    ENTRANCE_REWARD,
+    EXIT,
+    LEFT,
+    MOVES,
+    RIGHT,
+    STEP_REWARD,
+    UP,
+    WALL,
+    WALL_REWARD,
+    render_text,
+    transition_table,
+)
 from pipeline.run.errors import ConfigError
 
-UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
-MOVES = np.array([[-1, 0], [1, 0], [0, -1], [0, 1]])  # row, col offsets of UP, DOWN, LEFT, RIGHT
-STEP_REWARD = -1.0
-WALL_REWARD = ENTRANCE_REWARD = -5.0
 RENDER_MODES = ("ansi", "rgb_array")
 QMAZE_ID, MAZE_ID = "pipeline/QMaze-v0", "pipeline/Maze-v0"
-
-
-def transition_table(layout: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``next_state [S, 4]``, ``reward [S, 4]`` (an entrance elsewhere) and ``hits_wall [S, 4]``.
-
-    The numpy twin of :class:`~pipeline.envs.maze.MazeModel` (no treasures): a move into a wall
-    leaves the agent in place for -5, the exit gives ``size**2``, any other cell -1.
-    """
-    n = layout.shape[0]
-    rows, cols = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-    target_r = np.clip(rows.reshape(-1, 1) + MOVES[:, 0], 0, n - 1)
-    target_c = np.clip(cols.reshape(-1, 1) + MOVES[:, 1], 0, n - 1)
-    target = target_r * n + target_c
-    flat = layout.reshape(-1)
-    hits_wall = flat[target] == WALL
-    here = np.broadcast_to(np.arange(n * n)[:, None], target.shape)
-    next_state = np.where(hits_wall, here, target)
-    reward = np.full(target.shape, STEP_REWARD)
-    reward[flat[next_state] == EXIT] = float(n * n)
-    reward[hits_wall] = WALL_REWARD
-    return next_state, reward, hits_wall
 
 
 class GymQMaze(gym.Env):
@@ -122,7 +111,8 @@ class GymQMaze(gym.Env):
         self.render_mode = render_mode
         self.layout = layout.numpy().astype(np.int64)
         self.num_states = self.size * self.size
-        self.next_state, self.reward, self.hits_wall = transition_table(self.layout)
+        table = transition_table(self.layout)
+        self.next_state, self.reward, self.hits_wall = table["next_state"], table["reward"], table["hits_wall"]
         self.exit_state = int(np.flatnonzero(self.layout.reshape(-1) == EXIT)[0])
         self.entrances = entrance_candidates(layout).numpy()  # as MazeModel.entrances
         self._padded = np.pad(self.layout, 1, constant_values=WALL)
@@ -176,11 +166,7 @@ class GymQMaze(gym.Env):
         return self._render_rgb()
 
     def _render_text(self) -> str:
-        chars = {WALL: "#", EXIT: "O"}
-        grid = [[chars.get(v, ".") for v in row] for row in self.layout.tolist()]
-        for cell, ch in ((self.entrance, "I"), (self.state, "A")):
-            grid[cell // self.size][cell % self.size] = ch
-        return "\n".join("".join(row) for row in grid)
+        return render_text(self.layout, (([self.entrance], "I"), ([self.state], "A")))
 
     def _render_rgb(self) -> np.ndarray:
         # An Agg figure of its own (not pyplot's): no GUI window whatever the backend, nothing left open.

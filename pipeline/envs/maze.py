@@ -34,18 +34,30 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from pipeline.envs.maze_layout import ENTRANCE, EXIT, TREASURE, WALL, entrance_candidates, validate_layout
+from pipeline.envs.maze_layout import entrance_candidates, validate_layout
+from pipeline.envs.maze_table import (  # noqa: F401 (the constants, re-exported)
+    DOWN,
+    ENTRANCE,
+    ENTRANCE_REWARD,
+    EXIT,
+    LEFT,
+    RIGHT,
+    STEP_REWARD,
+    UP,
+    WALL,
+    WALL_REWARD,
+    render_text,
+    transition_table,
+)
 from pipeline.envs.specs import done_spec
 from pipeline.run.errors import ConfigError
 
-UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
 MOVES = torch.tensor([[-1, 0], [1, 0], [0, -1], [0, 1]])
-WALL_REWARD = ENTRANCE_REWARD = -5.0
-STEP_REWARD = -1.0
 
 
 class MazeModel:
-    """The layout's transition table: for every cell and move, the cell reached and the reward.
+    """The layout's transition table (:func:`~pipeline.envs.maze_table.transition_table`) as tensors: for every
+    cell and move, the cell reached and the reward.
 
     ``next_state[s, m]`` (a wall keeps the agent in place), ``reward[s, m]`` for an entrance
     elsewhere; :meth:`rewards_for_entrance` adds the -5 for stepping onto entrance ``e``.
@@ -54,26 +66,15 @@ class MazeModel:
     def __init__(self, layout: torch.Tensor, treasure_reward: float = 0.0):
         self.layout = validate_layout(layout.long())
         self.size = int(layout.shape[0])
-        n = self.size
-        self.num_states = n * n
-        rows, cols = torch.meshgrid(torch.arange(n), torch.arange(n), indexing="ij")
-        target_r = (rows.flatten()[:, None] + MOVES[:, 0]).clamp(0, n - 1)
-        target_c = (cols.flatten()[:, None] + MOVES[:, 1]).clamp(0, n - 1)
-        target = target_r * n + target_c
+        self.num_states = self.size * self.size
+        table = transition_table(self.layout.numpy(), treasure_reward)
+        self.hits_wall = torch.from_numpy(table["hits_wall"])
+        self.next_state = torch.from_numpy(table["next_state"])
+        self.reward = torch.from_numpy(table["reward"]).float()
         flat = self.layout.flatten()
-        self.hits_wall = flat[target] == WALL
-        here = torch.arange(self.num_states)[:, None].expand_as(target)
-        self.next_state = torch.where(self.hits_wall, here, target)
-        cell = flat[self.next_state]
-        reward = torch.full(target.shape, STEP_REWARD)
-        reward[cell == TREASURE] = treasure_reward
-        reward[cell == EXIT] = float(n * n)
-        reward[self.hits_wall] = WALL_REWARD
-        self.reward = reward
         self.exit_state = int((flat == EXIT).nonzero())
         self.free = flat != WALL
-        # wall cells are never occupied; making them absorbing keeps the exact solvers finite there
-        self.terminal = (self.next_state == self.exit_state) | ~self.free[:, None]
+        self.terminal = torch.from_numpy(table["terminal"])
         self.entrances = entrance_candidates(self.layout)
 
     def rewards_for_entrance(self, entrance: torch.Tensor) -> torch.Tensor:
@@ -237,12 +238,8 @@ class MazeEnv(EnvBase):
     def render_text(self, index: int = 0) -> str:
         """The toy-text view of copy ``index``: ``#`` wall, ``.`` empty, ``I`` entrance, ``O`` exit,
         ``T`` treasure, ``A`` the agent. Returns the string; never prints."""
-        chars = {0: ".", WALL: "#", EXIT: "O", TREASURE: "T"}
-        grid = [[chars[v] for v in row] for row in self.model.layout.tolist()]
-        e, p = int(self._entrance[index]), int(self._pos[index])
-        grid[e // self.size][e % self.size] = "I"
-        grid[p // self.size][p % self.size] = "A"
-        return "\n".join("".join(row) for row in grid)
+        marks = (([int(self._entrance[index])], "I"), ([int(self._pos[index])], "A"))
+        return render_text(self.model.layout.numpy(), marks)
 
 
 class QMazeEnv(MazeEnv):

@@ -12,10 +12,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from pipeline.envs.maze_table import CHARS, EMPTY, ENTRANCE, EXIT, TREASURE, WALL, render_text  # noqa: F401
 from pipeline.run.errors import ConfigError
 
-EMPTY, WALL, ENTRANCE, EXIT, TREASURE = 0, 1, 2, 3, 4
-CHARS = {EMPTY: ".", WALL: "#", EXIT: "O", TREASURE: "T"}
 MIN_SIZE = 5
 
 
@@ -132,15 +131,16 @@ def validate_layout(grid: torch.Tensor) -> torch.Tensor:
     if starts.numel() == 0:
         raise ConfigError("layout has no free cell in its second row for an entrance")
     exit_index = int((grid.flatten() == EXIT).nonzero())
+    joined = reachable(grid, exit_index)  # one labelling: the entrances must lie in the exit's component
     for s in starts.tolist():
-        if not reachable(grid, s)[exit_index]:
+        if not joined[s]:
             raise ConfigError(f"layout has no reachable exit from entrance cell {divmod(s, grid.shape[1])}")
     return grid
 
 
 def layout_to_text(grid: torch.Tensor) -> list[str]:
     """One string per row: ``#`` wall, ``.`` empty, ``O`` exit, ``T`` treasure."""
-    return ["".join(CHARS[v] for v in row) for row in grid.tolist()]
+    return render_text(grid.numpy()).split("\n")
 
 
 def layout_from_text(lines: list[str] | str) -> torch.Tensor:

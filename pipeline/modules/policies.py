@@ -67,9 +67,6 @@ class UniformRandom(nn.Module):
         self.generator = torch.Generator()
         self.generator.manual_seed(seed)
 
-    def reseed(self, seed: int) -> None:
-        self.generator.manual_seed(seed)
-
     def forward(self, observation: torch.Tensor) -> torch.Tensor:
         action = torch.randint(self.num_actions, observation.shape[:-1], generator=self.generator)
         return action.to(observation.device)

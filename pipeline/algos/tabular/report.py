@@ -12,6 +12,7 @@ from pipeline.algos.tabular.config import REPORT_FIGURE_NAMES, REPORT_FIGURES, C
 from pipeline.algos.tabular.task import Task
 from pipeline.envs.maze_layout import save_layout
 from pipeline.envs.maze_render import draw_maze
+from pipeline.envs.maze_table import render_text
 from pipeline.modules.exploration import epsilon_at
 from pipeline.run.config import config_dict
 from pipeline.run.rundir import save_figure, save_torch, write_text
@@ -116,14 +117,7 @@ def save_outputs(cfg: Config, task: Task, opt: Optimum, qmodule, greedy: torch.T
 
 def render_path(layout: torch.Tensor, path: list[int]) -> str:
     """The maze as text with the episode's cells as ``*``, its start ``I`` and its end ``A``."""
-    chars = {0: ".", 1: "#", 3: "O", 4: "T"}
-    n = layout.shape[0]
-    grid = [[chars.get(v, ".") for v in row] for row in layout.tolist()]
-    for s in path[1:-1]:
-        grid[s // n][s % n] = "*"
-    grid[path[0] // n][path[0] % n] = "I"
-    grid[path[-1] // n][path[-1] % n] = "A"
-    return "\n".join("".join(row) for row in grid)
+    return render_text(layout.numpy(), ((path[1:-1], "*"), (path[:1], "I"), (path[-1:], "A")))
 
 
 def why_gamma(r: dict, gamma: float) -> str:
