@@ -20,21 +20,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pipeline.envs.maze_layout import entrance_candidates, prim_maze, validate_layout
-from pipeline.envs.maze_table import (  # noqa: F401 (the constants, re-exported)
-    DOWN,
-    ENTRANCE,
-    ENTRANCE_REWARD,
-    EXIT,
-    LEFT,
-    MOVES,
-    RIGHT,
-    STEP_REWARD,
-    UP,
-    WALL,
-    WALL_REWARD,
-    render_text,
-    transition_table,
-)
+from pipeline.envs.maze_table import ENTRANCE, ENTRANCE_REWARD, EXIT, WALL, render_text, transition_table
 from pipeline.run.errors import ConfigError
 
 RENDER_MODES = ("ansi", "rgb_array")

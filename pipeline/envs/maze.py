@@ -35,7 +35,7 @@ from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from pipeline.envs.maze_layout import entrance_candidates, validate_layout
-from pipeline.envs.maze_table import (  # noqa: F401 (the constants, re-exported)
+from pipeline.envs.maze_table import (  # noqa: F401 (the moves and rewards, re-exported)
     DOWN,
     ENTRANCE,
     ENTRANCE_REWARD,
