@@ -141,6 +141,8 @@ def test_compiled_runs_repeat_their_numbers(tmp_path):
     assert a["compiled"] and b["compiled"]
     assert a["test"]["returns"] == b["test"]["returns"]
     assert all(a[k] == b[k] for k in LOSS_MEANS)
+    c = train(_tiny(tmp_path, "c", compile=True, seed=1))  # another seed, other numbers
+    assert c["compiled"] and c["mean_overall_loss"] != a["mean_overall_loss"]
 
 
 def test_an_env_id_brings_its_own_defaults_and_flags_still_win():

@@ -80,6 +80,10 @@ def test_short_run_writes_everything(tmp_path):
     s2 = read_json(tmp_path / "b" / "summary.json")
     assert [e["mean"] for e in s2["evaluations"]] == [e["mean"] for e in s["evaluations"]]
     assert s2["test"]["returns"] == s["test"]["returns"] and s2["mean_overall_loss"] == s["mean_overall_loss"]
+    # another seed, other numbers
+    run_recipe("a2c_cartpole", *TINY, "--seed", "1", "--out", str(tmp_path / "c"))
+    s3 = read_json(tmp_path / "c" / "summary.json")
+    assert s3["mean_overall_loss"] != s["mean_overall_loss"] and s3["episodes"] != s["episodes"]
 
 
 def _start(out, *extra):

@@ -1,5 +1,5 @@
 """Same seed, same numbers: every recipe, run twice in-process from the same seed, writes the same
-summary (timings aside)."""
+summary (timings aside), and another seed writes another; the main job also across two processes."""
 
 import json
 
@@ -7,6 +7,7 @@ import pytest
 
 from pipeline.run.cli import run_cli
 from tests.conftest import load_recipe as recipe
+from tests.conftest import read_json, run_recipe
 
 TIMINGS = ("seconds", "wall", "time", "per_hour", "fps", "per_second")
 PATHS = ("out", "run_dir", "trial_dir")
@@ -33,6 +34,8 @@ CASES = [
             "2",
             "--test-episodes",
             "3",
+            "--cpus",
+            "1",
             "--no-progress",
         ],
     ),
@@ -57,6 +60,10 @@ CASES = [
 ]
 
 
+# sample_size's pilot and confirmation episodes come from --eval-seed; --seed alone leaves its summary as it was
+OTHER_SEEDS = {"sample_size": ["--eval-seed", "1"]}
+
+
 def without_timings(obj):
     if isinstance(obj, dict):
         return {k: without_timings(v) for k, v in obj.items() if k not in PATHS and not any(t in k for t in TIMINGS)}
@@ -66,12 +73,27 @@ def without_timings(obj):
 
 
 @pytest.mark.parametrize("name,argv", CASES, ids=[c[0] for c in CASES])
-def test_same_seed_same_summary(tmp_path, name, argv):
+def test_same_seed_same_summary_another_seed_another(tmp_path, name, argv):
     config, main = recipe(name)
     summaries = []
-    for k in range(2):
+    for k, seed in enumerate((3, 3, 4)):
         out = tmp_path / f"run{k}"
-        run_cli(config, main, [*argv, "--seed", "3", "--out", str(out)])
+        run_cli(
+            config,
+            main,
+            [*argv, "--seed", str(seed), *(OTHER_SEEDS.get(name, []) if k == 2 else []), "--out", str(out)],
+        )
         summaries.append(without_timings(json.loads((out / "summary.json").read_text())))
     assert summaries[0] == summaries[1]
     assert summaries[0]  # something was compared
+    assert summaries[2] != summaries[0]  # the seed reaches the numbers
+
+
+def test_same_seed_same_summary_in_another_process(tmp_path):
+    """The main job in a fresh interpreter (its own imports, hash seed and RNG states) and in this one."""
+    argv = dict(CASES)["a2c_cartpole"]
+    run_recipe("a2c_cartpole", *argv, "--seed", "3", "--out", str(tmp_path / "sub"), in_process=False)
+    run_recipe("a2c_cartpole", *argv, "--seed", "3", "--out", str(tmp_path / "here"))
+    run_recipe("a2c_cartpole", *argv, "--seed", "4", "--out", str(tmp_path / "other"))
+    sub, here, other = (without_timings(read_json(tmp_path / d / "summary.json")) for d in ("sub", "here", "other"))
+    assert sub == here and sub != other

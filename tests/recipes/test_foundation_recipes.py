@@ -33,6 +33,9 @@ def test_rl_basics(tmp_path):
     # same seed, same numbers
     run_recipe("rl_basics", "--episodes", "30", "--seed", "3", "--out", str(tmp_path / "again"))
     assert read_json(tmp_path / "again" / "summary.json")["returns"] == s["returns"]
+    # another seed, other numbers
+    run_recipe("rl_basics", "--episodes", "30", "--seed", "4", "--out", str(tmp_path / "other"))
+    assert read_json(tmp_path / "other" / "summary.json")["returns"] != s["returns"]
 
 
 def test_returns_discounting(tmp_path):
