@@ -23,9 +23,16 @@ KEYS = (
 
 def test_qmaze_default_learner_solves_small_mazes(tmp_path):
     out = tmp_path / "q"
-    run_recipe("qmaze_tabular", "--sizes", "9", "--episodes", "200", "--num-envs", "20", "--out", str(out))
+    proc = run_recipe("qmaze_tabular", "--sizes", "9", "--episodes", "200", "--num-envs", "20", "--out", str(out))
     s = read_json(out / "summary.json")
     assert [r["size"] for r in s["runs"]] == [9]
+    # the judge leads: success within the cap and the steps against the fewest, then the value gap at gamma 1
+    assert list(s)[0] == "judge" and s["config"]["gamma"] == 1.0
+    judge = s["judge"][0]
+    assert list(judge)[:3] == ["task", "success", "steps_ratio"] and judge["objective"].startswith("shortest path")
+    assert judge["steps_ratio"] == pytest.approx(s["runs"][0]["greedy_expected_steps"] / judge["fewest_steps"])
+    header = next(line for line in proc.stdout.splitlines() if line.strip().startswith("task"))
+    assert header.split()[:3] == ["task", "success", "steps"]
     for r in s["runs"]:
         assert r["engine"] == "fused" and r["compile_seconds"] > 0 and r["learner"].startswith("Dyna-Q (n=8)")
         for key in KEYS:

@@ -137,7 +137,7 @@ def why_gamma(r: dict, gamma: float) -> str:
         f"{worth:.1e} at the entrance, so V* barely points at the exit: its own greedy policy needs "
         f"{'inf' if vg is None else f'{vg:,.0f}'} expected steps against {r['optimal_expected_steps']:.1f} "
         f"for the fewest-steps policy and reaches the exit within the cap with probability "
-        f"{r['optimal_success']:.1%} (use gamma 0.99, the solve preset)."
+        f"{r['optimal_success']:.1%} (the solve preset's gamma 1 is the shortest path)."
     )
 
 
