@@ -8,6 +8,8 @@ from pipeline.algos import a2c
 from pipeline.algos.record import TrainingRecord
 from pipeline.run.logger import read_events
 from tests.conftest import load_recipe
+from tests.recipes.test_tensorboard_tags import check as check_tags
+from tests.recipes.test_tensorboard_tags import documented_tags
 
 
 def train(cfg: a2c.Config) -> dict:
@@ -43,7 +45,9 @@ def test_an_episode_budget_logs_an_lr_that_ends_near_zero(tmp_path):
         progress=False,
     )
     summary = train(cfg)
-    lr = [v for _, v in read_events(cfg.out)["scalars"]["train/lr"]]
+    scalars = read_events(cfg.out)["scalars"]
+    check_tags(set(scalars), documented_tags())  # README's namespace under an episode budget too
+    lr = [v for _, v in scalars["train/lr"]]
     assert lr[0] == pytest.approx(cfg.lr) and lr[-1] < 0.1 * cfg.lr
     assert all(a >= b for a, b in itertools.pairwise(lr))
     assert summary["episodes"] >= 60

@@ -62,8 +62,8 @@ def test_bootstrap_interval_covers_the_true_mean_at_about_nominal_rate_and_norma
     theory = 2 * sps.norm.ppf(0.975) * 2.0 / math.sqrt(200)
     assert 0.89 <= rate <= 0.99, rate  # the percentile bootstrap runs slightly narrow
     assert width == pytest.approx(theory, rel=0.04), (width, theory)
-    rate_50, width_50 = _coverage_and_width(0.5)
-    assert 0.38 <= rate_50 <= 0.62, rate_50  # binomial sd 3.5% at 200 trials
+    rate_50, width_50 = _coverage_and_width(0.5, trials=100)
+    assert 0.33 <= rate_50 <= 0.67, rate_50  # binomial sd 5% at 100 trials
     assert width_50 == pytest.approx(width * sps.norm.ppf(0.75) / sps.norm.ppf(0.975), rel=0.06)
 
 

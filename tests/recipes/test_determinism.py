@@ -94,6 +94,5 @@ def test_same_seed_same_summary_in_another_process(tmp_path):
     argv = dict(CASES)["a2c_cartpole"]
     run_recipe("a2c_cartpole", *argv, "--seed", "3", "--out", str(tmp_path / "sub"), in_process=False)
     run_recipe("a2c_cartpole", *argv, "--seed", "3", "--out", str(tmp_path / "here"))
-    run_recipe("a2c_cartpole", *argv, "--seed", "4", "--out", str(tmp_path / "other"))
-    sub, here, other = (without_timings(read_json(tmp_path / d / "summary.json")) for d in ("sub", "here", "other"))
-    assert sub == here and sub != other
+    sub, here = (without_timings(read_json(tmp_path / d / "summary.json")) for d in ("sub", "here"))
+    assert sub == here and sub  # another seed differs: test_same_seed_same_summary_another_seed_another

@@ -3,8 +3,6 @@ internal key (a loop counter such as ``_finished``) among them."""
 
 import re
 
-import pytest
-
 from pipeline.run.logger import read_events
 from tests.conftest import ROOT, run_recipe
 
@@ -41,16 +39,10 @@ def test_readme_lists_the_namespaces():
 A2C = ["--frames", "1600", "--num-envs", "4", "--eval-every", "800", "--eval-episodes", "2", "--test-episodes", "3"]
 
 
-@pytest.mark.parametrize(
-    "budget",
-    [["--frames", "1600"], ["--episodes", "30"]],
-    ids=["frame budget", "episode budget"],  # the _finished counter leaked under the frame budget
-)
-def test_a2c_logs_the_documented_tags(tmp_path, budget):
+def test_a2c_logs_the_documented_tags(tmp_path):
+    """A frame budget (the old ``_finished`` counter leaked under it) and an entropy bonus (its two tags)."""
     out = tmp_path / "a2c"
-    run_recipe(
-        "a2c_cartpole", *A2C[2:], *budget, "--hidden", "8", "--entropy-coef", "0.01", "--no-progress", "--out", str(out)
-    )
+    run_recipe("a2c_cartpole", *A2C, "--hidden", "8", "--entropy-coef", "0.01", "--no-progress", "--out", str(out))
     tags = logged_tags(out)
     check(tags["scalars"], documented_tags())
     expected = {
