@@ -20,7 +20,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pipeline.envs.maze_layout import entrance_candidates, prim_maze, validate_layout
-from pipeline.envs.maze_table import ENTRANCE, ENTRANCE_REWARD, EXIT, WALL, render_text, transition_table
+from pipeline.envs.maze_table import ENTRANCE, ENTRANCE_REWARD, EXIT, WALL, move_prob_of, render_text, transition_table
 from pipeline.run.errors import ConfigError
 
 RENDER_MODES = ("ansi", "rgb_array")
@@ -35,7 +35,7 @@ class GymQMaze(gym.Env):
     maze's second row, and must reach the exit (the rightmost free cell of the bottom-most free
     row). The layout is ``prim_maze(size, maze_seed)`` (:mod:`pipeline.envs.maze_layout`), fixed
     for the env's lifetime. The floor is slippery: the agent moves as intended with probability
-    ``slip``, otherwise in one of the three other directions, uniformly.
+    ``move_prob`` (the coursework report's "slip"), otherwise in one of the three other directions, uniformly.
 
     ## Action Space
     ``Discrete(4)``: 0 UP, 1 DOWN, 2 LEFT, 3 RIGHT.
@@ -61,8 +61,8 @@ class GymQMaze(gym.Env):
     ``reset`` returns ``info = {"entrance": e}``.
 
     ## Arguments
-    ``size`` (15): maze side length, walls included (>= 5). ``slip`` (0.6): probability of the
-    intended move. ``maze_seed`` (0): seed of the Prim layout. ``max_steps`` (None:
+    ``size`` (15): maze side length, walls included (>= 5). ``move_prob`` (0.6; ``slip`` is accepted as its
+    name): probability of the intended move. ``maze_seed`` (0): seed of the Prim layout. ``max_steps`` (None:
     ``10 * size**2``): truncation horizon. ``render_mode``: None, ``"ansi"`` (the text grid as a
     string: ``#`` wall, ``.`` empty, ``I`` entrance, ``O`` exit, ``A`` agent) or ``"rgb_array"``
     (an ``H x W x 3`` uint8 image of :func:`~pipeline.envs.maze_render.draw_maze`).
@@ -72,19 +72,20 @@ class GymQMaze(gym.Env):
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 4}
-    default_slip = 0.6
+    default_move_prob = 0.6
 
     def __init__(
         self,
         size: int = 15,
-        slip: float | None = None,
+        move_prob: float | None = None,
         maze_seed: int = 0,
         max_steps: int | None = None,
         render_mode: str | None = None,
+        slip: float | None = None,
     ):
-        slip = self.default_slip if slip is None else float(slip)
-        if not 0.0 <= slip <= 1.0:
-            raise ConfigError(f"slip (probability of the intended move) must be in [0, 1], got {slip}")
+        move_prob = move_prob_of(move_prob, slip, self.default_move_prob)
+        if not 0.0 <= move_prob <= 1.0:
+            raise ConfigError(f"move_prob (probability of the intended move) must be in [0, 1], got {move_prob}")
         if render_mode is not None and render_mode not in RENDER_MODES:
             raise ConfigError(f"render_mode must be None or one of {list(RENDER_MODES)}, got {render_mode!r}")
         layout = validate_layout(prim_maze(size, seed=maze_seed))  # checks size, raises ConfigError
@@ -93,7 +94,7 @@ class GymQMaze(gym.Env):
             max_steps = 10 * self.size**2
         if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
             raise ConfigError(f"max_steps must be an integer >= 1 or None, got {max_steps!r}")
-        self.slip, self.maze_seed, self.max_steps = slip, int(maze_seed), int(max_steps)
+        self.move_prob, self.maze_seed, self.max_steps = move_prob, int(maze_seed), int(max_steps)
         self.render_mode = render_mode
         self.layout = layout.numpy().astype(np.int64)
         self.num_states = self.size * self.size
@@ -127,7 +128,7 @@ class GymQMaze(gym.Env):
             raise ValueError(f"action must be in {self.action_space} (0 UP, 1 DOWN, 2 LEFT, 3 RIGHT), got {action!r}")
         action = int(action)
         move, slipped = action, False
-        if self.slip < 1.0 and self.np_random.random() >= self.slip:
+        if self.move_prob < 1.0 and self.np_random.random() >= self.move_prob:
             move, slipped = (action + int(self.np_random.integers(1, 4))) % 4, True
         s = self.state
         nxt = int(self.next_state[s, move])
@@ -178,7 +179,7 @@ class GymMaze(GymQMaze):
     """The coursework report's deterministic Maze, observed locally.
 
     ## Description
-    :class:`GymQMaze`'s maze, rewards and episode end, with ``slip=1.0`` by default (the agent
+    :class:`GymQMaze`'s maze, rewards and episode end, with ``move_prob=1.0`` by default (the agent
     always moves as intended).
 
     ## Action Space
@@ -198,10 +199,10 @@ class GymMaze(GymQMaze):
     Terminated at the exit; truncated after ``max_steps`` (``10 * size**2`` by default).
 
     ## Arguments
-    As :class:`GymQMaze`, with ``slip=1.0`` by default.
+    As :class:`GymQMaze`, with ``move_prob=1.0`` by default.
     """
 
-    default_slip = 1.0
+    default_move_prob = 1.0
 
     def _make_observation_space(self) -> spaces.Space:
         far = self.size - 1

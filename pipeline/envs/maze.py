@@ -23,8 +23,8 @@ Episode End:
     the coursework report).
 
 Arguments:
-    ``slip`` (QMaze): probability of the intended move (0.6); otherwise one of the three
-    other moves, uniformly, with that cell's reward.
+    ``move_prob``: probability of the intended move (QMaze 0.6, the coursework report's "slip"; ``slip=``
+    is accepted as its name); otherwise one of the three other moves, uniformly, with that cell's reward.
 """
 
 from __future__ import annotations
@@ -46,6 +46,7 @@ from pipeline.envs.maze_table import (  # noqa: F401 (the moves and rewards, re-
     UP,
     WALL,
     WALL_REWARD,
+    move_prob_of,
     render_text,
     transition_table,
 )
@@ -83,10 +84,10 @@ class MazeModel:
         moved = ~self.hits_wall
         return torch.where(onto & moved, ENTRANCE_REWARD, self.reward)
 
-    def move_probabilities(self, slip: float) -> torch.Tensor:
-        """``[4, 4]``: P(actual move m | intended action a)."""
-        probs = torch.full((4, 4), (1.0 - slip) / 3.0)
-        probs.fill_diagonal_(slip)
+    def move_probabilities(self, move_prob: float) -> torch.Tensor:
+        """``[4, 4]``: P(actual move m | intended action a), ``move_prob`` on the diagonal."""
+        probs = torch.full((4, 4), (1.0 - move_prob) / 3.0)
+        probs.fill_diagonal_(move_prob)
         return probs
 
 
@@ -96,7 +97,7 @@ class MazeEnv(EnvBase):
     Args:
         layout: ``[size, size]`` cell types (e.g. :func:`~pipeline.envs.maze_layout.prim_maze`).
         batch_size: number of agents ``B`` (0 for an unbatched env).
-        slip: probability of the intended move (1.0: deterministic Maze).
+        move_prob: probability of the intended move (1.0: deterministic Maze; ``slip`` is its coursework name).
         max_steps: truncate episodes after this many steps (None: never, as in the coursework report).
         treasure_reward: reward of a treasure cell.
         seed: seed of the env's generator (entrances and slips).
@@ -109,20 +110,23 @@ class MazeEnv(EnvBase):
     """
 
     batch_locked = True
+    default_move_prob = 1.0
 
     def __init__(
         self,
         layout: torch.Tensor,
         batch_size: int = 0,
         *,
-        slip: float = 1.0,
+        move_prob: float | None = None,
+        slip: float | None = None,
         max_steps: int | None = None,
         treasure_reward: float = 0.0,
         seed: int | None = None,
         device=None,
     ):
-        if not 0.0 <= slip <= 1.0:
-            raise ConfigError(f"slip (probability of the intended move) must be in [0, 1], got {slip}")
+        move_prob = move_prob_of(move_prob, slip, self.default_move_prob)
+        if not 0.0 <= move_prob <= 1.0:
+            raise ConfigError(f"move_prob (probability of the intended move) must be in [0, 1], got {move_prob}")
         if not isinstance(batch_size, int) or batch_size < 0:
             raise ConfigError(f"batch_size must be an integer >= 0 (0: unbatched), got {batch_size!r}")
         if max_steps is not None and max_steps < 1:
@@ -130,7 +134,7 @@ class MazeEnv(EnvBase):
         shape = torch.Size([batch_size]) if batch_size else torch.Size([])
         super().__init__(device=device or "cpu", batch_size=shape)
         self.model = MazeModel(layout, treasure_reward)
-        self.size, self.slip, self.max_steps = self.model.size, float(slip), max_steps
+        self.size, self.move_prob, self.max_steps = self.model.size, move_prob, max_steps
         self.num_envs = max(batch_size, 1)
         self._next_state = self.model.next_state.to(self.device)
         self._terminal = self.model.terminal.to(self.device)
@@ -211,8 +215,8 @@ class MazeEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").reshape(self.num_envs)
         move = action
-        if self.slip < 1.0:
-            slipped = torch.rand(self.num_envs, generator=self.rng, device=self.device) >= self.slip
+        if self.move_prob < 1.0:
+            slipped = torch.rand(self.num_envs, generator=self.rng, device=self.device) >= self.move_prob
             other = (action + torch.randint(1, 4, (self.num_envs,), generator=self.rng, device=self.device)) % 4
             move = torch.where(slipped, other, action)
         nxt = self._next_state[self._pos, move]
@@ -243,13 +247,12 @@ class MazeEnv(EnvBase):
 
 
 class QMazeEnv(MazeEnv):
-    """The slippery QMaze: observes the state index, moves as intended with probability ``slip``.
+    """The slippery QMaze: observes the state index, moves as intended with probability ``move_prob``.
 
-    Same arguments as :class:`MazeEnv`, with ``slip=0.6`` by default.
+    Same arguments as :class:`MazeEnv`, with ``move_prob=0.6`` by default.
     """
 
-    def __init__(self, layout: torch.Tensor, batch_size: int = 0, *, slip: float = 0.6, **kwargs):
-        super().__init__(layout, batch_size, slip=slip, **kwargs)
+    default_move_prob = 0.6
 
     def _observation_spec(self, shape) -> Composite:
         return Composite(

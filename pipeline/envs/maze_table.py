@@ -45,6 +45,15 @@ def transition_table(layout: np.ndarray, treasure_reward: float = 0.0) -> dict[s
     return {"next_state": next_state, "reward": reward, "hits_wall": hits_wall, "terminal": terminal}
 
 
+def move_prob_of(move_prob: float | None, slip: float | None, default: float) -> float:
+    """The probability of the intended move, given as ``move_prob`` or by the coursework report's word ``slip``
+    (the same number: "a 0.6 chance of moving to the cell it intends to"); ``default`` when neither is."""
+    if move_prob is not None and slip is not None and float(move_prob) != float(slip):
+        raise ValueError(f"give move_prob or slip (the same number), not both: {move_prob} and {slip}")
+    value = move_prob if move_prob is not None else slip
+    return default if value is None else float(value)
+
+
 def render_text(layout, marks=()) -> str:
     """The toy-text view: ``#`` wall, ``.`` empty, ``O`` exit, ``T`` treasure, then each ``(cells, char)`` of
     ``marks`` in order (flat indices; e.g. ``I`` this episode's entrance, ``A`` the agent, ``*`` a path)."""

@@ -16,6 +16,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import torch
 
+from pipeline.envs.maze_table import move_prob_of
 from pipeline.tabular import ssp
 
 
@@ -80,16 +81,17 @@ class MovesModel:
         return self.done_sk[:, None, :].expand(S, self.moves.shape[0], K)
 
 
-def maze_model(env_model, slip: float) -> MovesModel:
+def maze_model(env_model, move_prob: float | None = None, *, slip: float | None = None) -> MovesModel:
     """The model of a :class:`~pipeline.envs.maze.MazeModel`, one MDP per possible entrance.
 
-    ``reward_sk`` has shape ``[E, S, 4]``: variant ``e`` charges -5 for stepping onto entrance ``e``.
+    ``reward_sk`` has shape ``[E, S, 4]``: variant ``e`` charges -5 for stepping onto entrance ``e``;
+    ``move_prob`` is the probability of the intended move (the coursework's "slip", also accepted by that name).
     """
     return MovesModel(
         env_model.next_state,
         env_model.terminal,
         env_model.rewards_for_entrance(env_model.entrances),
-        env_model.move_probabilities(slip),
+        env_model.move_probabilities(move_prob_of(move_prob, slip, 0.6)),
     )
 
 

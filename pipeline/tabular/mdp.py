@@ -56,10 +56,14 @@ class FiniteMDP:
         return self.next.shape[1]
 
     @classmethod
-    def from_maze(cls, maze_model_, slip: float, max_steps: int) -> FiniteMDP:
-        """The QMaze: 4 outcomes (the moves), the intended one with probability ``slip``."""
+    def from_maze(cls, maze_model_, move_prob: float | None = None, max_steps: int = 1, *, slip=None) -> FiniteMDP:
+        """The QMaze: 4 outcomes (the moves), the intended one with probability ``move_prob`` (the coursework's
+        "slip"; ``slip=`` is accepted as its name)."""
+        from pipeline.envs.maze_table import move_prob_of
+
+        move_prob = move_prob_of(move_prob, slip, 0.6)
         m = maze_model_
-        moves = m.move_probabilities(slip).double()  # [A, K]
+        moves = m.move_probabilities(move_prob).double()  # [A, K]
         S = m.num_states
         nxt = m.next_state[:, None, :].expand(S, 4, 4).contiguous()
         reward = m.reward.double()[:, None, :].expand(S, 4, 4).contiguous()
@@ -79,7 +83,7 @@ class FiniteMDP:
             int(max_steps),
             start_reward=ENTRANCE_REWARD,
             name=f"QMaze-{m.size}",
-            dp_model=maze_model(m, slip),
+            dp_model=maze_model(m, move_prob),
         )
 
     @classmethod

@@ -42,17 +42,17 @@ def test_passes_gymnasium_env_checker(env_id):
 
 def test_spaces_and_defaults():
     q = gymnasium.make(QMAZE_ID, size=15).unwrapped
-    assert isinstance(q, GymQMaze) and q.slip == 0.6 and q.max_steps == 10 * 15**2 and q.maze_seed == 0
+    assert isinstance(q, GymQMaze) and q.move_prob == 0.6 and q.max_steps == 10 * 15**2 and q.maze_seed == 0
     assert q.observation_space == gymnasium.spaces.Discrete(15 * 15)
     m = gymnasium.make(MAZE_ID, size=9, maze_seed=3).unwrapped
-    assert isinstance(m, GymMaze) and m.slip == 1.0 and m.max_steps == 10 * 81
+    assert isinstance(m, GymMaze) and m.move_prob == 1.0 and m.max_steps == 10 * 81
     assert np.array_equal(m.layout, prim_maze(9, seed=3).numpy())
     assert set(m.observation_space.spaces) == {"dist_to_exit", "neighbours"}
     assert m.observation_space["dist_to_exit"].shape == (2,) and m.observation_space["neighbours"].shape == (3, 3)
 
 
 @pytest.mark.parametrize(
-    "kwargs", [dict(slip=1.5), dict(slip=-0.1), dict(max_steps=0), dict(size=4), dict(render_mode="human")]
+    "kwargs", [dict(move_prob=1.5), dict(slip=-0.1), dict(max_steps=0), dict(size=4), dict(render_mode="human")]
 )
 def test_bad_arguments_raise(kwargs):
     with pytest.raises(ConfigError):
@@ -110,7 +110,7 @@ def test_reset_draws_every_entrance():
 def test_deterministic_dynamics_equal_maze_model(size, maze_seed):
     """Every free cell, move and entrance: gym's step == MazeModel's table (TorchRL env's dynamics)."""
     model = MazeModel(prim_maze(size, seed=maze_seed))
-    env = GymQMaze(size=size, slip=1.0, maze_seed=maze_seed)
+    env = GymQMaze(size=size, move_prob=1.0, maze_seed=maze_seed)
     env.reset(seed=0)
     assert env.entrances.tolist() == model.entrances.tolist() and env.exit_state == model.exit_state
     free = model.free.nonzero().flatten().tolist()
@@ -149,7 +149,7 @@ def test_maze_observations_equal_torchrl_maze_env():
 
 def test_slip_frequencies():
     """~20,000 steps from one cell: the intended move with 0.6, each other move with 0.4/3."""
-    env = GymQMaze(size=15, slip=0.6)
+    env = GymQMaze(size=15, move_prob=0.6)
     env.reset(seed=123)
     start, n, action = env.entrance, 20_000, 3  # RIGHT
     counts = np.zeros(4, dtype=int)

@@ -124,7 +124,7 @@ def test_observations_of_the_maze():
 
 def test_slip_probability_within_binomial_tolerance():
     n = 40000
-    env = QMazeEnv(layout_from_text(ROOM), n, slip=0.6, seed=1)
+    env = QMazeEnv(layout_from_text(ROOM), n, move_prob=0.6, seed=1)
     _place(env, 3, 3, entrance_col=1)
     from tensordict import TensorDict
 

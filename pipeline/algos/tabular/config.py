@@ -125,8 +125,8 @@ class Config(RunConfig):
     """Dyna-Q planning updates per real step and env on the learned model (preset: solve 8; coursework, fig2.2 0)."""
     model_slots: int = 8
     """Dyna-Q: distinct next states the model keeps per (state, action)."""
-    slip: float = 0.6
-    """Probability of the intended move in QMaze."""
+    move_prob: float = 0.6
+    """Probability of the intended move in QMaze, the coursework report's "slip" (else one of the 3 others)."""
     max_steps_factor: int = 10
     """Episode cap = factor * size**2 steps (so a run always ends; the coursework report had none)."""
     maze_seed: int | None = None
@@ -140,9 +140,18 @@ class Config(RunConfig):
 PROGRESS = "runs_done.json"  # the finished sizes' entries, written after each size
 
 
+def _earlier_names(run_dir: Path) -> dict:
+    """Fields a run of an earlier version stored under another name: ``slip`` is ``move_prob``."""
+    try:
+        stored = json.loads((Path(run_dir) / "config.json").read_text())["config"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}  # read_config refuses it
+    return {"move_prob": stored["slip"]} if isinstance(stored, dict) and "slip" in stored else {}
+
+
 def resumed(run_dir: Path) -> tuple[Config, list]:
     """The stored config and the finished sizes of a run directory; read before anything is written."""
-    cfg = read_config(run_dir, Config, "qmaze_tabular", overwrite=True)
+    cfg = read_config(run_dir, Config, "qmaze_tabular", overwrite=True, **_earlier_names(run_dir))
     try:
         done = json.loads((Path(run_dir) / PROGRESS).read_text()) if (Path(run_dir) / PROGRESS).exists() else []
     except (OSError, ValueError):
@@ -233,7 +242,7 @@ def validate(cfg: Config) -> None:
     _finite("eps_init", cfg.eps_init, 0, 1)
     _finite("eps_end", cfg.eps_end, 0, cfg.eps_init)
     _finite("bonus", cfg.bonus, 0, 1e12)
-    _finite("slip", cfg.slip, 0, 1)
+    _finite("move_prob", cfg.move_prob, 0, 1)
     if cfg.init is not None:
         _finite("init", cfg.init, -1e12, 1e12)
     if cfg.maze_seed is not None and not 0 <= cfg.maze_seed < 2**63:

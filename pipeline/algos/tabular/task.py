@@ -26,7 +26,7 @@ class Task:
 
     def make_env(self, cfg: Config, num_envs: int, seed: int):
         if self.layout is not None:
-            base = QMazeEnv(self.layout, num_envs, slip=cfg.slip, max_steps=self.mdp.max_steps, seed=seed)
+            base = QMazeEnv(self.layout, num_envs, move_prob=cfg.move_prob, max_steps=self.mdp.max_steps, seed=seed)
             env = TransformedEnv(base, RewardSum())
             env.append_transform(StepCounter())
             return env
@@ -37,7 +37,7 @@ def make_task(cfg: Config, size: int | None) -> Task:
     if cfg.env_id is None:
         layout = prim_maze(size, seed=cfg.maze_seed if cfg.maze_seed is not None else cfg.seed)
         model = MazeModel(layout)
-        return Task(FiniteMDP.from_maze(model, cfg.slip, cfg.max_steps_factor * size * size), layout, size)
+        return Task(FiniteMDP.from_maze(model, cfg.move_prob, cfg.max_steps_factor * size * size), layout, size)
     return Task(FiniteMDP.from_gym(cfg.env_id), None, None)
 
 
