@@ -28,24 +28,34 @@ RESULTS = Path(__file__).resolve().parents[1] / "docs" / "study_a2c" / "results.
 PENDULUM_RESULTS = RESULTS.with_name("pendulum.jsonl")
 WORK = Path(__file__).resolve().parents[1] / "runs" / "study_a2c_defaults"  # the runs' directories, resumable
 
-# name -> the Config fields that differ from a2c.Config's
+# name -> the Config fields that differ from a2c.Config's (RMSprop's eps pinned: its default changed in issue 22)
 CONFIGS = {
-    "coursework-like: 32 envs, RMSprop 2e-3 linear": {"num_envs": 32, "steps": 5, "lr": 2e-3},
-    "64 envs, RMSprop 2e-3 linear": {"num_envs": 64, "steps": 5, "lr": 2e-3},
-    "64 envs, RMSprop 4e-3 linear": {"num_envs": 64, "steps": 5, "lr": 4e-3},
-    "128 envs, RMSprop 4e-3 linear": {"num_envs": 128, "steps": 5, "lr": 4e-3},
+    "coursework-like: 32 envs, RMSprop 2e-3 linear": {"num_envs": 32, "steps": 5, "lr": 2e-3, "optim_eps": 1e-5},
+    "64 envs, RMSprop 2e-3 linear": {"num_envs": 64, "steps": 5, "lr": 2e-3, "optim_eps": 1e-5},
+    "64 envs, RMSprop 4e-3 linear": {"num_envs": 64, "steps": 5, "lr": 4e-3, "optim_eps": 1e-5},
+    "128 envs, RMSprop 4e-3 linear": {"num_envs": 128, "steps": 5, "lr": 4e-3, "optim_eps": 1e-5},
     "32 envs, RMSprop 2e-3 linear, normalised advantages": {
         "num_envs": 32,
         "steps": 5,
         "lr": 2e-3,
         "normalize_advantage": True,
+        "optim_eps": 1e-5,
     },
     "64 envs, RMSprop 4e-3 linear, normalised advantages": {
         "num_envs": 64,
         "steps": 5,
         "lr": 4e-3,
         "normalize_advantage": True,
+        "optim_eps": 1e-5,
     },
+    # issue 22: RMSprop's eps above the actor's per-parameter gradient (docs/benchmarks.md, A2C's stability)
+    "64 envs, RMSprop 4e-3 eps 1e-3 linear": {"num_envs": 64, "steps": 5, "lr": 4e-3, "optim_eps": 1e-3},
+    "64 envs, RMSprop 8e-3 eps 1e-3 linear": {"num_envs": 64, "steps": 5, "lr": 8e-3, "optim_eps": 1e-3},
+    "64 envs, RMSprop 4e-3 eps 1e-4 linear": {"num_envs": 64, "steps": 5, "lr": 4e-3, "optim_eps": 1e-4},
+    "128 envs, RMSprop 8e-3 eps 1e-3 linear": {"num_envs": 128, "steps": 5, "lr": 8e-3, "optim_eps": 1e-3},
+    "64 envs, RMSprop 1.2e-2 eps 1e-3 linear": {"num_envs": 64, "steps": 5, "lr": 1.2e-2, "optim_eps": 1e-3},
+    "64 envs, RMSprop 1.6e-2 eps 1e-3 linear": {"num_envs": 64, "steps": 5, "lr": 1.6e-2, "optim_eps": 1e-3},
+    "64 envs, RMSprop 8e-3 eps 1e-3 constant": {"lr": 8e-3, "optim_eps": 1e-3, "lr_schedule": "constant"},
 }
 
 

@@ -38,6 +38,13 @@ CONFIGS: dict[str, dict] = {
         "optim_eps": 1e-5,
         "reward_scale": 1.0,
     },
+    "RMSprop eps 1e-3, lr 4e-3": {"optim_eps": 1e-3, "lr": 4e-3},
+    "RMSprop eps 1e-3, lr 8e-3": {"optim_eps": 1e-3, "lr": 8e-3},
+    "RMSprop eps 1e-4, lr 4e-3": {"optim_eps": 1e-4, "lr": 4e-3},
+    "128 envs, RMSprop eps 1e-3, lr 8e-3": {"num_envs": 128, "optim_eps": 1e-3, "lr": 8e-3},
+    "RMSprop eps 1e-3, lr 1.2e-2": {"optim_eps": 1e-3, "lr": 1.2e-2},
+    "RMSprop eps 1e-3, lr 1.6e-2": {"optim_eps": 1e-3, "lr": 1.6e-2},
+    "RMSprop eps 1e-3, lr 8e-3 constant": {"optim_eps": 1e-3, "lr": 8e-3, "lr_schedule": "constant"},
     "defaults": {},
 }
 
@@ -108,7 +115,8 @@ def main() -> None:
         appended = set()
 
         def append(key, summary):
-            row = row_of(*jobs[key], summary)
+            name, budget, seed = jobs[key]
+            row = row_of(name, seed, budget, summary)
             with args.results.open("a") as f:
                 f.write(json.dumps(row) + "\n")
             rows.append(row)

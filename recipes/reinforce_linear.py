@@ -15,8 +15,8 @@ Ray tasks on every local core, ``--cpus``, or a cluster, ``--address``), their r
 from __future__ import annotations
 
 import dataclasses
+import os
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -31,15 +31,12 @@ from pipeline.modules.actor_critic import make_critic, make_linear_actor
 from pipeline.run.cli import run_cli
 from pipeline.run.config import config_dict, start_run
 from pipeline.run.logger import log_metadata, open_logger
-from pipeline.run.parallel import StudyConfig, recipe_job_of, resumed, run_jobs, validate_study
+from pipeline.run.parallel import recipe_job_of, resumed, run_jobs, validate_study
 from pipeline.run.progress import progress
 from pipeline.run.resources import device_of, require, rollout_needs
 from pipeline.run.rundir import release_lock, save_torch, write_json
 
-
-@dataclass(frozen=True)
-class Config(reinforce.Config, StudyConfig):
-    """REINFORCE with a linear softmax policy on a discrete-action gymnasium env; its runs side by side."""
+Config = reinforce.Config
 
 
 def train_one(cfg: Config, seed: int, baseline: bool, run_dir: Path, device: torch.device) -> dict:
@@ -151,7 +148,6 @@ def check_memory(cfg: Config) -> None:
 def one_run(cfg: Config, baseline: bool, seed: int, run_dir: Path):
     """The job of one (variant, seed): this recipe as a command with ``--seeds 1``, into its own directory."""
     key = f"{'with' if baseline else 'without'}_baseline_seed{seed}"
-    study = {"cpus": 1, "address": None, "resume": None} if isinstance(cfg, StudyConfig) else {}
     child = dataclasses.replace(
         cfg,
         seed=seed,
@@ -160,7 +156,9 @@ def one_run(cfg: Config, baseline: bool, seed: int, run_dir: Path):
         out=run_dir.resolve() / "jobs" / key,
         overwrite=True,
         progress=False,
-        **study,
+        cpus=1,
+        address=None,
+        resume=None,
     )
     return recipe_job_of(key, reinforce.RECIPE, child, summary=f"{reinforce.run_name(baseline, seed)}/summary.json")
 
@@ -168,8 +166,7 @@ def one_run(cfg: Config, baseline: bool, seed: int, run_dir: Path):
 def main(cfg: Config) -> dict:
     cfg = resumed(cfg)
     reinforce.validate(cfg)
-    if isinstance(cfg, StudyConfig):
-        validate_study(cfg)
+    validate_study(cfg)
     check_memory(cfg)
     run = start_run(cfg, reinforce.RECIPE)
     if run.device.type == "cpu":
@@ -177,8 +174,8 @@ def main(cfg: Config) -> dict:
     top = open_logger(run.dir)
     log_metadata(top, run.record, config_dict(cfg))
     top.experiment.close()
-    # Every variant on every seed: one after another here (--cpus 1, and a Config without the study's fields, as
-    # a notebook builds), or side by side, each this recipe as a command; the same numbers either way (tested)
+    # Every variant on every seed: one after another here (--cpus 1), or side by side, each this recipe as a command
+    # with --seeds 1 (its directory linked where the run would be here); the same numbers either way (tested)
     pairs = [(b, seed) for b in reinforce.VARIANTS[cfg.baseline] for seed in range(cfg.seed, cfg.seed + cfg.seeds)]
     jobs = [one_run(cfg, b, seed, run.dir) for b, seed in pairs]
     of_key = {job.key: pair for job, pair in zip(jobs, pairs, strict=True)}
@@ -187,8 +184,15 @@ def main(cfg: Config) -> dict:
         baseline, seed = of_key[job.key]
         return train_one(cfg, seed, baseline, run.dir / reinforce.run_name(baseline, seed), run.device)
 
-    cpus, address = getattr(cfg, "cpus", 1), getattr(cfg, "address", None)
-    runs = list(run_jobs(jobs, run.dir / "results", cpus=cpus, address=address, here=here).values())
+    runs = list(run_jobs(jobs, run.dir / "results", cpus=cfg.cpus, address=cfg.address, here=here).values())
+    for job, (baseline, seed) in zip(jobs, pairs, strict=True):
+        link, ran = (
+            run.dir / reinforce.run_name(baseline, seed),
+            Path(job.kwargs["out"]) / reinforce.run_name(baseline, seed),
+        )
+        if ran.is_dir() and not link.exists():  # run as a command: its directory is linked where it would be here
+            link.parent.mkdir(parents=True, exist_ok=True)
+            link.symlink_to(os.path.relpath(ran, link.parent))
     # Report: the table over seeds, the per-episode return bands, the evaluations
     summary = reinforce.aggregate(cfg, runs)
     reinforce.plot_returns(runs, run.dir / "episode_returns.png")

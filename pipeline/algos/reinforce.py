@@ -32,6 +32,7 @@ from pipeline.algos.record import TrainingRecord
 from pipeline.analysis.stats import iqm
 from pipeline.envs import require_discrete, reward_threshold
 from pipeline.run.errors import ConfigError
+from pipeline.run.parallel import StudyConfig
 from pipeline.run.rundir import save_figure
 
 RECIPE = "reinforce_linear"
@@ -40,7 +41,7 @@ VARIANTS = {"without": (False,), "with": (True,), "both": (False, True)}  # the 
 
 
 @dataclass(frozen=True)
-class Config(ProtocolConfig):
+class Config(ProtocolConfig, StudyConfig):
     """REINFORCE with a linear softmax policy on a discrete-action gymnasium env."""
 
     baseline: Baseline = "both"

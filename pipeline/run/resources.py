@@ -161,5 +161,6 @@ def rollout_needs(
 
 
 def device_of(name: str) -> str:
-    """The device whose memory a config's ``device`` field takes (``auto`` is checked against the host's)."""
-    return "cpu" if name in ("auto", "cpu") else name
+    """The device whose memory a config's ``device`` field takes: a CUDA device's, else the host's (``auto``
+    included; an unknown name is refused later, by the device check)."""
+    return name if str(name).startswith("cuda") else "cpu"

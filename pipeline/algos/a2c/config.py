@@ -51,16 +51,20 @@ class Config(ProtocolConfig):
     """GAE lambda; 1.0 is the classic n-step A2C advantage."""
     normalize_advantage: bool = False
     """Standardise each batch's advantages (GAE's ``average_gae``); A2C's classic form does not."""
-    lr: float = 4e-3
-    """Learning rate (4e-3 with 64 envs on CartPole: the study in docs/benchmarks.md). Config's defaults are
+    lr: float = 1.2e-2
+    """Learning rate (1.2e-2 with 64 envs and RMSprop's eps 1e-3 on CartPole: the studies in docs/benchmarks.md,
+    benchmarks/study_a2c_stability.py and study_a2c_defaults.py). Config's defaults are
     CartPole's (Acrobot runs them too, untuned); the recipe's --env-id brings ENV_DEFAULTS (in Python:
     config_for(env_id))."""
     lr_schedule: LrSchedule = "linear"
     """constant, or linear: annealed to 0 at the end of the budget (in the budget's unit, frames or episodes)."""
     optimizer: Optimizer = "rmsprop"
     """adam or rmsprop."""
-    optim_eps: float = 1e-5
-    """Epsilon of Adam / RMSprop."""
+    optim_eps: float = 1e-3
+    """Epsilon of Adam / RMSprop: the gradient scale below which the step stops being normalised. 1e-3 sits above
+    the actor's per-parameter gradient (~1e-5 after clipping), so that once CartPole is solved and the advantages
+    are noise, the actor's steps shrink with its gradient instead of staying lr-sized (1e-5, SB3's, let a solved
+    policy random-walk away: docs/benchmarks.md, "A2C's last model")."""
     max_grad_norm: float = 0.5
     """Gradient clipping by global norm."""
     entropy_coef: float = 0.0
@@ -104,6 +108,7 @@ ENV_DEFAULTS = {
         "gae_lambda": 0.9,
         "optimizer": "adam",
         "lr": 1e-3,
+        "optim_eps": 1e-5,  # the study's (CartPole's default eps changed in issue 22)
         "reward_scale": 0.1,
         "frames": 2_000_000,
         "eval_every": 100_000,
