@@ -220,14 +220,14 @@ def validate(cfg: Config) -> None:
         raise ConfigError(
             f"gamma and gae_lambda must be in [0, 1], got {cfg.gamma}, {cfg.gae_lambda}", "gamma", "gae_lambda"
         )
-    for name, value, allowed in (
+    for name, choice, allowed in (
         ("optimizer", cfg.optimizer, get_args(Optimizer)),
         ("critic_loss", cfg.critic_loss, get_args(CriticLoss)),
         ("lr_schedule", cfg.lr_schedule, get_args(LrSchedule)),
         ("activation", cfg.activation, tuple(ACTIVATIONS)),
     ):
-        if value not in allowed:
-            raise ConfigError(f"{name} must be one of {allowed}, got {value!r}", name)
+        if choice not in allowed:
+            raise ConfigError(f"{name} must be one of {allowed}, got {choice!r}", name)
     require_vector_observation(cfg.env_id, "A2C's networks")
     if cfg.preset == "coursework" and action_kind(cfg.env_id) == "continuous":
         raise ConfigError(

@@ -37,7 +37,7 @@ def compile_networks(modules: list[torch.nn.Module], device) -> bool:
 def make_models(env, cfg: Config, device: torch.device):
     """The actor pi(a|s) and critic V(s) for ``env``'s specs; with ``cfg.compile`` their MLPs compiled in place,
     or, when compiling fails, rebuilt eager from the same torch RNG state (the same weights as an eager run)."""
-    rng = torch.get_rng_state() if cfg.compile else None
+    rng = torch.get_rng_state()
     cuda_rng = torch.cuda.get_rng_state_all() if cfg.compile and torch.cuda.is_available() else None
 
     def build():
