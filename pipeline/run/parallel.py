@@ -39,7 +39,8 @@ class StudyConfig:
     """The fields of a study that runs its trainings in parallel (mixed into a recipe's ``Config``)."""
 
     cpus: int | None = None
-    """CPUs to run trainings on at once, locally (default: all cores; 1: one after another, without Ray)."""
+    """CPUs to run trainings on at once, locally (default: all cores; a study given 1 runs them one after another,
+    without Ray)."""
     address: str | None = None
     """Address of an existing Ray cluster to run the trainings on (default: this machine)."""
     resume: Path | None = None
