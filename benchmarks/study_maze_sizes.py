@@ -103,13 +103,13 @@ def plot(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2))
-    for i, learner in enumerate(LEARNERS):
+    for i, learner in enumerate(x for x in LEARNERS if any(r["learner"] == x for r in rows)):
         rs = [r for r in rows if r["learner"] == learner]
         xs = [r["size"] * (1 + 0.03 * (i - 0.5)) for r in rs]
         a.plot(xs, [r["steps_ratio"] for r in rs], "o", alpha=0.7, label=learner)
         b.plot(xs, [r["train_seconds"] for r in rs], "o", alpha=0.7, label=learner)
     a.axhline(AIMS[1], color="k", lw=0.8, ls="--")
-    a.set(xscale="log", yscale="log", xlabel="maze size", ylabel="expected steps / fewest (greedy, exact)")
+    a.set(xscale="log", xlabel="maze size", ylabel="expected steps / fewest (greedy, exact)", ylim=(0.95, 1.2))
     a.set_title("steps against the fewest (aim: <= 1.05, dashed)", fontsize=9)
     b.set(xscale="log", yscale="log", xlabel="maze size", ylabel="training seconds")
     b.set_title("training time to the aims (or the budget)", fontsize=9)
