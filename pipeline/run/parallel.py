@@ -116,6 +116,10 @@ def ray_session(cpus: int | None = None, address: str | None = None) -> Iterator
     if address:
         ray.init(address=address, log_to_driver=False)
     else:
+        # Ray starts its local workers at nice 15: on a machine with other work they would get less than the
+        # one-at-a-time run they replace; at the driver's own priority they compete as it would (RAY_worker_niceness
+        # given by the user wins)
+        os.environ.setdefault("RAY_worker_niceness", "0")
         ray.init(num_cpus=cpus or os.cpu_count(), include_dashboard=False, log_to_driver=False)
     try:
         yield ray
