@@ -170,7 +170,7 @@ class GymQMaze(gym.Env):
         r, c = divmod(self.state, self.size)
         ax.scatter([c], [r], marker="o", s=60, color="tab:blue", edgecolor="k", zorder=4)
         fig.canvas.draw()
-        image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
+        image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()  # type: ignore[attr-defined]  # Agg canvas
         fig.clear()
         return image
 

@@ -76,15 +76,15 @@ def prim_maze(size: int, seed: int = 0, treasures: int = 0) -> torch.Tensor:
         grid[r + pr + 1, c + pc + 1] = EMPTY  # the wall between the two rooms
         in_maze[r, c] = True
         add_frontier(r, c)
-    grid = torch.from_numpy(grid)
-    exit_rc = _exit_cell(grid)
-    grid[exit_rc] = EXIT
+    layout = torch.from_numpy(grid)
+    exit_rc = _exit_cell(layout)
+    layout[exit_rc] = EXIT
     if treasures:
-        free = [tuple(x) for x in (grid == EMPTY).nonzero().tolist() if x[0] != 1]
+        free = [tuple(x) for x in (layout == EMPTY).nonzero().tolist() if x[0] != 1]
         picks = rng.choice(len(free), size=min(treasures, len(free)), replace=False)
         for k in picks:
-            grid[free[k]] = TREASURE
-    return grid
+            layout[free[k]] = TREASURE
+    return layout
 
 
 def _exit_cell(grid: torch.Tensor) -> tuple[int, int]:

@@ -147,7 +147,7 @@ class ScheduledEpsilonGreedy(EpsilonGreedy):
             raise ValueError(f"clock must be 'step_count' or 'env_index', got {clock!r}")
         self.clock = clock
         if clock == "step_count":
-            self.in_keys = [*self.in_keys, "step_count"]
+            self.in_keys = [*self.in_keys, "step_count"]  # type: ignore[has-type]  # set by TorchRL's module
 
     def current_epsilon(self, tensordict) -> torch.Tensor:
         shape = tensordict.batch_size

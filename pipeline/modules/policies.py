@@ -30,6 +30,9 @@ CARTPOLE_HEURISTICS: dict[str, tuple[float, float, float, float]] = {
 class LinearThreshold(nn.Module):
     """``action = 1 if obs @ weights + bias > 0 else 0`` on any batch shape."""
 
+    weights: torch.Tensor
+    bias: torch.Tensor
+
     def __init__(self, weights, bias: float = 0.0):
         super().__init__()
         self.register_buffer("weights", torch.as_tensor(weights, dtype=torch.float32))

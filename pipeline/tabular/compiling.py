@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from collections.abc import Callable
+from typing import Any
 
 import torch
 
@@ -18,8 +20,30 @@ class CompiledLoops:
     """The compile side of :class:`~pipeline.tabular.engine.TabularEngine`: ``self._loop`` (one call's scan)
     and ``self._plan_loop`` (its planning rounds), run as ``self._call`` and ``self._plan``."""
 
+    # the engine's fields and loops this side uses (set by TabularEngine)
+    table: torch.Tensor
+    state: dict[str, torch.Tensor]
+    model: Any
+    planning: int
+    num_envs: int
+    num_uniforms: int
+    steps_per_call: int
+    compiled: bool
+    auto: bool
+    compile_seconds: float
+    _loop: Callable[..., Any]
+    _plan_loop: Callable[..., Any]
+    _call: Callable[..., Any]
+    _plan: Callable[..., Any]
+    _limit: Callable[[int | None], torch.Tensor]
+    _rates: Callable[[float, float, float], torch.Tensor]
+
+    @property
+    def finished(self) -> int:
+        raise NotImplementedError
+
     def _compile(self) -> None:
-        opts = {"cpp_wrapper": True}
+        opts: dict[str, Any] = {"cpp_wrapper": True}
         self.compiled, self.auto = True, False
         self._call = torch.compile(self._loop, dynamic=False, fullgraph=True, options=opts)
         if self.planning:

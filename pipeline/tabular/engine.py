@@ -277,6 +277,7 @@ class TabularEngine(CompiledLoops):
         self.table.copy_(Q)
         self.state = dict(zip(self.state, state, strict=False))
         if self.planning:
+            assert self.model is not None  # built with planning > 0
             sa, nxt, reward, term = transitions.transpose(0, 1).reshape(4, -1)
             keep = sa >= 0
             self.model.update_from(sa[keep], nxt[keep], reward[keep].view(torch.float64), term[keep].bool())

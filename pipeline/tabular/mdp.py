@@ -94,9 +94,9 @@ class FiniteMDP:
         if not hasattr(base, "P"):
             raise ConfigError(f"{env_id!r} has no transition table P; allowed: toy-text envs such as {TOY_TEXT}")
         model = gym_model(env)
-        isd = torch.as_tensor(base.initial_state_distrib, dtype=torch.float64)
+        isd = torch.as_tensor(base.initial_state_distrib, dtype=torch.float64)  # type: ignore[attr-defined]
         starts = isd.nonzero().flatten()
-        limit = env.spec.max_episode_steps or 10 * model.num_states
+        limit = (env.spec.max_episode_steps if env.spec else None) or 10 * model.num_states
         env.close()
         # success: an end at the best reward among the ends (FrozenLake's goal, not its holes)
         best = model.reward[model.done].max() if model.done.any() else 0.0

@@ -111,16 +111,16 @@ def policy_iteration(model, reward_sa: torch.Tensor, policy: torch.Tensor, max_i
     S, A, K = model.next.shape
     r = reward_sa.double().numpy()
     nxt, cont = model.next.numpy(), model.prob.double().numpy() * ~model.done.numpy()
-    policy = policy.numpy().copy()
+    pol = policy.numpy().copy()
     for it in range(1, max_iter + 1):  # noqa: B007 (returned: the iterations taken)
-        pi = np.eye(A)[policy]
+        pi = np.eye(A)[pol]
         V = ssp_evaluation(model, pi, (pi * r).sum(-1)[None])[0]
         Vf = np.where(np.isfinite(V), V, -1e300)
         Q = r + (cont * Vf[nxt]).sum(-1)
         best = Q.argmax(-1)
-        here = Q[np.arange(S), policy]
+        here = Q[np.arange(S), pol]
         better = Q[np.arange(S), best] > here + 1e-9 * np.maximum(1.0, np.abs(here))
         if not better.any():
             break
-        policy = np.where(better, best, policy)
-    return torch.from_numpy(V), torch.from_numpy(policy), it
+        pol = np.where(better, best, pol)
+    return torch.from_numpy(V), torch.from_numpy(pol), it
