@@ -11,7 +11,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, get_args
+from typing import Any, Literal, get_args
 
 from pipeline.algos.tabular.memory import check_sizes
 from pipeline.envs import check_env_id
@@ -25,7 +25,7 @@ RECIPE = "qmaze_tabular"
 Engine = Literal["auto", "fused", "collector"]
 ENGINES: tuple[str, ...] = get_args(Engine)
 MAX_SIZE = 500  # the coursework report's largest; what fits below it is the memory estimate's (memory.py)
-PRESETS = {
+PRESETS: dict[str, dict[str, Any]] = {
     "solve": {
         "sizes": (40,),
         "episodes": 500,

@@ -46,7 +46,8 @@ class EpisodeLog:
 
     def __init__(self, cfg: Config, logger, tag: str, bar):
         self.cfg, self.logger, self.tag, self.bar = cfg, logger, tag, bar
-        self.returns, self.lengths = [], []
+        self.returns: list[float] = []
+        self.lengths: list[int] = []
 
     def add(self, returns: list, lengths: list) -> None:
         cfg = self.cfg
@@ -61,7 +62,8 @@ class EpisodeLog:
                 epsilon_at(k, "exponential", cfg.eps_init, cfg.eps_end, cfg.eps_decay),
                 step=k,
             )
-            self.returns.append(r), self.lengths.append(n)
+            self.returns.append(r)
+            self.lengths.append(n)
             self.bar.update(1)
 
     @property
@@ -114,7 +116,7 @@ def entry_of(
 def prepare(cfg: Config) -> tuple[Config, list]:
     """The resolved config to run and, with ``--resume``, the sizes already finished; read and checked before
     anything is written."""
-    done = []
+    done: list = []
     if cfg.resume is not None:
         cfg, done = resumed(cfg.resume)
     cfg = resolve(cfg)
