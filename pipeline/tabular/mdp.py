@@ -12,6 +12,7 @@ Outcome ``k`` of action ``a`` in state ``s`` happens with ``prob[s, a, k]``, lea
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import gymnasium as gym
 import torch
@@ -36,7 +37,7 @@ class FiniteMDP:
     max_steps: int
     start_reward: float | None = None
     name: str = "mdp"
-    dp_model: object = None  # the exact solvers' model (one reward variant per start where start_reward applies)
+    dp_model: Any = None  # the exact solvers' model (one reward variant per start where start_reward applies)
 
     def __post_init__(self):
         S, A, K = self.next.shape
