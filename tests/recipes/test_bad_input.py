@@ -49,7 +49,7 @@ CASES = [
     ("qmaze_tabular", ["--bonus", "-1"], "--bonus must be in [0, 1000000000000.0]"),
     ("qmaze_tabular", ["--alpha", "0"], "--alpha must be in (0, 1]"),
     ("qmaze_tabular", ["--gamma", "1.5"], "--gamma must be in [0, 1"),
-    ("qmaze_tabular", ["--slip", "2"], "--slip must be in [0, 1]"),
+    ("qmaze_tabular", ["--move-prob", "2"], "--move-prob must be in [0, 1]"),
     ("qmaze_tabular", ["--env-id", "CartPole-v1"], "--env-id must be a toy-text env with a transition table"),
     ("qmaze_tabular", ["--maze-seed", "-1"], "--maze-seed must be in [0, 2**63)"),
     ("qmaze_tabular", ["--preset", "fast"], "--preset must be one of ('solve', 'coursework', 'fig2.2')"),
