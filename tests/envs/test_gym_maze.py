@@ -52,17 +52,24 @@ def test_spaces_and_defaults():
 
 
 @pytest.mark.parametrize(
-    "kwargs", [dict(move_prob=1.5), dict(slip=-0.1), dict(max_steps=0), dict(size=4), dict(render_mode="human")]
+    "kwargs, rule",
+    [
+        (dict(move_prob=1.5), r"move_prob .* must be in \[0, 1\], got 1.5"),
+        (dict(slip=-0.1), r"must be in \[0, 1\], got -0.1"),
+        (dict(max_steps=0), "max_steps must be an integer >= 1"),
+        (dict(size=4), "size"),
+        (dict(render_mode="human"), "render_mode must be None or one of"),
+    ],
 )
-def test_bad_arguments_raise(kwargs):
-    with pytest.raises(ConfigError):
+def test_bad_arguments_raise(kwargs, rule):
+    with pytest.raises(ConfigError, match=rule):
         GymQMaze(**{"size": 7, **kwargs})
 
 
 def test_invalid_action_raises():
     env = GymQMaze(size=7)
     env.reset(seed=0)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="4"):
         env.step(4)
 
 

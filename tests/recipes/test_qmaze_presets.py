@@ -47,12 +47,12 @@ def test_each_preset_resolves_to_its_setting():
     assert flat.episodes_per_size is None and tabular.at_size(flat, 30).episodes == 20
     own = tabular.resolve(tabular.Config(preset="fig2.2", sizes=(7, 9), episodes_per_size=(10, 20)))
     assert [tabular.at_size(own, s).episodes for s in (7, 9)] == [10, 20]
-    for bad in (
-        dict(sizes=(7, 9), episodes_per_size=(10,)),
-        dict(sizes=(7,), episodes_per_size=(0,)),
-        dict(sizes=(7,), episodes_per_size=(10,), num_envs=11),
+    for bad, rule in (
+        (dict(sizes=(7, 9), episodes_per_size=(10,)), "^episodes_per_size needs one budget per maze size"),
+        (dict(sizes=(7,), episodes_per_size=(0,)), "^episodes_per_size must be >= 1, got 0"),
+        (dict(sizes=(7,), episodes_per_size=(10,), num_envs=11), "^num_envs must be at most the least of"),
     ):
-        with pytest.raises(ConfigError):
+        with pytest.raises(ConfigError, match=rule):
             tabular.validate(tabular.resolve(tabular.Config(preset="fig2.2", **bad)))
     with pytest.raises(ConfigError, match="^preset must be one of"):
         tabular.resolve(tabular.Config(preset="fast"))

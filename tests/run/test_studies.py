@@ -62,7 +62,7 @@ def test_a_bad_cpu_count_or_resume_directory_is_one_line(tmp_path):
     assert proc.returncode == 2 and proc.stderr.strip() == "error: --cpus must be >= 1, got 0"
     proc = run_recipe("cross_eval", "--resume", str(tmp_path / "nothing"), check=False)
     assert proc.returncode == 2 and "--resume" in proc.stderr and not (tmp_path / "nothing").exists()
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match="^cpus must be >= 1, got -1"):
         from pipeline.run.parallel import StudyConfig, validate_study
 
         validate_study(StudyConfig(cpus=-1))
