@@ -193,15 +193,17 @@ def make_env(
 
     Examples:
         >>> env = make_env("CartPole-v1", num_envs=4, seed=0)
-        >>> env.rollout(10).shape
+        >>> env.rollout(10, break_when_any_done=False).shape  # random actions: an episode may end early
         torch.Size([4, 10])
     """
     if backend not in BACKENDS:
-        raise ConfigError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        raise ConfigError(f"backend must be one of {BACKENDS}, got {backend!r}", "backend")
     if not isinstance(num_envs, int) or isinstance(num_envs, bool) or num_envs < 1:
-        raise ConfigError(f"num_envs must be a positive integer, got {num_envs!r}")
+        raise ConfigError(f"num_envs must be a positive integer, got {num_envs!r}", "num_envs")
     if max_episode_steps is not None and (not isinstance(max_episode_steps, int) or max_episode_steps < 1):
-        raise ConfigError(f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}")
+        raise ConfigError(
+            f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}", "max_episode_steps"
+        )
     check_env_id(env_id)
     device = torch.device(device) if device is not None else torch.device("cpu")
     if backend == "auto":

@@ -50,6 +50,7 @@ def test_a_short_run_writes_its_directory(tmp_path):
     cfg = reinforce.Config(
         seeds=2,
         baseline="both",
+        cpus=1,  # one after another in this process (Ray's path: tests/run/test_studies.py)
         frames=2400,
         batch_episodes=8,
         eval_every=1200,

@@ -123,6 +123,7 @@ def _same_result(a, b):
     assert a["test"] == b["test"] and a["test_best"] == b["test_best"]
 
 
+@pytest.mark.slow  # 18 s, and timing-bound under load; the default run keeps the finished-run resume test
 def test_sigint_and_kill_9_resume_to_the_same_result_as_one_go(tmp_path):
     whole = tmp_path / "whole"
     run_recipe("a2c_cartpole", *TINY, *SEED, "--out", str(whole))

@@ -31,6 +31,7 @@ def test_jobs_run_in_order_store_their_results_and_a_changed_spec_reruns(tmp_pat
         run_jobs([jobs[0], jobs[0]], tmp_path, cpus=1)
 
 
+@pytest.mark.slow  # 23 s; the default run keeps run_jobs' resume (above) and the sweep's local Ray test
 def test_reinforce_seeds_on_ray_equal_one_run_each_and_a_killed_study_resumes(tmp_path):
     small = ["--frames", "1500", "--eval-every", "1000", "--eval-episodes", "2", "--test-episodes", "3"]
     small += ["--batch-episodes", "4", "--baseline", "with", "--no-progress"]
