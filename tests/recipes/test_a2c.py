@@ -183,7 +183,7 @@ def test_a_run_in_use_is_refused_naming_its_writer(tmp_path):
 
 
 def test_the_default_run_solves_cartpole_v1_in_seconds(tmp_path):
-    """The default config on CartPole-v1 at the default seed: early-stopped at the threshold after 120,000 frames
+    """The default config on CartPole-v1 at the default seed: early-stopped at the threshold after 150,080 frames
     (about 4 s of training; README's main command), the 20-play test at 475 or more (random: ~22)."""
     out = tmp_path / "v1"
     run_recipe("a2c_cartpole", "--test-episodes", "20", "--no-progress", "--out", str(out))
