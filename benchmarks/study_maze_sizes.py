@@ -1,7 +1,7 @@
 """The solve preset's learner x maze size, on layouts no test uses, judged exactly at the objective's gamma.
 
 For every (size, learner, layout) one run of the fused engine (B = 100 agents, alpha 0.1, epsilon 1.0 x 0.999
-per episode, slip 0.6, cap 10 * size**2) on ``prim_maze(size, layout)``; its greedy policy is scored exactly
+per episode, move_prob 0.6, cap 10 * size**2) on ``prim_maze(size, layout)``; its greedy policy is scored exactly
 (``pipeline.tabular.scoring``) at every rung of an episode ladder (learning goes on from rung to rung), and the
 first rung that meets both aims is reported: success within the cap >= 99% and expected steps <= 1.05x the
 fewest possible. A run stops at the first rung meeting them, at the last rung, or once its training time passes
@@ -20,12 +20,13 @@ import time
 from pathlib import Path
 
 import torch
+from study_tabular_learners import ladder  # this folder's sibling script (on sys.path when run)
 
 from pipeline.envs.maze import MazeModel
 from pipeline.envs.maze_layout import prim_maze
 from pipeline.tabular.engine import TabularEngine
 from pipeline.tabular.mdp import FiniteMDP
-from pipeline.tabular.scoring import score_policy, solve_optimum
+from pipeline.tabular.scoring import solve_optimum
 
 LEARNERS = {  # name: (gamma, initial value: "max" = the largest reward, planning)
     "Dyna-Q n=8, optimistic, gamma 1 (solve preset)": (1.0, "max", 8),
@@ -48,13 +49,8 @@ def run(size: int, learner: str, layout: int, max_seconds: float) -> dict:
         mdp, table, num_envs=100, alpha=0.1, gamma=gamma, planning=planning, seed=layout, steps_per_call=256
     )
     compile_s = engine.compile_now()
-    train, frames, row = 0.0, 0, {}
-    for rung in LADDER:
-        t = time.perf_counter()
-        while engine.finished < rung and train + time.perf_counter() - t < max_seconds:
-            frames += int(engine.run_call(rung)["frames"])
-        train += time.perf_counter() - t
-        s = score_policy(mdp, opt, table.argmax(-1), gamma)
+    row: dict = {}
+    for train, frames, s in ladder(engine, mdp, opt, gamma, LADDER, max_seconds):
         row = {
             "size": size,
             "learner": learner,
@@ -71,7 +67,7 @@ def run(size: int, learner: str, layout: int, max_seconds: float) -> dict:
             "solver_seconds": solve_s,
         }
         row["met"] = bool(row["success"] >= AIMS[0] and row["steps_ratio"] <= AIMS[1])
-        if row["met"] or train >= max_seconds:
+        if row["met"]:
             break
     return row
 

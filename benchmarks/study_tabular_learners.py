@@ -1,7 +1,7 @@
 """Where each tabular learner stands on the QMaze: sizes x learners x seeds, judged exactly.
 
 For every (size, learner, seed) one run of the fused engine (B = 100 agents, gamma 0.99, alpha 0.1,
-epsilon 1.0 x 0.999 per episode, slip 0.6, cap 10 * size**2) on the layout ``prim_maze(size, seed)``;
+epsilon 1.0 x 0.999 per episode, move_prob 0.6, cap 10 * size**2) on the layout ``prim_maze(size, seed)``;
 its greedy policy is scored exactly at every rung of an episode ladder (learning goes on from rung to
 rung), and the first rung that meets both aims is reported: success within the cap >= 99% and expected
 episode length <= 1.1x the fewest possible. A run stops at the first rung meeting them, at the last
@@ -36,6 +36,20 @@ LEARNERS = {  # name: (initial value: "max" = the largest reward, bonus, plannin
 LADDER = (50, 100, 200, 500, 1000, 2000)
 
 
+def ladder(engine, mdp, opt, gamma: float, rungs, max_seconds: float):
+    """Train ``engine`` rung by rung (episodes), yielding ``(training seconds, frames, exact scores)`` of the
+    greedy policy at each rung reached; stops at the last rung or once training passes ``max_seconds``."""
+    train, frames = 0.0, 0
+    for rung in rungs:
+        t = time.perf_counter()
+        while engine.finished < rung and train + time.perf_counter() - t < max_seconds:
+            frames += int(engine.run_call(rung)["frames"])
+        train += time.perf_counter() - t
+        yield train, frames, score_policy(mdp, opt, engine.table.argmax(-1), gamma)
+        if train >= max_seconds:
+            return
+
+
 def run(size: int, learner: str, seed: int, max_seconds: float) -> dict:
     mdp = FiniteMDP.from_maze(MazeModel(prim_maze(size, seed=seed)), 0.6, 10 * size * size)
     opt = solve_optimum(mdp, 0.99)
@@ -46,13 +60,8 @@ def run(size: int, learner: str, seed: int, max_seconds: float) -> dict:
         mdp, table, num_envs=100, alpha=0.1, gamma=0.99, bonus=bonus, planning=planning, seed=seed, steps_per_call=256
     )
     compile_s = engine.compile_now()
-    train, frames, row = 0.0, 0, {}
-    for rung in LADDER:
-        t = time.perf_counter()
-        while engine.finished < rung and train + time.perf_counter() - t < max_seconds:
-            frames += int(engine.run_call(rung)["frames"])
-        train += time.perf_counter() - t
-        s = score_policy(mdp, opt, table.argmax(-1), 0.99)
+    row: dict = {}
+    for train, frames, s in ladder(engine, mdp, opt, 0.99, LADDER, max_seconds):
         row = {
             "size": size,
             "learner": learner,
@@ -67,7 +76,7 @@ def run(size: int, learner: str, seed: int, max_seconds: float) -> dict:
             "compile": compile_s,
         }
         row["met"] = row["success"] >= 0.99 and row["steps"] <= 1.1 * row["fewest"]
-        if row["met"] or train >= max_seconds:
+        if row["met"]:
             break
     return row
 
