@@ -29,7 +29,8 @@ WORK = ROOT / "runs" / "study_a2c_stability"
 BUDGETS = (100_000, 200_000, 500_000, 1_000_000)
 SEEDS = tuple(range(100, 110))
 
-# name -> a2c.Config fields (beside seed, frames and the protocol); "defaults": a2c.Config's own
+# name -> a2c.Config fields (beside seed, frames and the protocol); "defaults": a2c.Config's own. Every other
+# configuration ran before lr_horizon existed (the rate annealed over the budget), hence lr_horizon 0.
 CONFIGS: dict[str, dict] = {
     "earlier defaults (64 envs, RMSprop 4e-3 eps 1e-5 linear)": {
         "num_envs": 64,
@@ -37,14 +38,16 @@ CONFIGS: dict[str, dict] = {
         "lr": 4e-3,
         "optim_eps": 1e-5,
         "reward_scale": 1.0,
+        "lr_horizon": 0,
     },
-    "RMSprop eps 1e-3, lr 4e-3": {"optim_eps": 1e-3, "lr": 4e-3},
-    "RMSprop eps 1e-3, lr 8e-3": {"optim_eps": 1e-3, "lr": 8e-3},
-    "RMSprop eps 1e-4, lr 4e-3": {"optim_eps": 1e-4, "lr": 4e-3},
-    "128 envs, RMSprop eps 1e-3, lr 8e-3": {"num_envs": 128, "optim_eps": 1e-3, "lr": 8e-3},
-    "RMSprop eps 1e-3, lr 1.2e-2": {"optim_eps": 1e-3, "lr": 1.2e-2},
-    "RMSprop eps 1e-3, lr 1.6e-2": {"optim_eps": 1e-3, "lr": 1.6e-2},
-    "RMSprop eps 1e-3, lr 8e-3 constant": {"optim_eps": 1e-3, "lr": 8e-3, "lr_schedule": "constant"},
+    "RMSprop eps 1e-3, lr 4e-3": {"optim_eps": 1e-3, "lr": 4e-3, "lr_horizon": 0},
+    "RMSprop eps 1e-3, lr 8e-3": {"optim_eps": 1e-3, "lr": 8e-3, "lr_horizon": 0},
+    "RMSprop eps 1e-4, lr 4e-3": {"optim_eps": 1e-4, "lr": 4e-3, "lr_horizon": 0},
+    "128 envs, RMSprop eps 1e-3, lr 8e-3": {"num_envs": 128, "optim_eps": 1e-3, "lr": 8e-3, "lr_horizon": 0},
+    "RMSprop eps 1e-3, lr 1.2e-2": {"optim_eps": 1e-3, "lr": 1.2e-2, "lr_horizon": 0},
+    "RMSprop eps 1e-3, lr 1.6e-2": {"optim_eps": 1e-3, "lr": 1.6e-2, "lr_horizon": 0},
+    "RMSprop eps 1e-3, lr 8e-3 constant": {"optim_eps": 1e-3, "lr": 8e-3, "lr_schedule": "constant", "lr_horizon": 0},
+    "RMSprop eps 1e-3, lr 1.2e-2 over the budget (the defaults before lr_horizon)": {"lr_horizon": 0},
     "defaults": {},
 }
 

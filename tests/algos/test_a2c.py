@@ -6,6 +6,7 @@ import torch
 
 from pipeline.algos import a2c
 from pipeline.algos.record import TrainingRecord
+from pipeline.run.errors import ConfigError
 from pipeline.run.logger import read_events
 from tests.conftest import load_recipe
 from tests.recipes.test_tensorboard_tags import check as check_tags
@@ -19,7 +20,7 @@ def train(cfg: a2c.Config) -> dict:
 
 @pytest.mark.parametrize("unit", ["frames", "episodes"])
 def test_linear_lr_anneals_over_the_budget_in_its_own_unit(unit):
-    cfg = a2c.Config(lr=0.01, frames=1000, episodes=50 if unit == "episodes" else None)
+    cfg = a2c.Config(lr=0.01, frames=1000, lr_horizon=0, episodes=50 if unit == "episodes" else None)
     record = TrainingRecord()
     assert a2c.lr_at(cfg, record) == pytest.approx(0.01)
     if unit == "episodes":
@@ -30,6 +31,21 @@ def test_linear_lr_anneals_over_the_budget_in_its_own_unit(unit):
     record.frames, record.episodes = 2000, 100
     assert a2c.lr_at(cfg, record) == 0.0
     assert a2c.lr_at(a2c.Config(lr=0.01, lr_schedule="constant"), record) == 0.01
+
+
+def test_a_frame_budget_shorter_than_the_horizon_anneals_over_the_horizon():
+    record = TrainingRecord()
+    record.frames = 100_000
+    short = a2c.Config(lr=0.01, frames=100_000)  # the default horizon, 500,000 frames
+    assert a2c.lr_at(short, record) == pytest.approx(0.008)
+    assert a2c.lr_at(a2c.Config(lr=0.01, frames=100_000, lr_horizon=0), record) == 0.0
+    long = a2c.Config(lr=0.01, frames=1_000_000)  # a budget past the horizon anneals over itself
+    assert a2c.lr_at(long, record) == pytest.approx(0.009)
+    # a short budget's rates are a prefix of the horizon-long run's: the same seed learns the same way
+    record.frames = 60_000
+    assert a2c.lr_at(short, record) == a2c.lr_at(a2c.Config(lr=0.01, frames=500_000), record)
+    with pytest.raises(ConfigError, match="lr_horizon must be >= 0 frames, got -1"):
+        a2c.validate(a2c.Config(lr_horizon=-1))
 
 
 def test_an_episode_budget_logs_an_lr_that_ends_near_zero(tmp_path):

@@ -42,7 +42,7 @@ def test_the_coursework_preset_resolves_to_the_reports_a2c_and_flags_win():
 
 
 def test_a_vector_step_is_num_envs_frames_in_the_budget_and_the_schedule():
-    cfg = a2c.Config(num_envs=24, vector_steps=1000, lr=0.01)
+    cfg = a2c.Config(num_envs=24, vector_steps=1000, lr=0.01, lr_horizon=0)
     record = TrainingRecord()
     record.frames = 12_000  # 500 vector steps of 24 envs: half the budget
     assert a2c.budget_frames(cfg) == 24_000 and a2c.lr_at(cfg, record) == pytest.approx(0.005)

@@ -57,7 +57,13 @@ class Config(ProtocolConfig):
     CartPole's (Acrobot runs them too, untuned); the recipe's --env-id brings ENV_DEFAULTS (in Python:
     config_for(env_id))."""
     lr_schedule: LrSchedule = "linear"
-    """constant, or linear: annealed to 0 at the end of the budget (in the budget's unit, frames or episodes)."""
+    """constant, or linear: annealed to 0 at the end of the budget (in the budget's unit, frames or episodes; a
+    frame budget shorter than --lr-horizon anneals over the horizon instead)."""
+    lr_horizon: int = 500_000
+    """Linear schedule with a frame (or vector-step) budget: the rate reaches 0 at the larger of the budget and
+    this many frames, so a short budget learns at the pace of a 500,000-frame one instead of losing half its rate
+    by mid-run (100,000 frames: the last model held on 5 of 10 seeds annealed over the budget, docs/benchmarks.md,
+    "A2C's last model"); 0: always over the budget. Episode budgets anneal over their episodes."""
     optimizer: Optimizer = "rmsprop"
     """adam or rmsprop."""
     optim_eps: float = 1e-3
@@ -190,6 +196,8 @@ def validate(cfg: Config) -> None:
         raise ConfigError(f"log_every must be >= 1, got {cfg.log_every}", "log_every")
     if cfg.checkpoint_every < 0:
         raise ConfigError(f"checkpoint_every must be >= 0, got {cfg.checkpoint_every}", "checkpoint_every")
+    if cfg.lr_horizon < 0:
+        raise ConfigError(f"lr_horizon must be >= 0 frames, got {cfg.lr_horizon}", "lr_horizon")
     if not cfg.max_grad_norm > 0 or not cfg.optim_eps > 0:  # NaN fails both
         raise ConfigError(
             f"max_grad_norm and optim_eps must be > 0, got {cfg.max_grad_norm}, {cfg.optim_eps}",
@@ -268,13 +276,19 @@ def check_memory(cfg: Config) -> None:
 def resumed_config(run_dir: Path) -> Config:
     """The config stored in a run directory, for ``--resume``; fields a run of an earlier version did not store
     keep that version's behaviour."""
-    return read_config(run_dir, Config, "a2c_cartpole", legacy={"loc_bound": None, "log_every": 1, "hidden": (64, 64)})
+    return read_config(
+        run_dir, Config, "a2c_cartpole", legacy={"loc_bound": None, "log_every": 1, "hidden": (64, 64), "lr_horizon": 0}
+    )
 
 
 def lr_at(cfg: Config, record: TrainingRecord) -> float:
     """The learning rate after ``record``'s progress: constant, or linear to 0 over the budget in its own
-    unit (episodes when the budget is ``--episodes``, frames otherwise)."""
+    unit (episodes when the budget is ``--episodes``, frames otherwise: over the larger of the frame budget and
+    ``lr_horizon``)."""
     if cfg.lr_schedule == "constant":
         return cfg.lr
-    done = record.episodes / cfg.episodes if cfg.episodes else record.frames / budget_frames(cfg)
+    if cfg.episodes:
+        done = record.episodes / cfg.episodes
+    else:
+        done = record.frames / max(budget_frames(cfg), cfg.lr_horizon)
     return cfg.lr * max(0.0, 1.0 - done)
