@@ -1,9 +1,9 @@
 """The solve preset's learner x maze size, on layouts no test uses, judged exactly at the objective's gamma.
 
-For every (size, learner, layout) one run of the fused engine (B = 100 agents, alpha 0.1, epsilon 1.0 x 0.999
-per episode, move_prob 0.6, cap 10 * size**2) on ``prim_maze(size, layout)``; its greedy policy is scored exactly
-(``pipeline.tabular.scoring``) at every rung of an episode ladder (learning goes on from rung to rung), and the
-first rung that meets both aims is reported: success within the cap >= 99% and expected steps <= 1.05x the
+For every (size, learner, layout) one run of the fused engine (B = 100 agents, alpha 0.1, epsilon the learner's x
+0.999 per episode, move_prob 0.6, cap 10 * size**2) on ``prim_maze(size, layout)``; its greedy policy is scored
+exactly (``pipeline.tabular.scoring``) at every rung of an episode ladder (learning goes on from rung to rung), and
+the first rung that meets both aims is reported: success within the cap >= 99% and expected steps <= 1.05x the
 fewest possible. A run stops at the first rung meeting them, at the last rung, or once its training time passes
 ``--max-seconds``. Appends one JSON line per run to ``--out`` (so a long study can be run size by size), prints a
 markdown table, and ``--plot`` draws the JSON lines as a PNG (steps ratio and training seconds against size).
@@ -22,15 +22,18 @@ from pathlib import Path
 import torch
 from study_tabular_learners import ladder  # this folder's sibling script (on sys.path when run)
 
+from pipeline.algos.tabular.config import PRESETS
 from pipeline.envs.maze import MazeModel
 from pipeline.envs.maze_layout import prim_maze
 from pipeline.tabular.engine import TabularEngine
 from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.scoring import solve_optimum
 
-LEARNERS = {  # name: (gamma, initial value: "max" = the largest reward, planning)
-    "Dyna-Q n=8, optimistic, gamma 1 (solve preset)": (1.0, "max", 8),
-    "Dyna-Q n=8, optimistic, gamma 0.99 (the old preset)": (0.99, "max", 8),
+SOLVE = PRESETS["solve"]
+LEARNERS = {  # name: (gamma, initial value: "max" = the largest reward, planning, initial epsilon)
+    "Dyna-Q n=8, optimistic, gamma 1 (solve preset)": (1.0, "max", SOLVE["planning"], SOLVE["eps_init"]),
+    "Dyna-Q n=8, optimistic, gamma 1, epsilon 1.0 (solve preset before)": (1.0, "max", 8, 1.0),
+    "Dyna-Q n=8, optimistic, gamma 0.99 (the old preset)": (0.99, "max", 8, 1.0),
 }
 LAYOUTS = (1000, 1001, 1002, 1003, 1004)  # no test, doc or study uses these seeds
 LADDER = (500, 1000, 2000, 4000)
@@ -40,13 +43,21 @@ AIMS = (0.99, 1.05)  # success within the cap, expected steps over the fewest
 def run(size: int, learner: str, layout: int, max_seconds: float) -> dict:
     t = time.perf_counter()
     mdp = FiniteMDP.from_maze(MazeModel(prim_maze(size, seed=layout)), 0.6, 10 * size * size)
-    gamma, init, planning = LEARNERS[learner]
+    gamma, init, planning, eps_init = LEARNERS[learner]
     opt = solve_optimum(mdp, gamma)
     solve_s = time.perf_counter() - t
     init = float(mdp.reward.max()) if init == "max" else init
     table = torch.full((mdp.num_states, 4), init)
     engine = TabularEngine(
-        mdp, table, num_envs=100, alpha=0.1, gamma=gamma, planning=planning, seed=layout, steps_per_call=256
+        mdp,
+        table,
+        num_envs=100,
+        alpha=0.1,
+        gamma=gamma,
+        planning=planning,
+        eps_init=eps_init,
+        seed=layout,
+        steps_per_call=256,
     )
     compile_s = engine.compile_now()
     row: dict = {}

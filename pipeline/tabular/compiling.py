@@ -3,7 +3,6 @@ fall-back to the same loops run eagerly where compilation fails."""
 
 from __future__ import annotations
 
-import math
 import time
 import warnings
 from collections.abc import Callable
@@ -11,9 +10,14 @@ from typing import Any
 
 import torch
 
-# a cold compile of the loop and the planning loop takes 5-20 s here and an eager call 30-200x a compiled one
-# (docs/benchmarks.md): the estimate ``compile=None`` decides by
-COMPILE_SECONDS, EAGER_SLOWDOWN = 8.0, 30.0
+# compiling the loop and the planning loop takes ~3 s warm and ~20 s cold here, and an eager call of the default
+# maze (size 40, Dyna-Q n=8, 100 envs) ~6x a compiled one (docs/benchmarks.md): the estimate ``compile=None``
+# decides by
+COMPILE_SECONDS, EAGER_SLOWDOWN = 8.0, 6.0
+# inductor's FX graph cache refuses higher-order ops unless marked: ``scan``'s body graphs are part of the cache
+# key (they are submodules of the graph it hashes), so a cached loop is the loop traced; this cuts a warm compile
+# of the maze's loops from ~6 s to ~3 s (docs/benchmarks.md). Set only around the engine's own first calls.
+_SCAN_CACHEABLE = {"torch.ops.higher_order.scan": torch.__version__}
 
 
 class CompiledLoops:
@@ -31,6 +35,7 @@ class CompiledLoops:
     compiled: bool
     auto: bool
     compile_seconds: float
+    eager_seconds: float
     _loop: Callable[..., Any]
     _plan_loop: Callable[..., Any]
     _call: Callable[..., Any]
@@ -63,22 +68,8 @@ class CompiledLoops:
         dev = self.table.device
         u = torch.zeros(self.steps_per_call, self.num_uniforms, self.num_envs, device=dev)
         try:
-            self._call(
-                self.table.clone(),
-                *(v.clone() for v in self.state.values()),
-                u,
-                self._limit(None),
-                self._rates(0.0, 0.0, 0.0),
-            )
-            if self.planning:
-                up = torch.zeros(self.steps_per_call, self.planning * self.num_envs, device=dev)
-                self._plan(
-                    self.table.clone(),
-                    self.state["visits"],
-                    *(t.clone() for t in self.model.tensors()),
-                    up,
-                    torch.tensor(False, device=dev),
-                )
+            with torch._inductor.config.patch(unsafe_marked_cacheable_functions=_SCAN_CACHEABLE):
+                self._first_calls(u, dev)
         except Exception as err:  # inductor raises many kinds; the eager loop is the same computation
             first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]
             warnings.warn(
@@ -92,15 +83,36 @@ class CompiledLoops:
         self.compile_seconds += seconds
         return seconds
 
-    def _compile_pays(self, seconds: float, episodes_before: int, episodes: int | None) -> bool:
-        """After an eager call of ``seconds``: would the calls still to run, at the episodes this call finished,
-        cost more eagerly than compiling (:data:`COMPILE_SECONDS`) and running them compiled
-        (:data:`EAGER_SLOWDOWN` times faster)?"""
-        if episodes is None:
-            return True
-        per_call = self.finished - episodes_before
-        left = max(episodes - self.finished, 0)
-        if left == 0:
+    def _first_calls(self, u: torch.Tensor, dev: torch.device) -> None:
+        """One call of each compiled loop on throwaway copies: where the compiling happens."""
+        self._call(
+            self.table.clone(),
+            *(v.clone() for v in self.state.values()),
+            u,
+            self._limit(None),
+            self._rates(0.0, 0.0, 0.0),
+        )
+        if self.planning:
+            up = torch.zeros(self.steps_per_call, self.planning * self.num_envs, device=dev)
+            self._plan(
+                self.table.clone(),
+                self.state["visits"],
+                *(t.clone() for t in self.model.tensors()),
+                up,
+                torch.tensor(False, device=dev),
+            )
+
+    def _compile_pays(self, seconds: float, episodes: int | None) -> bool:
+        """After an eager call of ``seconds``: compile once the eager calls so far have cost as much as compiling
+        would (:data:`COMPILE_SECONDS`; the ski-rental rule: never more than twice the better choice's time, without
+        knowing how long the run is), unless the calls still to run, at the eager pace so far, would cost less
+        eagerly than compiling and running them compiled (:data:`EAGER_SLOWDOWN` times faster). The pace so far
+        overstates what is left (a maze's first episodes are its longest), so that second test only holds back a
+        compile that cannot pay."""
+        self.eager_seconds += seconds
+        if self.eager_seconds <= COMPILE_SECONDS:
             return False
-        calls = left / per_call if per_call > 0 else math.inf
-        return calls * seconds > COMPILE_SECONDS + calls * seconds / EAGER_SLOWDOWN
+        if episodes is None or self.finished == 0:
+            return True
+        eager_left = self.eager_seconds * max(episodes - self.finished, 0) / self.finished
+        return eager_left > COMPILE_SECONDS + eager_left / EAGER_SLOWDOWN

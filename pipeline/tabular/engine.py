@@ -139,6 +139,7 @@ class TabularEngine(CompiledLoops):
         }
         self.model = DynaModel(S, A, model_slots).to(dev) if planning else None
         self.auto, self.compiled, self.compile_seconds = compile is None, False, 0.0
+        self.eager_seconds = 0.0  # of the calls run before deciding (compile=None)
         self._call, self._plan = self._loop, self._plan_loop
         if compile:
             self._compile()
@@ -257,9 +258,9 @@ class TabularEngine(CompiledLoops):
 
         Returns the finished episodes in the order they finished (``episode_reward``,
         ``step_count``, ``success``), ``td_error`` (mean absolute) and ``frames`` (env steps that learned)."""
-        t0, before = time.perf_counter(), self.finished
+        t0 = time.perf_counter()
         out = self._run_call(episodes)
-        if self.auto and self._compile_pays(time.perf_counter() - t0, before, episodes):
+        if self.auto and self._compile_pays(time.perf_counter() - t0, episodes):
             self.compile_now()
         return out
 

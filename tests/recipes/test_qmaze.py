@@ -34,7 +34,8 @@ def test_qmaze_default_learner_solves_small_mazes(tmp_path):
     header = next(line for line in proc.stdout.splitlines() if line.strip().startswith("task"))
     assert header.split()[:3] == ["task", "success", "steps"]
     for r in s["runs"]:
-        assert r["engine"] == "fused" and r["compile_seconds"] > 0 and r["learner"].startswith("Dyna-Q (n=8)")
+        # a run this short stays eager: the engine compiles only once eager calls have cost what compiling would
+        assert r["engine"] == "fused (eager)" and r["compile_seconds"] == 0 and r["learner"].startswith("Dyna-Q (n=8)")
         for key in KEYS:
             assert key in r, key
         assert r["episodes"] == 200
@@ -76,6 +77,8 @@ def test_maze_through_the_collector_chain_and_eager_engine(tmp_path, engine, ext
         engine,
         "--bonus",
         "0.5",
+        "--eps-init",  # the coursework's epsilon (the solve preset's 0.5 relies on 20 x size episodes)
+        "1.0",
         *extra,
         "--out",
         str(out),

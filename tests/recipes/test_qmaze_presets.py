@@ -11,15 +11,23 @@ from tests.conftest import read_json, run_recipe
 
 def test_each_preset_resolves_to_its_setting():
     solve = tabular.resolve(tabular.Config())
-    assert (solve.sizes, solve.episodes, solve.episodes_per_size, solve.gamma, solve.alpha, solve.planning) == (
+    assert (solve.sizes, solve.episodes_per_size, solve.gamma, solve.alpha, solve.planning, solve.eps_init) == (
         (40,),
-        500,
-        None,
+        (800,),  # max(500, 20 x size)
         1.0,
         0.1,
         8,
+        0.5,
     )
+    sized = tabular.resolve(tabular.Config(sizes=(9, 100)))
+    assert (
+        sized.episodes_per_size == (500, 2000)
+        and tabular.resolve(tabular.Config(episodes=70)).episodes_per_size is None
+    )
+    toy = tabular.resolve(tabular.Config(env_id="FrozenLake-v1"))
+    assert (toy.episodes, toy.episodes_per_size, toy.eps_init) == (2000, None, 1.0)
     cw = tabular.resolve(tabular.Config(preset="coursework"))
+    assert cw.eps_init == 1.0 and tabular.resolve(tabular.Config(preset="fig2.2")).eps_init == 1.0
     assert (cw.sizes, cw.episodes, cw.episodes_per_size, cw.gamma, cw.alpha, cw.planning, cw.eps_decay) == (
         (15, 20, 30, 40),
         2000,

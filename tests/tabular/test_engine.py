@@ -267,3 +267,22 @@ def test_failed_compilation_falls_back_to_the_same_eager_loop():
             engine.run_call()
         tables.append(table)
     assert torch.equal(tables[0], tables[1]) and (tables[0] != 0).any()
+
+
+def test_auto_compile_waits_until_eager_calls_cost_what_compiling_would():
+    from pipeline.tabular.compiling import COMPILE_SECONDS, EAGER_SLOWDOWN
+
+    engine = engine_on(room_mdp(), torch.zeros(25, 4), 2, compile=None)
+    assert engine.auto and not engine.compiled
+    # below the compile's cost in eager seconds: stay eager, whatever is left
+    assert not engine._compile_pays(0.5 * COMPILE_SECONDS, episodes=10**6)
+    # past it with no episode finished (the pace unknown), or with no episode limit: compile
+    assert engine._compile_pays(0.6 * COMPILE_SECONDS, episodes=10**6)
+    assert engine._compile_pays(0.0, episodes=None)
+    # past it, but at the pace so far what is left costs less eagerly than compiling and running it compiled
+    engine.state["finished"] = torch.tensor(900)
+    left_eager = engine.eager_seconds * 100 / 900  # 100 episodes left at the pace of the 900 so far
+    assert left_eager < COMPILE_SECONDS + left_eager / EAGER_SLOWDOWN
+    assert not engine._compile_pays(0.0, episodes=1000)
+    assert not engine._compile_pays(0.0, episodes=900)  # nothing left
+    assert engine._compile_pays(0.0, episodes=10**6)  # much left at that pace

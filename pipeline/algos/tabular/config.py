@@ -29,12 +29,17 @@ PRESETS: dict[str, dict[str, Any]] = {
     "solve": {
         "sizes": (40,),
         "episodes": 500,
+        "episodes_per_side": 20,  # a size's budget: max(episodes, 20 x size) (size 100's layouts needed 500-2,000)
         "toy_text_episodes": 2000,
         "gamma": 1.0,  # the stochastic shortest path: the fewest steps at every size (docs/reproduction/maze.md)
         "toy_text_gamma": 0.99,  # FrozenLake's steps are free, so gamma 1 has no optimum there
         "alpha": 0.1,
         "optimistic": True,
         "planning": 8,
+        # optimism explores; epsilon 1.0 made every env's first episode a random walk (size 40: 2.1M steps for
+        # 500 episodes against 0.26M at 0.5, the same exact policy; 0.3 and 0.1 fail at size 100: docs/benchmarks.md)
+        "eps_init": 0.5,
+        "toy_text_eps_init": 1.0,
     },
     "coursework": {
         "sizes": (15, 20, 30, 40),
@@ -44,6 +49,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "alpha": 0.1,
         "optimistic": False,
         "planning": 0,
+        "eps_init": 1.0,
     },
     # the report's Fig 2.2 ran 2,000 episodes at sizes 15 and 20, 500 at 30 and 40: a size's budget, else "episodes"
     "fig2.2": {
@@ -55,6 +61,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "alpha": 0.01,
         "optimistic": False,
         "planning": 0,
+        "eps_init": 1.0,
     },
 }
 # The coursework report's tables, per preset and size: (average time steps per episode, average rewards per
@@ -91,7 +98,7 @@ class Config(RunConfig):
     episodes: int | None = None
     """Training episodes, counted over all parallel envs.
 
-    Preset defaults: solve 500, toy-text 2000; coursework 2000; fig2.2 500."""
+    Preset defaults: solve max(500, 20 x size), toy-text 2000; coursework 2000; fig2.2 500."""
     episodes_per_size: tuple[int, ...] | None = None
     """Episodes of each of --sizes in order, over --episodes (fig2.2 without --episodes: 2000 at sizes 15, 20)."""
     num_envs: int = 100
@@ -109,8 +116,8 @@ class Config(RunConfig):
     """Learning rate of the TD update (SGD lr; preset 0.1; fig2.2 0.01)."""
     gamma: float | None = None
     """Discount factor in (0, 1] (preset: solve 1, undiscounted, toy-text 0.99; coursework 0.9; fig2.2 0.8)."""
-    eps_init: float = 1.0
-    """Initial epsilon."""
+    eps_init: float | None = None
+    """Initial epsilon (preset: solve 0.5, toy-text 1.0; coursework and fig2.2 1.0)."""
     eps_decay: float = 0.999
     """Epsilon is multiplied by this once per finished episode."""
     eps_end: float = 0.0
@@ -168,6 +175,8 @@ def resolve(cfg: Config) -> Config:
     per_size = None if cfg.episodes_per_size is None else tuple(cfg.episodes_per_size)
     if per_size is None and cfg.episodes is None and cfg.env_id is None and "size_episodes" in p:
         per_size = tuple(p["size_episodes"].get(s, p["episodes"]) for s in sizes)
+    if per_size is None and cfg.episodes is None and cfg.env_id is None and "episodes_per_side" in p:
+        per_size = tuple(max(p["episodes"], p["episodes_per_side"] * s) for s in sizes)
     return dataclasses.replace(
         cfg,
         sizes=sizes,
@@ -176,6 +185,9 @@ def resolve(cfg: Config) -> Config:
         gamma=(p.get("toy_text_gamma", p["gamma"]) if cfg.env_id else p["gamma"]) if cfg.gamma is None else cfg.gamma,
         alpha=p["alpha"] if cfg.alpha is None else cfg.alpha,
         planning=p["planning"] if cfg.planning is None else cfg.planning,
+        eps_init=(p.get("toy_text_eps_init", p["eps_init"]) if cfg.env_id else p["eps_init"])
+        if cfg.eps_init is None
+        else cfg.eps_init,
     )
 
 
