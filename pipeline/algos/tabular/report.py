@@ -70,6 +70,7 @@ def exploration_of(cfg: Config, task: Task, opt: Optimum, greedy: torch.Tensor, 
     if cfg.preset not in REPORT_FIGURES or task.layout is None:
         return {}
     mdp, A = task.mdp, task.mdp.num_actions
+    assert cfg.eps_init is not None  # resolved
     schedule = ("exponential", cfg.eps_init, cfg.eps_end, cfg.eps_decay)
     final = epsilon_at(episodes, *schedule)
     mean = sum(epsilon_at(k, *schedule) for k in range(episodes)) / episodes
