@@ -118,8 +118,9 @@ def run_sb3(algo: str, seed: int) -> dict:
     }
 
 
-def run_ours(seed: int, out: Path) -> dict:
+def run_ours(seed: int, out: Path, fields: dict | None = None) -> dict:
     cfg = a2c.Config(
+        **(fields or {}),
         seed=seed,
         eval_every=EVERY,
         eval_episodes=EVAL_EPISODES,
@@ -232,6 +233,7 @@ def main() -> None:
     parser.add_argument("--no-collector", action="store_true", help="skip the Collector throughput table")
     parser.add_argument("--only-collector", action="store_true", help="only the Collector throughput table")
     parser.add_argument("--json", type=Path, default=None, help="also write every run's figures here")
+    parser.add_argument("--set", type=json.loads, default={}, help="ours: a2c.Config fields (JSON)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     rows = {name: [] for name in args.only} if not args.only_collector else {}
@@ -241,7 +243,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for seed in args.seeds if rows else ():
             for name in rows:
-                r = run_ours(seed, Path(tmp) / f"s{seed}") if name == "ours" else run_sb3(name, seed)
+                r = run_ours(seed, Path(tmp) / f"s{seed}", args.set) if name == "ours" else run_sb3(name, seed)
                 rows[name].append({"seed": seed, **r})
                 print(
                     f"| {name} | {seed} | {r['frames']:,} | {r['train_seconds']:.1f} | "
