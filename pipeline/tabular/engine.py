@@ -60,8 +60,8 @@ class TabularEngine(CompiledLoops):
         seed: seed of the engine's generator.
         steps_per_call: steps run by one call.
         compile: compile the loops with ``torch.compile`` (True), run them eagerly (False: the same loops, the
-            same numbers), or None: eagerly until the calls still to run would cost more than compiling
-            (:meth:`run_call`; a toy-text env finishes in a few eager calls, a maze compiles after one).
+            same numbers), or None: eagerly until the eager calls have cost what compiling would, then compiled
+            if what is left can pay for it (:meth:`run_call`; a toy-text env and the size-40 maze stay eager).
 
     Examples:
         >>> from pipeline.envs.maze import MazeModel
@@ -253,8 +253,9 @@ class TabularEngine(CompiledLoops):
         (None: no limit; past it the agents still move, but nothing is learned or counted); then, with
         Dyna-Q, count the call's transitions into the model and run its planning updates.
 
-        With ``compile=None`` the call runs eagerly and then compiles the loops if the calls still to run, at
-        this call's pace, pay for it (:meth:`_compile_pays`); the numbers are the same either way.
+        With ``compile=None`` the call runs eagerly and then compiles the loops once the eager calls have cost
+        what compiling would and what is left can pay for it (:meth:`_compile_pays`); the numbers are the same
+        either way.
 
         Returns the finished episodes in the order they finished (``episode_reward``,
         ``step_count``, ``success``), ``td_error`` (mean absolute) and ``frames`` (env steps that learned)."""

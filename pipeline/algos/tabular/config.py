@@ -110,8 +110,9 @@ class Config(RunConfig):
     fused_steps: int = 256
     """Fused engine: steps per compiled call (it updates at every step)."""
     compile: bool = True
-    """Fused engine: let it compile its loop with torch.compile once the calls left would cost more eagerly than
-    compiling (a toy-text env stays eager, a maze compiles); False: always eager (same numbers, slower)."""
+    """Fused engine: let it compile its loop with torch.compile once its eager calls have cost what compiling would
+    and what is left can pay for it (toy-text and the size-40 maze stay eager, size 100 compiles); False: always
+    eager (same numbers, slower)."""
     alpha: float | None = None
     """Learning rate of the TD update (SGD lr; preset 0.1; fig2.2 0.01)."""
     gamma: float | None = None
