@@ -48,6 +48,7 @@ CONFIGS: dict[str, dict] = {
     "RMSprop eps 1e-3, lr 1.6e-2": {"optim_eps": 1e-3, "lr": 1.6e-2, "lr_horizon": 0},
     "RMSprop eps 1e-3, lr 8e-3 constant": {"optim_eps": 1e-3, "lr": 8e-3, "lr_schedule": "constant", "lr_horizon": 0},
     "RMSprop eps 1e-3, lr 1.2e-2 over the budget (the defaults before lr_horizon)": {"lr_horizon": 0},
+    "128 envs x 4 steps (bench_a2c's fastest screen)": {"num_envs": 128, "steps": 4},
     "defaults": {},
 }
 
