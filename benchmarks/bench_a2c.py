@@ -20,6 +20,7 @@ the torch CartPole at 1, 8, 64 and 256 envs (the lecture heuristic, and A2C's ac
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import statistics
 import tempfile
@@ -116,6 +117,20 @@ def run_sb3(algo: str, seed: int) -> dict:
         "test_mean": float(test.mean()),
         "evals": cb.evals,
     }
+
+
+# the fields the protocol sets for every peer (--set may not change them)
+PROTOCOL = (
+    "seed",
+    "eval_every",
+    "eval_episodes",
+    "early_stop",
+    "test_episodes",
+    "out",
+    "overwrite",
+    "progress",
+    "device",
+)
 
 
 def run_ours(seed: int, out: Path, fields: dict | None = None) -> dict:
@@ -235,6 +250,12 @@ def main() -> None:
     parser.add_argument("--json", type=Path, default=None, help="also write every run's figures here")
     parser.add_argument("--set", type=json.loads, default={}, help="ours: a2c.Config fields (JSON)")
     args = parser.parse_args()
+    known = {f.name for f in dataclasses.fields(a2c.Config)} - set(PROTOCOL)
+    if not isinstance(args.set, dict) or set(args.set) - known:
+        bad = args.set if not isinstance(args.set, dict) else sorted(set(args.set) - known)
+        parser.error(f"--set must be a JSON object of a2c.Config fields but the protocol's {PROTOCOL}, got {bad}")
+    if args.set:
+        print(f"ours with {json.dumps(args.set)} (the SB3 peers are unchanged)\n")
     torch.set_num_threads(1)
     rows = {name: [] for name in args.only} if not args.only_collector else {}
     if rows:
@@ -253,7 +274,7 @@ def main() -> None:
     if rows:
         table(rows)
     if args.json:
-        args.json.write_text(json.dumps(rows, indent=1))
+        args.json.write_text(json.dumps({"ours_with": args.set, "runs": rows}, indent=1))
     if args.no_collector:
         return
     print("\n| envs | heuristic, Collector defaults | heuristic, no trajectory ids | A2C actor, no trajectory ids |")

@@ -68,7 +68,8 @@ class CompiledLoops:
         dev = self.table.device
         u = torch.zeros(self.steps_per_call, self.num_uniforms, self.num_envs, device=dev)
         try:
-            with torch._inductor.config.patch(unsafe_marked_cacheable_functions=_SCAN_CACHEABLE):
+            marked = {**torch._inductor.config.unsafe_marked_cacheable_functions, **_SCAN_CACHEABLE}  # the user's too
+            with torch._inductor.config.patch(unsafe_marked_cacheable_functions=marked):
                 self._first_calls(u, dev)
         except Exception as err:  # inductor raises many kinds; the eager loop is the same computation
             first = (str(err).strip().splitlines() or [type(err).__name__])[0][:200]

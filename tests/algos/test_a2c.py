@@ -190,3 +190,20 @@ def test_an_env_id_brings_its_own_defaults_and_flags_still_win():
     assert pendulum.env_id == "Pendulum-v1" and pendulum.gamma == 0.95  # the flag
     assert (pendulum.steps, pendulum.lr, pendulum.reward_scale, pendulum.frames) == (8, 1e-3, 0.1, 2_000_000)
     assert cartpole == a2c.Config(seed=4)  # CartPole: Config's own defaults
+
+
+def test_a_run_stored_before_lr_horizon_resumes_annealed_over_its_budget(tmp_path):
+    import json
+
+    from pipeline.run.rundir import write_config
+
+    cfg = a2c.Config(frames=100_000, out=tmp_path)
+    write_config(tmp_path, cfg, cfg.seed, "cpu")
+    stored = json.loads((tmp_path / "config.json").read_text())
+    assert stored["config"]["lr_horizon"] == 500_000  # a run of this version stores its horizon
+    del stored["config"]["lr_horizon"]  # as a run of the version before wrote it
+    (tmp_path / "config.json").write_text(json.dumps(stored))
+    old = a2c.resumed_config(tmp_path)
+    record = TrainingRecord()
+    record.frames = 50_000
+    assert old.lr_horizon == 0 and a2c.lr_at(old, record) == pytest.approx(0.5 * cfg.lr)

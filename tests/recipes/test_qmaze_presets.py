@@ -146,3 +146,17 @@ def test_policy_figures_are_the_exact_episode_figures():
     uniform = tabular.policy_figures(task.mdp, torch.full((task.mdp.num_states, A), 0.25, dtype=torch.float64))
     assert walk == pytest.approx(uniform, rel=1e-9)
     assert walk["steps"] > 5 * opt.optimal_expected_steps and walk["reward"] < fewest["reward"]
+
+
+def test_a_run_stored_without_eps_init_resumes_with_the_epsilon_of_its_version(tmp_path):
+    import json
+
+    from pipeline.run.rundir import write_config
+
+    cfg = tabular.resolve(tabular.Config(sizes=(9,), out=tmp_path))
+    write_config(tmp_path, cfg, cfg.seed, "cpu")
+    assert tabular.resumed(tmp_path)[0].eps_init == 0.5  # stored resolved: the solve preset's
+    stored = json.loads((tmp_path / "config.json").read_text())
+    del stored["config"]["eps_init"]
+    (tmp_path / "config.json").write_text(json.dumps(stored))
+    assert tabular.resumed(tmp_path)[0].eps_init == 1.0  # the field's default before presets set it

@@ -286,3 +286,15 @@ def test_auto_compile_waits_until_eager_calls_cost_what_compiling_would():
     assert not engine._compile_pays(0.0, episodes=1000)
     assert not engine._compile_pays(0.0, episodes=900)  # nothing left
     assert engine._compile_pays(0.0, episodes=10**6)  # much left at that pace
+
+
+def test_auto_compile_is_reached_from_run_call_only_when_it_pays(monkeypatch):
+    from pipeline.tabular import compiling
+
+    for compile_seconds, expect in ((8.0, False), (0.0, True)):
+        monkeypatch.setattr(compiling, "COMPILE_SECONDS", compile_seconds)
+        engine = engine_on(room_mdp(), torch.zeros(25, 4), 2, steps_per_call=8, compile=None)
+        calls = []
+        monkeypatch.setattr(engine, "compile_now", lambda calls=calls: calls.append(1) or 0.0)
+        engine.run_call(10**6)
+        assert bool(calls) == expect, compile_seconds

@@ -37,7 +37,8 @@ PRESETS: dict[str, dict[str, Any]] = {
         "optimistic": True,
         "planning": 8,
         # optimism explores; epsilon 1.0 made every env's first episode a random walk (size 40: 2.1M steps for
-        # 500 episodes against 0.26M at 0.5, the same exact policy; 0.3 and 0.1 fail at size 100: docs/benchmarks.md)
+        # 500 episodes against 0.26M at 0.5, the same exact policy; 0.3 and 0.1 fail at size 100 in 500 episodes:
+        # docs/reproduction/maze.md, "Epsilon")
         "eps_init": 0.5,
         "toy_text_eps_init": 1.0,
     },
@@ -159,7 +160,9 @@ def _earlier_names(run_dir: Path) -> dict:
 
 def resumed(run_dir: Path) -> tuple[Config, list]:
     """The stored config and the finished sizes of a run directory; read before anything is written."""
-    cfg = read_config(run_dir, Config, "qmaze_tabular", overwrite=True, **_earlier_names(run_dir))
+    cfg = read_config(
+        run_dir, Config, "qmaze_tabular", legacy={"eps_init": 1.0}, overwrite=True, **_earlier_names(run_dir)
+    )
     try:
         done = json.loads((Path(run_dir) / PROGRESS).read_text()) if (Path(run_dir) / PROGRESS).exists() else []
     except (OSError, ValueError):
