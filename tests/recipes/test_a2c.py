@@ -111,7 +111,7 @@ def _wait_for_checkpoint(out, proc, min_frames, min_evals=0):
 
 
 # seed 1 at these settings (pinned, not the tuned defaults) has its best evaluation first, before the cut
-SEED = ("--seed", "1", "--lr", "4e-3", "--optim-eps", "1e-5")
+SEED = ("--seed", "1", "--lr", "4e-3", "--optim-eps", "1e-5", "--lr-horizon", "0")
 LOSS_MEANS = ("mean_actor_loss", "mean_critic_loss", "mean_entropy_loss", "mean_overall_loss")
 
 

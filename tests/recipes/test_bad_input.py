@@ -12,6 +12,7 @@ from tests.conftest import load_recipe as recipe
 CASES = [
     ("a2c_cartpole", ["--lr", "3"], "--lr must be in (0, 1)"),
     ("a2c_cartpole", ["--lr", "nan"], "--lr must be in (0, 1)"),
+    ("a2c_cartpole", ["--lr-horizon", "-1"], "--lr-horizon must be >= 0 frames, got -1"),
     ("a2c_cartpole", ["--optimizer", "sgd"], "--optimizer must be one of ('adam', 'rmsprop')"),
     ("a2c_cartpole", ["--max-grad-norm", "nan"], "--max-grad-norm and --optim-eps must be > 0"),
     ("a2c_cartpole", ["--entropy-coef", "nan"], "--entropy-coef and --critic-coef must be finite and >= 0"),
