@@ -24,11 +24,8 @@ Q-learning with its options on any finite MDP, tested equal to the chain).
 from pipeline.algos.tabular.config import (  # noqa: F401
     ENGINES,
     MAX_SIZE,
-    PRESETS,
     PROGRESS,
     RECIPE,
-    REPORT_FIGURE_NAMES,
-    REPORT_FIGURES,
     Config,
     at_size,
     engine_of,
@@ -37,6 +34,7 @@ from pipeline.algos.tabular.config import (  # noqa: F401
     resumed,
     validate,
 )
+from pipeline.algos.tabular.presets import PRESETS, REPORT_FIGURE_NAMES, REPORT_FIGURES  # noqa: F401
 from pipeline.algos.tabular.report import (  # noqa: F401
     UNDISCOUNTED,
     capped_text,

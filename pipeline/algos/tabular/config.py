@@ -1,4 +1,4 @@
-"""Tabular learning's config: its fields, the presets (and the coursework report's figures), the checks.
+"""Tabular learning's config: its fields, how the presets (``presets.py``) fill them, the checks.
 
 >>> resolve(Config(preset="coursework")).gamma
 0.9
@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, Literal, get_args
 
 from pipeline.algos.tabular.memory import check_sizes
+from pipeline.algos.tabular.presets import PRESETS
 from pipeline.envs import check_env_id
 from pipeline.losses.q_learning import RULES, Rule
 from pipeline.run.config import RunConfig
@@ -25,64 +26,6 @@ RECIPE = "qmaze_tabular"
 Engine = Literal["auto", "fused", "collector"]
 ENGINES: tuple[str, ...] = get_args(Engine)
 MAX_SIZE = 500  # the coursework report's largest; what fits below it is the memory estimate's (memory.py)
-PRESETS: dict[str, dict[str, Any]] = {
-    "solve": {
-        "sizes": (40,),
-        "episodes": 500,
-        "episodes_per_side": 20,  # a size's budget: max(episodes, 20 x size) (size 100's layouts needed 500-2,000)
-        "toy_text_episodes": 2000,
-        "gamma": 1.0,  # the stochastic shortest path: the fewest steps at every size (docs/reproduction/maze.md)
-        "toy_text_gamma": 0.99,  # FrozenLake's steps are free, so gamma 1 has no optimum there
-        "alpha": 0.1,
-        "optimistic": True,
-        "planning": 8,
-        # optimism explores; epsilon 1.0 made every env's first episode a random walk (size 40: 2.1M steps for
-        # 500 episodes against 0.26M at 0.5, the same exact policy; 0.3 and 0.1 fail at size 100 in 500 episodes:
-        # docs/reproduction/maze.md, "Epsilon")
-        "eps_init": 0.5,
-        "toy_text_eps_init": 1.0,
-    },
-    "coursework": {
-        "sizes": (15, 20, 30, 40),
-        "episodes": 2000,
-        "toy_text_episodes": 2000,
-        "gamma": 0.9,
-        "alpha": 0.1,
-        "optimistic": False,
-        "planning": 0,
-        "eps_init": 1.0,
-    },
-    # the report's Fig 2.2 ran 2,000 episodes at sizes 15 and 20, 500 at 30 and 40: a size's budget, else "episodes"
-    "fig2.2": {
-        "sizes": (15, 20, 30, 40),
-        "episodes": 500,
-        "size_episodes": {15: 2000, 20: 2000},
-        "toy_text_episodes": 2000,
-        "gamma": 0.8,
-        "alpha": 0.01,
-        "optimistic": False,
-        "planning": 0,
-        "eps_init": 1.0,
-    },
-}
-# The coursework report's tables, per preset and size: (average time steps per episode, average rewards per
-# episode, training time in seconds), over its training episodes (Fig 2.1: 2,000 each; Fig 2.2: 2,000 at sizes 15
-# and 20, 500 at 30 and 40), one agent, no episode cap.
-REPORT_FIGURES = {
-    "coursework": {
-        15: (28.519, 132.506, 16.68),
-        20: (43.891, 257.7375, 31.06),
-        30: (79.324, 638.112, 86.48),
-        40: (113.7745, 1227.969, 376.33),
-    },
-    "fig2.2": {
-        15: (57.71, 42.42, 37.06),
-        20: (56.15, 220.70, 178.76),
-        30: (8816.48, -34227.82, 589.52),
-        40: (41764.41, -163114.16, 10912.74),
-    },
-}
-REPORT_FIGURE_NAMES = {"coursework": "Fig 2.1", "fig2.2": "Fig 2.2"}
 
 
 @dataclass(frozen=True)
@@ -175,23 +118,25 @@ def resolve(cfg: Config) -> Config:
     if cfg.preset not in PRESETS:
         raise ConfigError(f"preset must be one of {tuple(PRESETS)}, got {cfg.preset!r}", "preset")
     p = PRESETS[cfg.preset]
+
+    def preset(name: str, value: Any) -> Any:  # the field's value, else the preset's (its toy-text variant)
+        return value if value is not None else p.get(f"toy_text_{name}", p[name]) if cfg.env_id else p[name]
+
     sizes = p["sizes"] if cfg.sizes is None else tuple(cfg.sizes)
     per_size = None if cfg.episodes_per_size is None else tuple(cfg.episodes_per_size)
-    if per_size is None and cfg.episodes is None and cfg.env_id is None and "size_episodes" in p:
-        per_size = tuple(p["size_episodes"].get(s, p["episodes"]) for s in sizes)
-    if per_size is None and cfg.episodes is None and cfg.env_id is None and "episodes_per_side" in p:
-        per_size = tuple(max(p["episodes"], p["episodes_per_side"] * s) for s in sizes)
+    sized = "size_episodes" in p or "episodes_per_side" in p  # a budget per size: given, or 20 x size (solve)
+    if per_size is None and cfg.episodes is None and cfg.env_id is None and sized:
+        scaled = {s: max(p["episodes"], p.get("episodes_per_side", 0) * s) for s in sizes}
+        per_size = tuple(p.get("size_episodes", {}).get(s, scaled[s]) for s in sizes)
     return dataclasses.replace(
         cfg,
         sizes=sizes,
         episodes_per_size=per_size,
-        episodes=(p["toy_text_episodes"] if cfg.env_id else p["episodes"]) if cfg.episodes is None else cfg.episodes,
-        gamma=(p.get("toy_text_gamma", p["gamma"]) if cfg.env_id else p["gamma"]) if cfg.gamma is None else cfg.gamma,
-        alpha=p["alpha"] if cfg.alpha is None else cfg.alpha,
-        planning=p["planning"] if cfg.planning is None else cfg.planning,
-        eps_init=(p.get("toy_text_eps_init", p["eps_init"]) if cfg.env_id else p["eps_init"])
-        if cfg.eps_init is None
-        else cfg.eps_init,
+        episodes=preset("episodes", cfg.episodes),
+        gamma=preset("gamma", cfg.gamma),
+        alpha=preset("alpha", cfg.alpha),
+        planning=preset("planning", cfg.planning),
+        eps_init=preset("eps_init", cfg.eps_init),
     )
 
 

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import torch
 
-from pipeline.algos.tabular.config import REPORT_FIGURE_NAMES, REPORT_FIGURES, Config
+from pipeline.algos.tabular.config import Config
+from pipeline.algos.tabular.presets import REPORT_FIGURE_NAMES, REPORT_FIGURES
 from pipeline.algos.tabular.task import Task
 from pipeline.envs.maze_layout import save_layout
 from pipeline.envs.maze_render import draw_maze

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import torch
 from torchrl.envs import RewardSum, StepCounter, TransformedEnv
 
-from pipeline.algos.tabular.config import PRESETS, Config, learner_of, resolve, resumed, validate
+from pipeline.algos.tabular.config import Config, learner_of, resolve, resumed, validate
+from pipeline.algos.tabular.presets import PRESETS
 from pipeline.envs import make_env
 from pipeline.envs.maze import MazeModel, QMazeEnv
 from pipeline.envs.maze_layout import prim_maze
