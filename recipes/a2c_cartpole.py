@@ -56,13 +56,15 @@ def main(cfg: Config) -> dict:
             gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic, average_gae=cfg.normalize_advantage
         )
 
-        # Create loss: -log pi(a|s) A + critic_coef (V - target)^2 - entropy_coef H(pi)
+        # Create loss: -log pi(a|s) A + critic_coef (V - target)^2 - entropy_coef H(pi); on the networks themselves
+        # (functional=False: A2C has no target network, and swapping parameters in per call costs ~3% of a run)
         loss_module = A2CLoss(
             actor,
             critic,
             entropy_coeff=cfg.entropy_coef,
             critic_coeff=cfg.critic_coef,
             loss_critic_type=cfg.critic_loss,
+            functional=False,
         )
         reward_scaling = a2c.make_reward_scaling(cfg)  # None at scale 1
 

@@ -29,6 +29,7 @@ def make_actor_critic(
     device=None,
     log_std_init: float = 0.0,
     loc_bound: float | None = 2.5,
+    return_log_prob: bool = True,
 ) -> tuple[ProbabilisticActor, ValueOperator]:
     """A ``ProbabilisticActor`` (categorical for a ``Categorical`` action spec, ``TanhNormal`` for a bounded
     continuous one) and a ``ValueOperator`` for ``env``.
@@ -43,10 +44,13 @@ def make_actor_critic(
             ``tanh_loc`` with ``upscale``: ``loc = bound * tanh(loc / bound)``), so the greedy action stays off
             the bounds and the location cannot run away to where every sample is squashed onto a bound (the
             seeds of A2C on Pendulum that collapsed to ~-1,500 without it); ``None``: unbounded.
+        return_log_prob: the actor also writes its sample's ``action_log_prob`` (PPO's and REINFORCE's ratio or
+            score need it; A2C's ``A2CLoss`` recomputes the log-probability with gradients, so its collector skips
+            it: ~25 us of a 64-env step, docs/benchmarks.md).
 
     Returns:
         ``(actor, critic)``: the actor writes ``logits`` (discrete; ``loc`` and ``scale`` continuous),
-        ``action`` and ``action_log_prob``;
+        ``action`` and (``return_log_prob``) ``action_log_prob``;
         the critic writes ``state_value``.
 
     Examples:
@@ -66,7 +70,7 @@ def make_actor_critic(
         if shared:
             raise ValueError("shared=True is for discrete actions; a continuous actor has its own network")
         return _tanh_normal_actor(
-            env, obs_dim, num_actions, hidden, act, device, log_std_init, loc_bound
+            env, obs_dim, num_actions, hidden, act, device, log_std_init, loc_bound, return_log_prob
         ), ValueOperator(
             MLP(in_features=obs_dim, out_features=1, num_cells=list(hidden), activation_class=act, device=device),
             in_keys=["observation"],
@@ -88,7 +92,7 @@ def make_actor_critic(
             nn.Linear(hidden[-1], num_actions, device=device), in_keys=["hidden"], out_keys=["logits"]
         )
         value_head = ValueOperator(nn.Linear(hidden[-1], 1, device=device), in_keys=["hidden"])
-        policy_head = _probabilistic(policy_head, env)
+        policy_head = _probabilistic(policy_head, env, return_log_prob)
         joint = ActorValueOperator(trunk, policy_head, value_head)
         return joint.get_policy_operator(), joint.get_value_operator()
     logits = TensorDictModule(
@@ -100,7 +104,7 @@ def make_actor_critic(
         MLP(in_features=obs_dim, out_features=1, num_cells=list(hidden), activation_class=act, device=device),
         in_keys=["observation"],
     )
-    return _probabilistic(logits, env), critic
+    return _probabilistic(logits, env, return_log_prob), critic
 
 
 def _tanh_normal_actor(
@@ -112,6 +116,7 @@ def _tanh_normal_actor(
     device,
     log_std_init: float = 0.0,
     loc_bound: float | None = 2.5,
+    return_log_prob: bool = True,
 ):
     """A ``TanhNormal`` actor for a bounded continuous action spec: an MLP gives the location, a learned
     state-independent log-std (``AddStateIndependentNormalScale``) the scale, and the distribution is squashed
@@ -133,18 +138,18 @@ def _tanh_normal_actor(
             "high": spec.space.high,
             **({"tanh_loc": True, "upscale": loc_bound} if loc_bound else {}),
         },
-        return_log_prob=True,
+        return_log_prob=return_log_prob,
     )
 
 
-def _probabilistic(module: TensorDictModule, env: EnvBase) -> ProbabilisticActor:
+def _probabilistic(module: TensorDictModule, env: EnvBase, return_log_prob: bool = True) -> ProbabilisticActor:
     return ProbabilisticActor(
         module,
         in_keys=["logits"],
         out_keys=["action"],
         spec=env.action_spec,
         distribution_class=Categorical,
-        return_log_prob=True,
+        return_log_prob=return_log_prob,
     )
 
 

@@ -25,6 +25,7 @@ from pipeline.algos.a2c.parts import (  # noqa: F401
     compile_networks,
     load_state,
     log_window,
+    loss_state,
     make_models,
     make_optimizer,
     make_reward_scaling,

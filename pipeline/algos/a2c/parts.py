@@ -49,6 +49,7 @@ def make_models(env, cfg: Config, device: torch.device):
             device=device,  # noqa: E731
             log_std_init=cfg.log_std_init,
             loc_bound=cfg.loc_bound,
+            return_log_prob=False,  # A2CLoss recomputes log pi(a|s) with gradients: the collector's copy is unused
         )
 
     actor, critic = build()
@@ -136,9 +137,22 @@ def read_state(run_dir: Path) -> dict:
     return ckpt
 
 
+def loss_state(state: dict) -> dict:
+    """A loss module's state dict (a checkpoint's, or a model file) keyed as the recipe's ``A2CLoss(...,
+    functional=False)`` keys it: files written before it (``functional=True``, TorchRL's default) key the same
+    tensors ``actor_network_params.*`` and ``critic_network_params.*``."""
+    renamed = {}
+    for key, value in state.items():
+        for net in ("actor_network", "critic_network"):
+            if key.startswith(f"{net}_params."):
+                key = net + key[len(net) + len("_params") :]
+        renamed[key] = value
+    return renamed
+
+
 def load_state(ckpt: dict, loss_module, optim, collector, env) -> TrainingRecord:
     """Restore a checkpoint written by :func:`save_state` (and torch's RNG); returns its record."""
-    loss_module.load_state_dict(ckpt["loss_module"])
+    loss_module.load_state_dict(loss_state(ckpt["loss_module"]))
     optim.load_state_dict(ckpt["optimizer"])
     collector.load_state_dict(ckpt["collector"])
     load_env_state(env, ckpt["env"], collector)

@@ -10,6 +10,7 @@ from torchrl.modules import MLP
 from torchrl.objectives import A2CLoss
 
 from pipeline.algos.a2c.config import Config, budget_text, resumed_config
+from pipeline.algos.a2c.parts import loss_state
 from pipeline.algos.record import TrainingRecord
 from pipeline.envs import make_env
 from pipeline.modules.actor_critic import make_actor_critic
@@ -75,8 +76,8 @@ def load_actor(run_dir: Path, which: str = "last", env_id: str | None = None):
     actor, critic = make_actor_critic(
         env, cfg.hidden, cfg.activation, cfg.shared, log_std_init=cfg.log_std_init, loc_bound=cfg.loc_bound
     )
-    loss_module = A2CLoss(actor, critic)
-    loss_module.load_state_dict(safe_load(path, "model"))  # tensors only: a crafted file cannot run code
+    loss_module = A2CLoss(actor, critic, functional=False)  # as the recipe keys its files
+    loss_module.load_state_dict(loss_state(safe_load(path, "model")))  # tensors only: a crafted file cannot run code
     env.close()
     return actor, cfg
 
