@@ -51,7 +51,12 @@ def diagnose(cfg: a2c.Config, window: int = 10_000) -> tuple[list[dict], float]:
     actor, critic = a2c.make_models(env, cfg, torch.device("cpu"))
     advantage = GAE(gamma=cfg.gamma, lmbda=cfg.gae_lambda, value_network=critic, average_gae=cfg.normalize_advantage)
     loss_module = A2CLoss(
-        actor, critic, entropy_coeff=cfg.entropy_coef, critic_coeff=cfg.critic_coef, loss_critic_type=cfg.critic_loss
+        actor,
+        critic,
+        entropy_coeff=cfg.entropy_coef,
+        critic_coeff=cfg.critic_coef,
+        loss_critic_type=cfg.critic_loss,
+        functional=False,  # as the recipe's
     )
     reward_scaling = a2c.make_reward_scaling(cfg)
     optim = a2c.make_optimizer(cfg, loss_module.parameters())

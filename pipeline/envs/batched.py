@@ -208,11 +208,7 @@ class BatchedPhysicsEnv(EnvBase):
         ``"next"`` entry too), without its generic machinery: the next step's root keeps the input's other
         root keys (``step_mdp``'s ``keep_other``) and takes the env's keys from the new step or the reset.
         """
-        # moved only when it is elsewhere: the Collector's tensordicts have no device (``clear_device_``) and their
-        # tensors on the env's, and a copy per step would cost more than the physics
-        if tensordict.device != self.device and (
-            tensordict.device is not None or tensordict.get("action").device != self.device
-        ):
+        if tensordict.device != self.device:
             tensordict = tensordict.to(self.device)
         preset = tensordict.get("next", None)
         next_td = self._step(tensordict)

@@ -44,8 +44,8 @@ def make_actor_critic(
             ``tanh_loc`` with ``upscale``: ``loc = bound * tanh(loc / bound)``), so the greedy action stays off
             the bounds and the location cannot run away to where every sample is squashed onto a bound (the
             seeds of A2C on Pendulum that collapsed to ~-1,500 without it); ``None``: unbounded.
-        return_log_prob: the actor also writes its sample's ``action_log_prob`` (PPO's and REINFORCE's ratio or
-            score need it; A2C's ``A2CLoss`` recomputes the log-probability with gradients, so its collector skips
+        return_log_prob: the actor also writes its sample's ``action_log_prob`` (PPO's ratio reads it;
+            ``A2CLoss`` and ``ReinforceLoss`` recompute the log-probability with gradients, so A2C's collector skips
             it: ~25 us of a 64-env step, docs/benchmarks.md).
 
     Returns:

@@ -282,3 +282,36 @@ def test_resuming_a_finished_run_changes_nothing(tmp_path):
     assert before["train_seconds"] > 0 and len(events_before["test/mean_return"]) == 1
     proc = run_recipe("a2c_cartpole", "--eval-every", "-5", "--out", str(tmp_path / "x"), check=False)
     assert proc.returncode == 2 and "--eval-every must be >= 0" in proc.stderr
+
+
+def _functional_keys(state: dict) -> dict:
+    """A loss module's state dict keyed as TorchRL's default ``A2CLoss(functional=True)`` keys it."""
+    out = {}
+    for key, value in state.items():
+        for net in ("actor_network", "critic_network"):
+            if key.startswith(f"{net}."):
+                key = f"{net}_params" + key[len(net) :]
+        out[key] = value
+    return out
+
+
+def test_a_finished_run_keyed_by_the_functional_loss_resumes_unchanged(tmp_path):
+    """A run of the version before ``A2CLoss(functional=False)``: its checkpoint's loss, the record's best model
+    and its model files are keyed ``actor_network_params.*``; resumed, it loads all three and changes nothing."""
+    import torch
+
+    from pipeline.run.rundir import save_torch
+
+    out = tmp_path / "old"
+    run_recipe("a2c_cartpole", *TINY, "--out", str(out))
+    before = read_json(out / "summary.json")
+    ckpt = load_checkpoint(out)
+    assert ckpt["record"]["best_state"] and not any("_params." in k for k in ckpt["loss_module"])
+    ckpt["loss_module"] = _functional_keys(ckpt["loss_module"])
+    ckpt["record"]["best_state"] = _functional_keys(ckpt["record"]["best_state"])
+    save_torch(out / "checkpoint.pt", ckpt)
+    for name in ("last_model.pt", "best_model.pt"):
+        save_torch(out / name, _functional_keys(torch.load(out / name, weights_only=True)))
+    proc = run_recipe("a2c_cartpole", "--resume", str(out), check=False)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert read_json(out / "summary.json") == before

@@ -34,9 +34,11 @@ def compile_networks(modules: list[torch.nn.Module], device) -> bool:
         return False
 
 
-def make_models(env, cfg: Config, device: torch.device):
+def make_models(env, cfg: Config, device: torch.device, return_log_prob: bool = False):
     """The actor pi(a|s) and critic V(s) for ``env``'s specs; with ``cfg.compile`` their MLPs compiled in place,
-    or, when compiling fails, rebuilt eager from the same torch RNG state (the same weights as an eager run)."""
+    or, when compiling fails, rebuilt eager from the same torch RNG state (the same weights as an eager run).
+    The actor writes no ``action_log_prob`` (``A2CLoss`` recomputes it with gradients); ``return_log_prob=True``
+    for a loss that reads the sampling policy's, such as TorchRL's ``ClipPPOLoss``."""
     rng = torch.get_rng_state()
     cuda_rng = torch.cuda.get_rng_state_all() if cfg.compile and torch.cuda.is_available() else None
 
@@ -49,7 +51,7 @@ def make_models(env, cfg: Config, device: torch.device):
             device=device,  # noqa: E731
             log_std_init=cfg.log_std_init,
             loc_bound=cfg.loc_bound,
-            return_log_prob=False,  # A2CLoss recomputes log pi(a|s) with gradients: the collector's copy is unused
+            return_log_prob=return_log_prob,
         )
 
     actor, critic = build()
@@ -157,4 +159,7 @@ def load_state(ckpt: dict, loss_module, optim, collector, env) -> TrainingRecord
     collector.load_state_dict(ckpt["collector"])
     load_env_state(env, ckpt["env"], collector)
     restore_rng(ckpt)
-    return TrainingRecord.from_state(ckpt["record"])
+    record = dict(ckpt["record"])
+    if record.get("best_state"):  # the best model so far: a copy of the loss module's state dict, keyed as it was
+        record["best_state"] = loss_state(record["best_state"])
+    return TrainingRecord.from_state(record)
