@@ -148,9 +148,6 @@ def main(cfg: Config) -> dict:
     # Train every learner on every seed, the runs side by side; the heuristic has no training seed (its one test,
     # K times)
     learners = [a for a in cfg.algorithms if a != "heuristic"]
-    # REINFORCE's runs first: at the defaults one takes 2.5-3x an A2C run, and with the longest runs started first
-    # the last ones to finish on Ray are short, so no core waits long at the end (longest-first scheduling)
-    learners.sort(key=lambda a: a == "a2c")
     jobs = [
         train_job(cfg, a, cfg.seed + k, run.dir.resolve() / "runs" / f"{a}_seed{cfg.seed + k}")
         for a in learners
