@@ -27,13 +27,14 @@ from pipeline.algos import reinforce
 from pipeline.algos.protocol import evaluate_now, last_and_best_plays
 from pipeline.algos.record import TrainingRecord
 from pipeline.envs import make_env, reward_threshold, time_limit
+from pipeline.envs.memory import rollout_needs
 from pipeline.modules.actor_critic import make_critic, make_linear_actor
 from pipeline.run.cli import run_cli
 from pipeline.run.config import config_dict, start_run
 from pipeline.run.logger import log_metadata, open_logger
 from pipeline.run.parallel import recipe_job_of, resumed, run_jobs, validate_study
 from pipeline.run.progress import progress
-from pipeline.run.resources import device_of, require, rollout_needs
+from pipeline.run.resources import device_of, require
 from pipeline.run.rundir import release_lock, save_torch, write_json
 
 Config = reinforce.Config

@@ -2,10 +2,9 @@
 specs and sizes in its config, and refuse the run with one line (a :class:`ConfigError`, exit 2 on the
 command line) when the estimate is more than the machine has available, before any run directory exists.
 
-The estimates are upper-ish: the per-copy and per-frame constants below were measured on this project's
-envs (peak resident memory while a batch of 500,000 CartPole frames was collected, advantaged and
-back-propagated: ~2.1 kB a frame, against ~2.7 kB estimated), so a run refused here would have needed at
-least about that much. A run that fits is not slowed: the check costs one probe of the env's spaces.
+This module knows nothing of envs or learners: they estimate their own needs (an on-policy learner's envs,
+batch and evaluations: :func:`pipeline.envs.memory.rollout_needs`; the maze's tables:
+``pipeline.algos.tabular.memory``) and hand them to :func:`require`.
 
     >>> need = Need("a table", ("size",), 10**15, "size 10000000")
     >>> try:
@@ -21,27 +20,13 @@ fields by their Python names, the bytes estimated), e.g. a tabular learner's ``N
 
 from __future__ import annotations
 
-import functools
-import math
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import torch
 
 from pipeline.run.errors import ConfigError
-
-# Host bytes one env copy holds (its state row, counters and its own numpy Generator, ~0.9 kB): measured as
-# resident memory over 100,000 copies of the torch CartPole (~2.6 kB); a gymnasium copy (its Python objects,
-# spaces and wrappers) is far larger
-ENV_COPY_BYTES = {"torch": 2_600, "gym": 40_000}
-# A batch's TensorDict is held ~6 times at its peak (the Collector's per-step tensordicts, the stacked batch,
-# the critic's vmapped copies in GAE, the loss's copies)
-BATCH_COPIES = 6
-# Activations and their gradients per frame and hidden unit, in float32: the critic on the observation and the
-# next one in GAE, the actor and the critic in the loss's forward and backward
-ACTIVATION_PASSES = 4
-FLOAT = 4
 
 
 @dataclass(frozen=True)
@@ -94,70 +79,6 @@ def require(needs: Iterable[Need], device: torch.device | str = "cpu", available
         f"available {where}",
         *top.fields,
     )
-
-
-@functools.cache
-def _space_sizes(env_id: str) -> tuple[int, int, bool]:
-    """``(observation width, action width, discrete)`` of a gymnasium id, from one probe."""
-    import gymnasium as gym
-
-    probe = gym.make(env_id)
-    obs, act = probe.observation_space, probe.action_space
-    probe.close()
-    if isinstance(act, gym.spaces.Discrete):
-        return int(math.prod(obs.shape or (1,))), int(act.n), True
-    return int(math.prod(obs.shape or (1,))), int(math.prod(act.shape or (1,))), False
-
-
-def frame_bytes(env_id: str, hidden: Sequence[int] = ()) -> int:
-    """Bytes one collected frame holds at a batch's peak: its TensorDict (root and next: observation, step count,
-    return, the three done flags; action, reward, the actor's outputs, value, next value, advantage, target)
-    times :data:`BATCH_COPIES`, plus the networks' activations (``hidden`` widths, actor and critic)."""
-    obs, act, discrete = _space_sizes(env_id)
-    entry = 2 * (obs * FLOAT + 8 + FLOAT + 3)  # root and next
-    entry += (8 if discrete else act * FLOAT) + FLOAT  # action, reward
-    entry += (act if discrete else 2 * act) * FLOAT + FLOAT  # logits or loc and scale, log-prob
-    entry += 4 * FLOAT  # value, next value, advantage, target
-    return BATCH_COPIES * entry + ACTIVATION_PASSES * sum(hidden) * FLOAT
-
-
-def env_bytes(env_id: str, copies: int, backend: str = "auto") -> int:
-    """Host bytes of ``copies`` env copies on ``backend`` (auto: torch for the ids that have a torch env)."""
-    from pipeline.envs.factory import TORCH_ENVS
-
-    kind = "torch" if backend == "torch" or (backend == "auto" and env_id in TORCH_ENVS) else "gym"
-    return copies * ENV_COPY_BYTES[kind]
-
-
-def rollout_needs(
-    env_id: str,
-    *,
-    envs: tuple[str, int],
-    batch: tuple[tuple[str, ...], int, str],
-    hidden: Sequence[int],
-    backend: str,
-    eval_episodes: int,
-    test_episodes: int,
-) -> list[Need]:
-    """The needs of an on-policy learner: its training envs (``envs``: the field and its value), one batch
-    (``batch``: its fields, its frames and how to name them), and its evaluations and test (as many copies as the
-    larger of ``eval_episodes`` and ``test_episodes``, played to the time limit, each frame kept)."""
-    from pipeline.envs import time_limit
-
-    (env_field, copies), (batch_fields, frames, batch_label) = envs, batch
-    evals = max(eval_episodes, test_episodes)
-    steps = time_limit(env_id) or 1_000
-    evaluation = env_bytes(env_id, evals, backend) + evals * steps * frame_bytes(env_id) / BATCH_COPIES
-    return [
-        Need(f"{copies:,} training envs", (env_field,), env_bytes(env_id, copies, backend), f"{env_field} {copies}"),
-        Need(f"a batch of {frames:,} frames", batch_fields, frames * frame_bytes(env_id, hidden), batch_label),
-        Need(
-            f"{evals:,} evaluation episodes",
-            ("eval_episodes", "test_episodes"),
-            evaluation,
-            f"eval_episodes {eval_episodes} / test_episodes {test_episodes}",
-        ),
-    ]
 
 
 def device_of(name: str) -> str:

@@ -7,8 +7,9 @@ import sys
 import pytest
 
 from pipeline.algos import a2c, reinforce
+from pipeline.envs.memory import frame_bytes, rollout_needs
 from pipeline.run.errors import ConfigError
-from pipeline.run.resources import Need, available_bytes, frame_bytes, human, require, rollout_needs
+from pipeline.run.resources import Need, available_bytes, human, require
 from tests.conftest import load_recipe, run_recipe
 
 

@@ -14,9 +14,10 @@ from typing import Literal, get_args
 from pipeline.algos.protocol import ProtocolConfig, validate_protocol
 from pipeline.algos.record import TrainingRecord
 from pipeline.envs import action_kind, require_vector_observation
+from pipeline.envs.memory import rollout_needs
 from pipeline.modules.actor_critic import ACTIVATIONS
 from pipeline.run.errors import ConfigError
-from pipeline.run.resources import device_of, require, rollout_needs
+from pipeline.run.resources import device_of, require
 from pipeline.run.rundir import read_config
 
 RECIPE = "a2c_cartpole"
