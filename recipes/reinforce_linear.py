@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import time
 from pathlib import Path
 
 import torch
@@ -24,18 +23,16 @@ from torchrl.collectors import Collector
 from torchrl.objectives import ReinforceLoss
 
 from pipeline.algos import reinforce
-from pipeline.algos.protocol import evaluate_now, last_and_best_plays
-from pipeline.algos.record import TrainingRecord
-from pipeline.envs import make_env, reward_threshold, time_limit
+from pipeline.algos.session import TrainingSession
+from pipeline.envs import make_env, time_limit
 from pipeline.envs.memory import rollout_needs
 from pipeline.modules.actor_critic import make_critic, make_linear_actor
 from pipeline.run.cli import run_cli
 from pipeline.run.config import config_dict, start_run
 from pipeline.run.logger import log_metadata, open_logger
 from pipeline.run.parallel import recipe_job_of, resumed, run_jobs, validate_study
-from pipeline.run.progress import progress
 from pipeline.run.resources import device_of, require
-from pipeline.run.rundir import release_lock, save_torch, write_json
+from pipeline.run.rundir import release_lock, write_json
 
 Config = reinforce.Config
 
@@ -43,89 +40,58 @@ Config = reinforce.Config
 def train_one(cfg: Config, seed: int, baseline: bool, run_dir: Path, device: torch.device) -> dict:
     """One policy (seed, variant) into ``run_dir``: TensorBoard, models, its summary.json; returns the summary."""
     torch.manual_seed(seed)
-    # Create env: one copy per episode of a batch, and the evaluation env
-    env = make_env(cfg.env_id, num_envs=cfg.batch_episodes, seed=seed, device=device, backend=cfg.backend)
-    eval_env = make_env(cfg.env_id, num_envs=cfg.eval_episodes, device=device, backend=cfg.backend)
-
-    # Create models: a linear softmax policy; ReinforceLoss always takes a critic (without a baseline: unused)
-    actor = make_linear_actor(env, device=device)
-    critic = make_critic(env, cfg.critic_hidden, device=device)
-
-    # Create loss: -log pi(a_t|s_t) A_t, and the critic's (V(s_t) - G_t)^2 with a baseline
-    loss_module = ReinforceLoss(actor, critic, loss_critic_type="l2")
-
-    # Create optimiser
-    optim = reinforce.make_optimizer(cfg, actor, critic, baseline)
-    params = [p for group in optim.param_groups for p in group["params"]]
-
-    # Create collector: batches of complete episodes, polled 10 steps per copy at a time
-    collector = Collector(
-        env,
-        actor,
-        frames_per_batch=cfg.batch_episodes * 10,
-        total_frames=-1,
-        trajs_per_batch=cfg.batch_episodes,
-        traj_format="cat",
-        device=device,
-        auto_register_policy_transforms=False,
-    )
-
-    # Create logger and the record of the run
-    logger = open_logger(run_dir)
-    record = TrainingRecord(threshold=reward_threshold(cfg.env_id), early_stop=cfg.early_stop)
-
-    # Training loop: collect, update, log, evaluate
     name = f"{'with' if baseline else 'without'} baseline, seed {seed}"
-    bar = progress(
-        total=cfg.episodes or cfg.frames, desc=name, unit="ep" if cfg.episodes else "frames", enabled=cfg.progress
+    session = TrainingSession(
+        cfg, reinforce.RECIPE, budget=reinforce.budget(cfg), run_dir=run_dir, device=device, desc=name
     )
-    tick = time.perf_counter()
-    for data in collector:
-        # Update: returns-to-go, advantage, loss, one gradient step
-        data["advantage"] = advantage = reinforce.advantages(data, critic, cfg, baseline)
-        losses = loss_module(data)
-        loss = losses["loss_actor"] + (losses["loss_value"] if baseline else 0.0)
-        optim.zero_grad(set_to_none=True)
-        loss.backward()
-        grad_norm = torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm or float("inf"))
-        optim.step()
+    with session:
+        # Create env: one copy per episode of a batch, and the evaluation env
+        env = make_env(cfg.env_id, num_envs=cfg.batch_episodes, seed=seed, device=device, backend=cfg.backend)
+        eval_env = make_env(cfg.env_id, num_envs=cfg.eval_episodes, device=device, backend=cfg.backend)
 
-        # Log
-        finished = data["next", "episode_reward"][data["next", "done"].squeeze(-1)].squeeze(-1)
-        optimised = losses if baseline else losses.exclude("loss_value")  # without a baseline no critic is fitted
-        metrics = record.add_update(data.numel(), finished, optimised, loss, advantage, grad_norm)
-        record.train_seconds += time.perf_counter() - tick
-        bar.update(len(finished) if cfg.episodes else data.numel())
-        for key, value in metrics.items():
-            logger.log_scalar(key, value, step=record.frames)
+        # Create models: a linear softmax policy; ReinforceLoss always takes a critic (without a baseline: unused)
+        actor = make_linear_actor(env, device=device)
+        critic = make_critic(env, cfg.critic_hidden, device=device)
 
-        # Evaluate: greedy, on fixed seeds, off the training clock
-        if cfg.eval_every and record.frames >= record.next_eval(cfg.eval_every):
-            evaluate_now(eval_env, actor, loss_module, record, cfg.env_id, logger)
-        if record.should_stop() or reinforce.out_of_budget(cfg, record):
-            break
-        tick = time.perf_counter()
-    bar.close()
-    collector.shutdown()
-    if not record.evals or record.evals[-1]["frames"] != record.frames:
-        evaluate_now(eval_env, actor, loss_module, record, cfg.env_id, logger)
+        # Create loss: -log pi(a_t|s_t) A_t, and the critic's (V(s_t) - G_t)^2 with a baseline
+        loss_module = ReinforceLoss(actor, critic, loss_critic_type="l2")
 
-    # Test: the 100-play test of the last and the best model
-    test_last, test_best, last_state = last_and_best_plays(cfg, actor, loss_module, record, device, logger)
-    save_torch(run_dir / "last_model.pt", last_state)
-    save_torch(run_dir / "best_model.pt", record.best_state or last_state)
-    logger.experiment.close()
-    env.close(raise_if_closed=False), eval_env.close(raise_if_closed=False)
-    summary = {
-        "seed": seed,
-        "baseline": baseline,
-        "run_dir": str(run_dir),
-        **record.summary(),
-        "episode_returns": record.episode_returns,
-        "test": test_last,
-        "test_best": test_best,
-    }
-    write_json(run_dir / "summary.json", summary)
+        # Create optimiser
+        optim = reinforce.make_optimizer(cfg, actor, critic, baseline)
+        params = [p for group in optim.param_groups for p in group["params"]]
+
+        # Create collector: batches of complete episodes, polled 10 steps per copy at a time
+        collector = Collector(
+            env,
+            actor,
+            frames_per_batch=cfg.batch_episodes * 10,
+            total_frames=-1,
+            trajs_per_batch=cfg.batch_episodes,
+            traj_format="cat",
+            device=device,
+            auto_register_policy_transforms=False,
+        )
+
+        # Create logger: TensorBoard under run_dir/tb
+        session.attach(actor=actor, model=loss_module, optim=optim, collector=collector, env=env, eval_env=eval_env)
+
+        # Training loop: collect, returns-to-go and advantage, loss, one gradient step; the session logs,
+        # evaluates and stops
+        for data in session.batches():
+            data["advantage"] = advantage = reinforce.advantages(data, critic, cfg, baseline)
+            losses = loss_module(data)
+            loss = losses["loss_actor"] + (losses["loss_value"] if baseline else 0.0)
+            optim.zero_grad(set_to_none=True)
+            loss.backward()
+            grad_norm = torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm or float("inf"))
+            optim.step()
+            optimised = losses if baseline else losses.exclude("loss_value")  # without a baseline no critic is fitted
+            session.after_update(data, optimised, loss, advantage, grad_norm)
+
+    # Test: the 100-play test of the last and the best model; the run's summary
+    test_last, test_best = session.test()
+    summary = reinforce.run_summary(seed, baseline, run_dir, session.record, test_last, test_best)
+    session.finish(summary)
     return summary
 
 

@@ -29,6 +29,7 @@ from torchrl.objectives.value.functional import reward2go
 
 from pipeline.algos.protocol import ProtocolConfig, validate_protocol
 from pipeline.algos.record import TrainingRecord
+from pipeline.algos.session import Budget
 from pipeline.analysis.stats import iqm
 from pipeline.envs import require_discrete, reward_threshold
 from pipeline.run.errors import ConfigError
@@ -112,8 +113,22 @@ def advantages(data, critic, cfg: Config, baseline: bool) -> torch.Tensor:
     return advantage
 
 
-def out_of_budget(cfg: Config, record: TrainingRecord) -> bool:
-    return record.episodes >= cfg.episodes if cfg.episodes else record.frames >= cfg.frames
+def budget(cfg: Config) -> Budget:
+    """When one run ends: ``episodes`` with an episode budget, else ``frames``."""
+    return Budget(frames=cfg.frames, episodes=cfg.episodes)
+
+
+def run_summary(seed: int, baseline: bool, run_dir: Path, record: TrainingRecord, test_last: dict, test_best: dict):
+    """One (variant, seed) run's ``summary.json``: the record's figures, its episode returns and the two tests."""
+    return {
+        "seed": seed,
+        "baseline": baseline,
+        "run_dir": str(run_dir),
+        **record.summary(),
+        "episode_returns": record.episode_returns,
+        "test": test_last,
+        "test_best": test_best,
+    }
 
 
 def run_name(baseline: bool, seed: int) -> str:

@@ -209,30 +209,22 @@ def test_a_run_stored_before_lr_horizon_resumes_annealed_over_its_budget(tmp_pat
     assert old.lr_horizon == 0 and a2c.lr_at(old, record) == pytest.approx(0.5 * cfg.lr)
 
 
-@pytest.mark.parametrize("env_id, shared", [("CartPole-v1", False), ("CartPole-v1", True), ("Pendulum-v1", False)])
-def test_files_keyed_by_torchrls_functional_loss_load_into_the_recipes(tmp_path, env_id, shared):
-    """Checkpoints and model files written before the recipe's ``A2CLoss(functional=False)`` key the same tensors
-    ``actor_network_params.*``: they load, strictly, onto the same weights (a shared trunk too)."""
+def test_a_model_file_of_another_layout_is_refused_in_one_line(tmp_path):
+    """A model file keyed as TorchRL's functional ``A2CLoss`` keys it (``actor_network_params.*``, the layout of an
+    unreleased earlier version) does not fit the recipe's loss: ``load_actor`` refuses it with one line."""
     import dataclasses
 
     from torchrl.objectives import A2CLoss
 
     from pipeline.envs import make_env
+    from pipeline.run.errors import ConfigError
     from pipeline.run.rundir import save_torch, write_config
 
-    cfg = dataclasses.replace(a2c.config_for(env_id), shared=shared, out=tmp_path)
-    env = make_env(env_id, num_envs=2, seed=0)
-    torch.manual_seed(0)
+    cfg = dataclasses.replace(a2c.config_for("CartPole-v1"), out=tmp_path)
+    env = make_env("CartPole-v1", num_envs=2, seed=0)
     old = A2CLoss(*a2c.make_models(env, cfg, torch.device("cpu")))  # TorchRL's default: functional
-    legacy = old.state_dict()
-    assert any(k.startswith("actor_network_params.") for k in legacy)
-    torch.manual_seed(1)
-    new = A2CLoss(*a2c.make_models(env, cfg, torch.device("cpu")), functional=False)
-    new.load_state_dict(a2c.loss_state(legacy))  # strict: every key matched
-    assert all(torch.equal(a, b) for a, b in zip(old.parameters(), new.parameters(), strict=True))
+    assert any(k.startswith("actor_network_params.") for k in old.state_dict())
     write_config(tmp_path, cfg, cfg.seed, "cpu")
-    save_torch(tmp_path / "last_model.pt", legacy)
-    actor, _ = a2c.load_actor(tmp_path)
-    assert all(
-        torch.equal(a, b) for a, b in zip(old.actor_network_params.values(True, True), actor.parameters(), strict=True)
-    )
+    save_torch(tmp_path / "last_model.pt", old.state_dict())
+    with pytest.raises(ConfigError, match="does not fit this version's A2C model"):
+        a2c.load_actor(tmp_path)

@@ -46,9 +46,9 @@ def test_a_vector_step_is_num_envs_frames_in_the_budget_and_the_schedule():
     record = TrainingRecord()
     record.frames = 12_000  # 500 vector steps of 24 envs: half the budget
     assert a2c.budget_frames(cfg) == 24_000 and a2c.lr_at(cfg, record) == pytest.approx(0.005)
-    assert not a2c.out_of_budget(cfg, record)
+    assert not a2c.budget(cfg).spent(record)
     record.frames = 24_000
-    assert a2c.out_of_budget(cfg, record) and a2c.budget_text(cfg) == "1,000 vector steps (24,000 frames)"
+    assert a2c.budget(cfg).spent(record) and a2c.budget_text(cfg) == "1,000 vector steps (24,000 frames)"
     # the report's arithmetic: 40,000 "episodes" / 5 reward steps = 8,000 updates
     assert a2c.budget_frames(a2c.Config(num_envs=24, vector_steps=40_000)) // (24 * 5) == 8_000
 

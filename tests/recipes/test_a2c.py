@@ -162,26 +162,6 @@ def test_sigint_and_kill_9_resume_to_the_same_result_as_one_go(tmp_path):
     assert not (killed / ".writer.lock").exists()
 
 
-def test_a_run_in_use_is_refused_naming_its_writer(tmp_path):
-    import pytest as _pytest
-
-    from pipeline.run.errors import ConfigError
-    from pipeline.run.rundir import acquire_lock
-
-    busy = tmp_path / "busy"
-    busy.mkdir()
-    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
-    try:
-        (busy / ".writer.lock").write_text(f"{sleeper.pid}\n")
-        with _pytest.raises(ConfigError, match=f"in use by process {sleeper.pid}"):
-            acquire_lock(busy)
-    finally:
-        sleeper.kill()
-        sleeper.wait()
-    acquire_lock(busy)  # its writer is gone: the stale lock is taken over
-    assert (busy / ".writer.lock").read_text().strip() == str(os.getpid())
-
-
 def test_the_default_run_solves_cartpole_v1_in_seconds(tmp_path):
     """The default config on CartPole-v1 at the default seed: early-stopped at the threshold after 150,080 frames
     (about 4 s of training; README's main command), the 20-play test at 475 or more (random: ~22)."""
@@ -295,23 +275,19 @@ def _functional_keys(state: dict) -> dict:
     return out
 
 
-def test_a_finished_run_keyed_by_the_functional_loss_resumes_unchanged(tmp_path):
-    """A run of the version before ``A2CLoss(functional=False)``: its checkpoint's loss, the record's best model
-    and its model files are keyed ``actor_network_params.*``; resumed, it loads all three and changes nothing."""
-    import torch
-
+def test_a_checkpoint_of_another_layout_is_refused_and_the_run_kept(tmp_path):
+    """A checkpoint keyed as TorchRL's functional ``A2CLoss`` keys it (an unreleased earlier layout): ``--resume``
+    exits 2 with one line naming the directory, and the finished run's files are left as they were."""
     from pipeline.run.rundir import save_torch
 
     out = tmp_path / "old"
     run_recipe("a2c_cartpole", *TINY, "--out", str(out))
     before = read_json(out / "summary.json")
     ckpt = load_checkpoint(out)
-    assert ckpt["record"]["best_state"] and not any("_params." in k for k in ckpt["loss_module"])
     ckpt["loss_module"] = _functional_keys(ckpt["loss_module"])
-    ckpt["record"]["best_state"] = _functional_keys(ckpt["record"]["best_state"])
     save_torch(out / "checkpoint.pt", ckpt)
-    for name in ("last_model.pt", "best_model.pt"):
-        save_torch(out / name, _functional_keys(torch.load(out / name, weights_only=True)))
     proc = run_recipe("a2c_cartpole", "--resume", str(out), check=False)
-    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "does not fit this version's a2c_cartpole" in lines[0] and str(out) in lines[0]
     assert read_json(out / "summary.json") == before

@@ -14,6 +14,7 @@ from pipeline.algos.a2c.config import (  # noqa: F401
     PRESETS,
     RECIPE,
     Config,
+    budget,
     budget_frames,
     budget_text,
     config_for,
@@ -23,17 +24,11 @@ from pipeline.algos.a2c.config import (  # noqa: F401
 )
 from pipeline.algos.a2c.parts import (  # noqa: F401
     compile_networks,
-    load_state,
-    log_window,
-    loss_state,
     make_models,
     make_optimizer,
     make_reward_scaling,
-    out_of_budget,
     prepare,
-    progress_bar,
     read_state,
-    save_state,
     set_lr,
 )
 from pipeline.algos.a2c.report import (  # noqa: F401

@@ -13,6 +13,7 @@ from typing import Literal, get_args
 
 from pipeline.algos.protocol import ProtocolConfig, validate_protocol
 from pipeline.algos.record import TrainingRecord
+from pipeline.algos.session import Budget
 from pipeline.envs import action_kind, require_vector_observation
 from pipeline.envs.memory import rollout_needs
 from pipeline.modules.actor_critic import ACTIVATIONS
@@ -176,6 +177,11 @@ def budget_frames(cfg: Config) -> int:
     """The frame budget: ``vector_steps * num_envs`` with a vector-step budget, else ``frames`` (an episode budget
     stops on episodes, whatever this says)."""
     return cfg.vector_steps * cfg.num_envs if cfg.vector_steps else cfg.frames
+
+
+def budget(cfg: Config) -> Budget:
+    """When the run ends: ``episodes`` with an episode budget, else the frame budget (:func:`budget_frames`)."""
+    return Budget(frames=budget_frames(cfg), episodes=cfg.episodes)
 
 
 def budget_text(cfg: Config) -> str:

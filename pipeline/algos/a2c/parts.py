@@ -1,5 +1,5 @@
-"""The stages of A2C that its recipe builds and the state it checkpoints: the models (with the compile
-fallback), the optimiser, the reward scale, the budget's progress, the checkpoint."""
+"""The stages of A2C that its recipe builds: the models (with the compile fallback), the optimiser, the reward
+scale, and the checkpoint a resumed run reads (the session writes and restores it: ``pipeline.algos.session``)."""
 
 from __future__ import annotations
 
@@ -10,12 +10,10 @@ import torch
 from torchrl.envs import RewardScaling
 from torchrl.modules import MLP
 
-from pipeline.algos.a2c.config import Config, budget_frames, resumed_config, validate
-from pipeline.algos.record import TrainingRecord
+from pipeline.algos.a2c.config import Config, resumed_config, validate
 from pipeline.modules.actor_critic import make_actor_critic
-from pipeline.run.checkpoint import env_state, load_checkpoint, load_env_state, restore_rng, save_checkpoint
+from pipeline.run.checkpoint import load_checkpoint
 from pipeline.run.errors import ConfigError
-from pipeline.run.progress import progress
 
 
 def compile_networks(modules: list[torch.nn.Module], device) -> bool:
@@ -84,26 +82,6 @@ def set_lr(optim: torch.optim.Optimizer, lr: float) -> None:
         group["lr"] = lr
 
 
-def out_of_budget(cfg: Config, record: TrainingRecord) -> bool:
-    """The budget is spent: episodes with ``--episodes``, frames (or vector steps) otherwise."""
-    return record.episodes >= cfg.episodes if cfg.episodes else record.frames >= budget_frames(cfg)
-
-
-def progress_bar(cfg: Config, record: TrainingRecord):
-    return progress(
-        total=cfg.episodes or budget_frames(cfg),
-        initial=record.episodes if cfg.episodes else record.frames,
-        unit="ep" if cfg.episodes else "frames",
-        enabled=cfg.progress,
-    )
-
-
-def log_window(record: TrainingRecord, logger) -> None:
-    """Log the means of the training scalars since the last window, against frames."""
-    for name, value in record.window_flush().items():
-        logger.log_scalar(name, value, step=record.frames)
-
-
 def prepare(cfg: Config) -> tuple[Config, dict | None]:
     """The config to run and, with ``--resume``, the checkpoint: both read, and the config validated, before
     anything is written."""
@@ -115,20 +93,6 @@ def prepare(cfg: Config) -> tuple[Config, dict | None]:
     return cfg, ckpt
 
 
-def save_state(run_dir: Path, loss_module, optim, collector, env, record: TrainingRecord) -> None:
-    """Checkpoint everything a resumed run needs to finish equal to one go."""
-    save_checkpoint(
-        run_dir,
-        {
-            "loss_module": loss_module.state_dict(),
-            "optimizer": optim.state_dict(),
-            "collector": collector.state_dict(),
-            "env": env_state(env),
-            "record": record.state(),
-        },
-    )
-
-
 def read_state(run_dir: Path) -> dict:
     """The checkpoint of ``run_dir``, refused with one line if it is missing, half-written or foreign."""
     resumed_config(run_dir)  # a directory without a run config is refused first
@@ -137,29 +101,3 @@ def read_state(run_dir: Path) -> dict:
     if not isinstance(ckpt, dict) or needed - set(ckpt):
         raise ConfigError(f"resume {str(run_dir)!r}: checkpoint.pt is not an A2C checkpoint", "resume")
     return ckpt
-
-
-def loss_state(state: dict) -> dict:
-    """A loss module's state dict (a checkpoint's, or a model file) keyed as the recipe's ``A2CLoss(...,
-    functional=False)`` keys it: files written before it (``functional=True``, TorchRL's default) key the same
-    tensors ``actor_network_params.*`` and ``critic_network_params.*``."""
-    renamed = {}
-    for key, value in state.items():
-        for net in ("actor_network", "critic_network"):
-            if key.startswith(f"{net}_params."):
-                key = net + key[len(net) + len("_params") :]
-        renamed[key] = value
-    return renamed
-
-
-def load_state(ckpt: dict, loss_module, optim, collector, env) -> TrainingRecord:
-    """Restore a checkpoint written by :func:`save_state` (and torch's RNG); returns its record."""
-    loss_module.load_state_dict(loss_state(ckpt["loss_module"]))
-    optim.load_state_dict(ckpt["optimizer"])
-    collector.load_state_dict(ckpt["collector"])
-    load_env_state(env, ckpt["env"], collector)
-    restore_rng(ckpt)
-    record = dict(ckpt["record"])
-    if record.get("best_state"):  # the best model so far: a copy of the loss module's state dict, keyed as it was
-        record["best_state"] = loss_state(record["best_state"])
-    return TrainingRecord.from_state(record)

@@ -10,7 +10,6 @@ from torchrl.modules import MLP
 from torchrl.objectives import A2CLoss
 
 from pipeline.algos.a2c.config import Config, budget_text, resumed_config
-from pipeline.algos.a2c.parts import loss_state
 from pipeline.algos.record import TrainingRecord
 from pipeline.envs import make_env
 from pipeline.modules.actor_critic import make_actor_critic
@@ -77,7 +76,11 @@ def load_actor(run_dir: Path, which: str = "last", env_id: str | None = None):
         env, cfg.hidden, cfg.activation, cfg.shared, log_std_init=cfg.log_std_init, loc_bound=cfg.loc_bound
     )
     loss_module = A2CLoss(actor, critic, functional=False)  # as the recipe keys its files
-    loss_module.load_state_dict(loss_state(safe_load(path, "model")))  # tensors only: a crafted file cannot run code
+    try:
+        loss_module.load_state_dict(safe_load(path, "model"))  # tensors only: a crafted file cannot run code
+    except RuntimeError as err:
+        first = (str(err).splitlines() or [""])[0][:160]
+        raise ConfigError(f"{str(path)!r} does not fit this version's A2C model ({first})") from None
     env.close()
     return actor, cfg
 
