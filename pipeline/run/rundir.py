@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import atexit
 import dataclasses
 import datetime
 import json
 import math
 import os
+import socket
+import sys
 import tempfile
+import time
 from pathlib import Path
 from typing import Any
 
@@ -54,55 +58,123 @@ def prepare_run_dir(out: str | Path | None, recipe: str, overwrite: bool = False
 
 LOCK = ".writer.lock"
 
+# Open lock files by resolved run directory: (fd, pid of the process that took it). The fd stays open for
+# the run's life because closing it would drop the lock.
+_HELD: dict[Path, tuple[int, int]] = {}
 
-def acquire_lock(run_dir: Path) -> Path:
+
+def acquire_lock(run_dir: str | Path) -> Path:
     """Take ``<run_dir>/.writer.lock`` for this process: one writer per run directory.
 
-    A lock held by a live process is refused with one line naming its pid; a stale one (its pid
-    dead) is taken over. :func:`release_lock` (also called at exit) removes it."""
-    import atexit
+    The lock is the OS's (``flock``; ``msvcrt.locking`` on Windows) on the open file, held until
+    :func:`release_lock` (also called at exit) or until the process ends in any way, ``kill -9`` included:
+    the kernel drops it, so no stale lock is left to judge. The file holds the writer's host and pid, read only
+    for the refusal, which names them in one line. Taking a lock this process already holds returns at once.
 
+    On NFS, Linux maps ``flock`` to the server's byte-range locks, so the lock holds across machines where the
+    server supports locking; a share mounted with ``nolock`` or ``local_lock=flock`` keeps the lock on each machine
+    alone, and a holder's machine that stops answering keeps the lock until the server drops its locks (the
+    NFSv4 lease ends, or the machine restarts).
+    """
+    key = Path(run_dir).resolve()
     lock = Path(run_dir) / LOCK
-    for _ in range(2):
-        try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            try:
-                pid = int(lock.read_text().strip() or 0)
-            except (OSError, ValueError):
-                pid = 0
-            if pid and pid != os.getpid() and _alive(pid):
-                raise ConfigError(
-                    f"{str(run_dir)!r} is in use by process {pid} (a run is writing there); "
-                    "wait for it or choose another out",
-                    "out",
-                ) from None
-            lock.unlink(missing_ok=True)  # stale: its writer is gone
-            continue
-        with os.fdopen(fd, "w") as f:
-            f.write(f"{os.getpid()}\n")
-        atexit.register(release_lock, run_dir)
+    if key in _HELD and _HELD[key][1] == os.getpid():
         return lock
-    raise ConfigError(f"could not take the lock {str(lock)!r}")
+    for _ in range(100):
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            taken = _try_lock(fd)
+        except OSError as err:  # e.g. an NFS share whose server runs no lock service
+            os.close(fd)
+            raise ConfigError(f"{str(lock)!r} cannot be locked: {err.strerror or err}", "out") from None
+        if not taken:
+            holder = _read_holder(fd)
+            os.close(fd)
+            raise ConfigError(
+                f"{str(run_dir)!r} is in use by {holder} (a run is writing there); wait for it or choose another out",
+                "out",
+            )
+        if _same_file(fd, lock):
+            os.ftruncate(fd, 0)
+            os.lseek(fd, 0, os.SEEK_SET)
+            os.write(fd, f"{os.getpid()}\n{socket.gethostname()}\n".encode())
+            _HELD[key] = (fd, os.getpid())
+            atexit.register(release_lock, run_dir)
+            return lock
+        # the holder released and removed the file between our open and our lock: take the new one
+        _unlock(fd)
+        os.close(fd)
+    raise ConfigError(f"could not take the lock {str(lock)!r}", "out")
 
 
-def release_lock(run_dir: Path) -> None:
-    lock = Path(run_dir) / LOCK
+def release_lock(run_dir: str | Path) -> None:
+    """Drop this process's lock on ``run_dir`` and remove the file; a lock it does not hold is left alone."""
+    key = Path(run_dir).resolve()
+    fd, pid = _HELD.get(key, (-1, -1))
+    if pid != os.getpid():  # a forked child shares the fd; unlocking there would free the parent's lock
+        return
+    del _HELD[key]
+    if sys.platform != "win32":
+        # removed while still locked, so a waiter that then locks the old file sees it gone and retries
+        (key / LOCK).unlink(missing_ok=True)
+    _unlock(fd)
+    os.close(fd)
+
+
+def _read_holder(fd: int) -> str:
+    # the holder writes right after it locks, so a taker that comes between the two waits a moment for the text
+    for _ in range(50):
+        try:
+            os.lseek(fd, 0, os.SEEK_SET)
+            text = os.read(fd, 4096).decode()
+            pid, host = text.split()
+            if text.endswith("\n"):
+                return f"process {int(pid)} on {host}"
+        except (OSError, ValueError):
+            pass
+        time.sleep(0.01)
+    return "another process"
+
+
+def _same_file(fd: int, path: Path) -> bool:
     try:
-        if int(lock.read_text().strip() or 0) == os.getpid():
-            lock.unlink()
-    except (OSError, ValueError):
-        pass
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
+        on_disk = os.stat(path)
+    except FileNotFoundError:
         return False
-    except PermissionError:
+    held = os.fstat(fd)
+    return (held.st_dev, held.st_ino) == (on_disk.st_dev, on_disk.st_ino)
+
+
+if sys.platform == "win32":
+    import msvcrt
+
+    # a byte far past the text, so that a refused taker can still read the holder's host and pid
+    _WIN_OFFSET = 1 << 30
+
+    def _try_lock(fd: int) -> bool:
+        os.lseek(fd, _WIN_OFFSET, os.SEEK_SET)
+        try:
+            msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+        except OSError:
+            return False
         return True
-    return True
+
+    def _unlock(fd: int) -> None:
+        os.lseek(fd, _WIN_OFFSET, os.SEEK_SET)
+        msvcrt.locking(fd, msvcrt.LK_UNLCK, 1)
+
+else:
+    import fcntl
+
+    def _try_lock(fd: int) -> bool:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return False
+        return True
+
+    def _unlock(fd: int) -> None:
+        fcntl.flock(fd, fcntl.LOCK_UN)
 
 
 def _jsonable(obj: Any) -> Any:
