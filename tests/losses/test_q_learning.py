@@ -142,3 +142,38 @@ def test_expected_steps_marks_states_that_can_reach_an_astronomically_long_one()
     T = expected_steps(model, torch.zeros(4, dtype=torch.long))
     assert T[2].item() == 1.0
     assert torch.isinf(T[[0, 1, 3]]).all()  # none gets a round-off value from the ill-conditioned solve
+
+
+OPTIMISTIC = 100.0  # every entry, the terminal state's included: a bootstrap through it would show
+
+
+def terminal_and_truncated_batch():
+    """s0 -a1-> s2 terminated, and s1 -a0-> s2 truncated (the time limit: done, not terminated), reward -1 each."""
+    data = batch([0, 1], [1, 0], [-1.0, -1.0], [2, 2], [True, False])
+    data["next", "truncated"] = torch.tensor([[False], [True]])
+    data["next", "done"] = torch.tensor([[True], [True]])
+    return data
+
+
+@pytest.mark.parametrize("rule", ["q_learning", "double_q"])
+def test_a_terminated_step_ignores_the_optimistic_next_state_and_a_truncated_one_bootstraps(rule):
+    q = q_value_module(3, 2, num_tables=2 if rule == "double_q" else 1, init=OPTIMISTIC)
+    sgd_step(q, TabularTDLoss(q, gamma=0.9, rule=rule), terminal_and_truncated_batch(), alpha=0.5)
+    tables = q.module.tables.detach()
+    terminated = OPTIMISTIC + 0.5 * (-1.0 - OPTIMISTIC)  # target r: 49.5
+    truncated = OPTIMISTIC + 0.5 * (-1.0 + 0.9 * OPTIMISTIC - OPTIMISTIC)  # target r + gamma * 100: 94.5
+    # Double Q moves the table its coin picks; the other keeps the initial value
+    assert sorted(tables[:, 0, 1].tolist()) == sorted([terminated] + [OPTIMISTIC] * (len(tables) - 1))
+    assert sorted(tables[:, 1, 0].tolist()) == sorted([truncated] + [OPTIMISTIC] * (len(tables) - 1))
+
+
+def test_sarsa_ignores_the_optimistic_next_state_after_a_terminated_step():
+    """One row in time: s0 -a1-> s2 terminated; the next episode starts at s1 (a0 -> s2); then a1 in s2. The
+    first step's a' (a0, taken in the next episode) must not bootstrap it; the second bootstraps on Q(s2, a1)."""
+    q = q_value_module(3, 2, init=OPTIMISTIC)
+    data = batch([0, 1, 2], [1, 0, 1], [-1.0, -1.0, 0.0], [2, 2, 0], [True, False, False]).reshape(1, 3)
+    sgd_step(q, TabularTDLoss(q, gamma=0.9, rule="sarsa"), data, alpha=0.5)
+    table = q.module.values
+    assert table[0, 1].item() == pytest.approx(OPTIMISTIC + 0.5 * (-1.0 - OPTIMISTIC))
+    assert table[1, 0].item() == pytest.approx(OPTIMISTIC + 0.5 * (-1.0 + 0.9 * OPTIMISTIC - OPTIMISTIC))
+    assert table[2, 1].item() == OPTIMISTIC  # the row's last step only supplies a'

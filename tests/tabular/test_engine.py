@@ -99,6 +99,38 @@ def test_engine_update_is_the_loss_sgd_step_with_duplicates_and_bonus(bonus):
     assert new_pos[:3].tolist() == [12, 12, 17] and int(new_pos[3]) in (6, 7, 8)
 
 
+def test_a_terminated_step_ignores_the_optimistic_exit_and_a_truncated_one_bootstraps():
+    """Every entry 100 (the exit's own row included), greedy RIGHT from 17 onto the exit and DOWN from 12 to 17
+    (101); max_steps 1, so the second agent's episode is truncated. The exit's 100 must not reach 17's target;
+    17's 101 must reach 12's."""
+    mdp = room_mdp(max_steps=1)
+    table = torch.full((25, 4), 100.0)
+    table[17, 3] = table[12, 1] = 101.0
+    engine = engine_on(mdp, table.clone(), 2)
+    pos = [17, 12]
+    Q, _, _, _, _, finished, _, _, _, log, _ = one_step(engine, pos, [6, 6], intended(mdp, pos, [3, 1]))
+    assert int(finished) == 2 and log[0, 2].tolist() == [1.0, 0.0]  # the exit a success, the other truncated
+    assert Q[17, 3].item() == pytest.approx(101.0 + 0.5 * (25.0 - 101.0))  # target r = 25: 63
+    assert Q[12, 1].item() == pytest.approx(101.0 + 0.5 * (-1.0 + 0.9 * 101.0 - 101.0))  # 95.45
+    changed = torch.zeros(25, 4, dtype=torch.bool)
+    changed[17, 3] = changed[12, 1] = True
+    assert torch.equal(Q[~changed], table[~changed])
+
+
+def test_planning_ignores_the_optimistic_exit_after_a_terminated_transition():
+    model = DynaModel(25, 4, slots=4)
+    model.update(room_batch())  # (7, DOWN) -> 12 twice, (12, DOWN) -> 17, (17, RIGHT) -> the exit, 25
+    engine = engine_on(room_mdp(), torch.full((25, 4), 100.0), 4, planning=1, model_slots=4)
+    engine.model.load_state_dict(model.state_dict())
+    u = torch.tensor([[0.9, 0.9, 0.5, 0.5]])  # the third visited pair (17, RIGHT) twice, the second (12, DOWN) twice
+    Q = engine._plan(
+        engine.table, torch.zeros(100, dtype=torch.float64), *engine.model.tensors(), u, torch.tensor(True)
+    )
+    assert Q[17, 3].item() == pytest.approx(25.0)  # step size 1: set to the target r
+    assert Q[12, 1].item() == pytest.approx(-1.0 + 0.9 * 100.0)
+    assert Q[7, 1].item() == 100.0  # not drawn
+
+
 def test_planning_round_is_the_planning_loss_sgd_step():
     q = hand_table()
     model = DynaModel(25, 4, slots=4)

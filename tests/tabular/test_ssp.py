@@ -93,3 +93,57 @@ def test_gamma_one_is_refused_where_steps_are_free():
     )
     with pytest.raises(ConfigError, match="gamma 1"):
         check_ssp(mdp)
+
+
+STEP, GAMBLE, WAIT = 0, 1, 2
+
+
+def walk_or_gamble(n: int = 4, q: float = 1 / 8) -> TabularModel:
+    """States 0..n-1 and the goal n: STEP advances one state, GAMBLE ends the episode with probability q (else
+    stays), WAIT stays. Every step pays -1. By hand: STEP everywhere is the optimum, n - i steps from i (n < 1 / q,
+    the gamble's expected 8), and WAIT never ends. The proper start policy of :func:`ssp.proper_policy` takes the
+    action most likely to end the episode, GAMBLE, everywhere but n - 1: proper, but twice as slow or worse; and
+    policy iteration can fix only one state per improvement (STEP from i pays only once i + 1 steps)."""
+    S = n + 1
+    nxt = torch.zeros(S, 3, 2, dtype=torch.long)
+    prob = torch.zeros(S, 3, 2, dtype=torch.float64)
+    for s in range(S):
+        nxt[s, STEP] = min(s + 1, n)
+        prob[s, STEP] = torch.tensor([1.0, 0.0], dtype=torch.float64)
+        nxt[s, GAMBLE] = torch.tensor([n, s])
+        prob[s, GAMBLE] = torch.tensor([q, 1 - q], dtype=torch.float64)
+        nxt[s, WAIT] = s
+        prob[s, WAIT] = torch.tensor([1.0, 0.0], dtype=torch.float64)
+    done = nxt == n
+    done[n] = True  # the goal itself is absorbing
+    return TabularModel(nxt, prob, -torch.ones(S, 3, 2, dtype=torch.float64), done)
+
+
+def test_policy_iteration_improves_a_proper_but_poor_start_state_by_state_to_the_optimum():
+    n = 4
+    model = walk_or_gamble(n)
+    start = ssp.proper_policy(model)
+    assert start[:n].tolist() == [GAMBLE, GAMBLE, GAMBLE, STEP]
+    assert policy_evaluation(model, start, 1.0)[:n].tolist() == pytest.approx([-8.0, -8.0, -8.0, -1.0], abs=1e-9)
+    V, policy, iterations = ssp.policy_iteration(model, -torch.ones(n + 1, 3, dtype=torch.float64), start)
+    assert policy[:n].tolist() == [STEP] * n
+    assert V[:n].tolist() == pytest.approx([-4.0, -3.0, -2.0, -1.0], abs=1e-9)
+    # states 2, 1, 0 improve in turn (one an iteration), then one more evaluation finds nothing better
+    assert iterations - 1 == 3
+    # the fewest expected steps go through the same iteration from the same start
+    steps, fewest = min_expected_steps(model)
+    assert not torch.equal(fewest[:n], start[:n]) and fewest[:n].tolist() == [STEP] * n
+    assert steps[:n].tolist() == pytest.approx([4.0, 3.0, 2.0, 1.0], abs=1e-9)
+
+
+def test_policy_iteration_from_an_improper_start_reaches_the_same_optimum():
+    """WAIT everywhere never ends (worth -inf); one improvement makes it proper (GAMBLE, and STEP next to the
+    goal), then the three of the proper start follow."""
+    n = 4
+    model = walk_or_gamble(n)
+    wait = torch.full((n + 1,), WAIT, dtype=torch.long)
+    assert torch.isinf(policy_evaluation(model, wait, 1.0)[:n]).all()
+    V, policy, iterations = ssp.policy_iteration(model, -torch.ones(n + 1, 3, dtype=torch.float64), wait)
+    assert policy[:n].tolist() == [STEP] * n
+    assert V[:n].tolist() == pytest.approx([-4.0, -3.0, -2.0, -1.0], abs=1e-9)
+    assert iterations - 1 == 4
