@@ -74,8 +74,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for engine in ("fused", "collector"):
             # the coursework report's setting: plain Q-learning, alpha 0.1, gamma 0.9, decay 0.999
-            cfg = tabular.Config(
-                preset="coursework",
+            cfg = tabular.config_for(
+                "coursework",
                 sizes=(args.size,),
                 episodes=args.episodes,
                 num_envs=args.num_envs,

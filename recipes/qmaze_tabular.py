@@ -25,7 +25,7 @@ from pipeline.losses.dyna import DynaPlanningLoss
 from pipeline.losses.q_learning import TabularTDLoss
 from pipeline.modules.dyna import DynaModel, VisitCounts
 from pipeline.modules.qtable import explorative_policy, q_value_module
-from pipeline.run.cli import run_cli
+from pipeline.run.cli import flag_value, flag_values, run_cli
 from pipeline.run.config import config_dict, start_run
 from pipeline.run.logger import log_metadata, open_logger
 from pipeline.run.progress import progress
@@ -126,7 +126,7 @@ def train_fused(cfg: Config, task: tabular.Task, table: torch.Tensor, log: tabul
 
 
 def main(cfg: Config) -> dict:
-    # Resume and presets: the finished sizes and the resolved config, checked before anything is written
+    # Resume: the finished sizes and the stored config, checked before anything is written
     cfg, done = tabular.prepare(cfg)
     run = start_run(cfg, tabular.RECIPE)
     torch.set_num_threads(1)
@@ -191,5 +191,17 @@ def main(cfg: Config) -> dict:
     return {**summary, "run_dir": str(run.dir)}
 
 
+def defaults(argv) -> Config:
+    # the preset's values (tabular.PRESETS; their toy-text variants with --env-id); flags given beside them win. A
+    # size's budget follows the preset for the sizes asked unless --episodes is given
+    sizes = flag_values(argv, "--sizes")
+    given = {"sizes": tuple(int(s) for s in sizes)} if sizes and all(s.isdigit() for s in sizes) else {}
+    if flag_value(argv, "--episodes") is not None:
+        given["episodes"] = Config.episodes  # a flat budget: the flag's value replaces it
+    return tabular.config_for(
+        flag_value(argv, "--preset") or Config.preset, flag_value(argv, "--env-id", "--env_id"), **given
+    )
+
+
 if __name__ == "__main__":
-    run_cli(Config, main)
+    run_cli(Config, main, defaults=defaults)

@@ -75,6 +75,21 @@ def flag_value(argv: list[str] | None, *flags: str) -> str | None:
     return value
 
 
+def flag_values(argv: list[str] | None, *flags: str) -> list[str] | None:
+    """The values of a many-valued option spelled any of ``flags`` (``--sizes 15 40``: the tokens up to the next
+    option), the last one given, or ``None``. ``argv``: ``sys.argv[1:]`` if ``None``."""
+    args = sys.argv[1:] if argv is None else argv
+    values = None
+    for i, arg in enumerate(args):
+        if arg in flags:
+            values = []
+            for token in args[i + 1 :]:
+                if token.startswith("--"):
+                    break
+                values.append(token)
+    return values
+
+
 def run_cli(
     config_cls: type[C],
     main: Callable[[C], Any],

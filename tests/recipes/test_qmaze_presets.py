@@ -10,7 +10,7 @@ from tests.conftest import read_json, run_recipe
 
 
 def test_each_preset_resolves_to_its_setting():
-    solve = tabular.resolve(tabular.Config())
+    solve = tabular.config_for()
     assert (solve.sizes, solve.episodes_per_size, solve.gamma, solve.alpha, solve.planning, solve.eps_init) == (
         (40,),
         (800,),  # max(500, 20 x size)
@@ -19,15 +19,12 @@ def test_each_preset_resolves_to_its_setting():
         8,
         0.5,
     )
-    sized = tabular.resolve(tabular.Config(sizes=(9, 100)))
-    assert (
-        sized.episodes_per_size == (500, 2000)
-        and tabular.resolve(tabular.Config(episodes=70)).episodes_per_size is None
-    )
-    toy = tabular.resolve(tabular.Config(env_id="FrozenLake-v1"))
+    sized = tabular.config_for("solve", sizes=(9, 100))
+    assert sized.episodes_per_size == (500, 2000) and tabular.config_for("solve", episodes=70).episodes_per_size is None
+    toy = tabular.config_for("solve", env_id="FrozenLake-v1")
     assert (toy.episodes, toy.episodes_per_size, toy.eps_init) == (2000, None, 1.0)
-    cw = tabular.resolve(tabular.Config(preset="coursework"))
-    assert cw.eps_init == 1.0 and tabular.resolve(tabular.Config(preset="fig2.2")).eps_init == 1.0
+    cw = tabular.config_for("coursework")
+    assert cw.eps_init == 1.0 and tabular.config_for("fig2.2").eps_init == 1.0
     assert (cw.sizes, cw.episodes, cw.episodes_per_size, cw.gamma, cw.alpha, cw.planning, cw.eps_decay) == (
         (15, 20, 30, 40),
         2000,
@@ -37,7 +34,7 @@ def test_each_preset_resolves_to_its_setting():
         0,
         0.999,
     )
-    f22 = tabular.resolve(tabular.Config(preset="fig2.2"))
+    f22 = tabular.config_for("fig2.2")
     assert (f22.sizes, f22.episodes_per_size, f22.gamma, f22.alpha, f22.planning, f22.eps_decay) == (
         (15, 20, 30, 40),
         (2000, 2000, 500, 500),
@@ -49,11 +46,11 @@ def test_each_preset_resolves_to_its_setting():
     assert [tabular.at_size(f22, s).episodes for s in f22.sizes] == [2000, 2000, 500, 500]
     tabular.validate(f22)
     # a size's budget from the preset where --episodes is not given; a flag wins over the preset
-    assert tabular.resolve(tabular.Config(preset="fig2.2", sizes=(30,))).episodes_per_size == (500,)
-    assert tabular.resolve(tabular.Config(preset="fig2.2", sizes=(15, 7))).episodes_per_size == (2000, 500)
-    flat = tabular.resolve(tabular.Config(preset="fig2.2", episodes=20))
+    assert tabular.config_for("fig2.2", sizes=(30,)).episodes_per_size == (500,)
+    assert tabular.config_for("fig2.2", sizes=(15, 7)).episodes_per_size == (2000, 500)
+    flat = tabular.config_for("fig2.2", episodes=20)
     assert flat.episodes_per_size is None and tabular.at_size(flat, 30).episodes == 20
-    own = tabular.resolve(tabular.Config(preset="fig2.2", sizes=(7, 9), episodes_per_size=(10, 20)))
+    own = tabular.config_for("fig2.2", sizes=(7, 9), episodes_per_size=(10, 20))
     assert [tabular.at_size(own, s).episodes for s in (7, 9)] == [10, 20]
     for bad, rule in (
         (dict(sizes=(7, 9), episodes_per_size=(10,)), "^episodes_per_size needs one budget per maze size"),
@@ -61,9 +58,9 @@ def test_each_preset_resolves_to_its_setting():
         (dict(sizes=(7,), episodes_per_size=(10,), num_envs=11), "^num_envs must be at most the least of"),
     ):
         with pytest.raises(ConfigError, match=rule):
-            tabular.validate(tabular.resolve(tabular.Config(preset="fig2.2", **bad)))
+            tabular.validate(tabular.config_for("fig2.2", **bad))
     with pytest.raises(ConfigError, match="^preset must be one of"):
-        tabular.resolve(tabular.Config(preset="fast"))
+        tabular.config_for("fast")
 
 
 def test_bad_preset_is_refused_with_one_line(tmp_path):
@@ -131,7 +128,7 @@ def test_policy_figures_are_the_exact_episode_figures():
     uniform random walk, whose expected steps with no cap exceed the fewest possible."""
     from pipeline.tabular.scoring import episode_statistics, score_policy, solve_optimum
 
-    cfg = tabular.resolve(tabular.Config(preset="fig2.2", sizes=(7,)))
+    cfg = tabular.config_for("fig2.2", sizes=(7,))
     task = tabular.make_task(cfg, 7)
     opt = solve_optimum(task.mdp, cfg.gamma)
     A = task.mdp.num_actions
@@ -153,7 +150,7 @@ def test_a_run_stored_without_eps_init_resumes_with_the_epsilon_of_its_version(t
 
     from pipeline.run.rundir import write_config
 
-    cfg = tabular.resolve(tabular.Config(sizes=(9,), out=tmp_path))
+    cfg = tabular.config_for("solve", sizes=(9,), out=tmp_path)
     write_config(tmp_path, cfg, cfg.seed, "cpu")
     assert tabular.resumed(tmp_path)[0].eps_init == 0.5  # stored resolved: the solve preset's
     stored = json.loads((tmp_path / "config.json").read_text())

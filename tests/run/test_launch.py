@@ -15,7 +15,7 @@ CONFIGS = [
     ("a2c_cartpole", a2c.Config(seed=3, hidden=(7, 5), episodes=40, loc_bound=None, compile=True)),
     ("a2c_cartpole", a2c.config_for("Pendulum-v1", gamma=0.95, out=Path("/tmp/x"))),  # its env's own defaults
     ("reinforce_linear", reinforce.Config(critic_hidden=(), baseline="with", normalize_advantage=False)),
-    ("qmaze_tabular", tabular.Config(preset="coursework", sizes=(7, 9), init=-1.5)),  # fields left to the preset
+    ("qmaze_tabular", tabular.config_for("coursework", sizes=(7, 9), init=-1.5)),  # the preset's fields
 ]
 
 

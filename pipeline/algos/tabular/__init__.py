@@ -17,7 +17,7 @@ learner (B agents sharing one table): ``collector`` (the TorchRL chain: env -> C
 logger, then Dyna's planning loss; every rule) and ``fused`` (:class:`~pipeline.tabular.engine.TabularEngine`,
 Q-learning with its options on any finite MDP, tested equal to the chain).
 
-    >>> resolve(Config(preset="coursework")).gamma
+    >>> config_for("coursework").gamma
     0.9
 """
 
@@ -28,9 +28,9 @@ from pipeline.algos.tabular.config import (  # noqa: F401
     RECIPE,
     Config,
     at_size,
+    config_for,
     engine_of,
     learner_of,
-    resolve,
     resumed,
     validate,
 )

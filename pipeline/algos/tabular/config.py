@@ -1,7 +1,7 @@
-"""Tabular learning's config: its fields, how the presets (``presets.py``) fill them, the checks.
+"""Tabular learning's config: its fields, the presets (``presets.py``) resolved into them before parsing, the checks.
 
->>> resolve(Config(preset="coursework")).gamma
-0.9
+>>> config_for("coursework").gamma, config_for("solve", sizes=(9, 100)).episodes_per_size
+(0.9, (500, 2000))
 """
 
 from __future__ import annotations
@@ -30,21 +30,22 @@ MAX_SIZE = 500  # the coursework report's largest; what fits below it is the mem
 
 @dataclass(frozen=True)
 class Config(RunConfig):
-    """Tabular TD learning on QMaze sizes (or a gymnasium toy-text env). Fields left at None take the preset's value."""
+    """Tabular TD learning on QMaze sizes (or a gymnasium toy-text env); its defaults are the solve preset's
+    (:func:`config_for` gives another preset's)."""
 
     preset: Literal["solve", "coursework", "fig2.2"] = "solve"
     """solve (gamma 1: the fewest expected steps; optimistic, Dyna-Q n=8), coursework (the report's Fig 2.1) or
     fig2.2 (its Fig 2.2)."""
-    sizes: tuple[int, ...] | None = None
+    sizes: tuple[int, ...] = (40,)
     """Maze sizes to run, one after another (preset: solve 40; coursework and fig2.2 15 20 30 40)."""
     env_id: str | None = None
     """A gymnasium toy-text id (FrozenLake-v1, FrozenLake8x8-v1, CliffWalking-v1, Taxi-v4) instead of the maze."""
-    episodes: int | None = None
-    """Training episodes, counted over all parallel envs.
-
-    Preset defaults: solve max(500, 20 x size), toy-text 2000; coursework 2000; fig2.2 500."""
-    episodes_per_size: tuple[int, ...] | None = None
-    """Episodes of each of --sizes in order, over --episodes (fig2.2 without --episodes: 2000 at sizes 15, 20)."""
+    episodes: int = 500
+    """Training episodes per size, counted over all parallel envs (preset: solve 500, toy-text 2000; coursework
+    2000; fig2.2 500)."""
+    episodes_per_size: tuple[int, ...] | None = (800,)
+    """Episodes of each of --sizes in order, instead of --episodes (preset, without --episodes: solve max(500,
+    20 x size); fig2.2 2000 at sizes 15 and 20, 500 above)."""
     num_envs: int = 100
     """Parallel envs B (at most --episodes)."""
     engine: Engine = "auto"
@@ -57,11 +58,11 @@ class Config(RunConfig):
     """Fused engine: let it compile its loop with torch.compile once its eager calls have cost what compiling would
     and what is left can pay for it (toy-text and the size-40 maze stay eager, size 100 compiles); False: always
     eager (same numbers, slower)."""
-    alpha: float | None = None
+    alpha: float = 0.1
     """Learning rate of the TD update (SGD lr; preset 0.1; fig2.2 0.01)."""
-    gamma: float | None = None
+    gamma: float = 1.0
     """Discount factor in (0, 1] (preset: solve 1, undiscounted, toy-text 0.99; coursework 0.9; fig2.2 0.8)."""
-    eps_init: float | None = None
+    eps_init: float = 0.5
     """Initial epsilon (preset: solve 0.5, toy-text 1.0; coursework and fig2.2 1.0)."""
     eps_decay: float = 0.999
     """Epsilon is multiplied by this once per finished episode."""
@@ -69,11 +70,13 @@ class Config(RunConfig):
     """Floor of epsilon."""
     rule: Rule = "q_learning"
     """q_learning, sarsa or double_q."""
+    optimistic: bool = True
+    """Start every Q entry at the largest reward of the MDP, so untried actions look best (preset: solve)."""
     init: float | None = None
-    """Initial value of every Q entry (default: the preset's; solve: the largest reward of the MDP, optimistic)."""
+    """A fixed initial value of every Q entry instead (None: optimistic's, else 0)."""
     bonus: float = 0.0
     """beta of the count-based exploration bonus beta / sqrt(n(s, a)) (0: none)."""
-    planning: int | None = None
+    planning: int = 8
     """Dyna-Q planning updates per real step and env on the learned model (preset: solve 8; coursework, fig2.2 0)."""
     model_slots: int = 8
     """Dyna-Q: distinct next states the model keeps per (state, action)."""
@@ -93,19 +96,25 @@ PROGRESS = "runs_done.json"  # the finished sizes' entries, written after each s
 
 
 def _earlier_names(run_dir: Path) -> dict:
-    """Fields a run of an earlier version stored under another name: ``slip`` is ``move_prob``."""
+    """Fields a run of an earlier version stored otherwise: ``slip`` is ``move_prob``; without ``optimistic`` its
+    preset's; without ``eps_init`` 1.0."""
     try:
         stored = json.loads((Path(run_dir) / "config.json").read_text())["config"]
     except (OSError, ValueError, KeyError, TypeError):
         return {}  # read_config refuses it
-    return {"move_prob": stored["slip"]} if isinstance(stored, dict) and "slip" in stored else {}
+    if not isinstance(stored, dict):
+        return {}
+    fixed = {"move_prob": stored["slip"]} if "slip" in stored else {}
+    if "optimistic" not in stored and stored.get("preset") in PRESETS:
+        fixed["optimistic"] = PRESETS[stored["preset"]]["optimistic"]
+    if stored.get("eps_init") is None:
+        fixed["eps_init"] = 1.0
+    return fixed
 
 
 def resumed(run_dir: Path) -> tuple[Config, list]:
     """The stored config and the finished sizes of a run directory; read before anything is written."""
-    cfg = read_config(
-        run_dir, Config, "qmaze_tabular", legacy={"eps_init": 1.0}, overwrite=True, **_earlier_names(run_dir)
-    )
+    cfg = read_config(run_dir, Config, "qmaze_tabular", overwrite=True, **_earlier_names(run_dir))
     try:
         done = json.loads((Path(run_dir) / PROGRESS).read_text()) if (Path(run_dir) / PROGRESS).exists() else []
     except (OSError, ValueError):
@@ -113,31 +122,37 @@ def resumed(run_dir: Path) -> tuple[Config, list]:
     return cfg, done
 
 
-def resolve(cfg: Config) -> Config:
-    """``cfg`` with every None field taken from its preset (the resolved config is what runs and is stored)."""
-    if cfg.preset not in PRESETS:
-        raise ConfigError(f"preset must be one of {tuple(PRESETS)}, got {cfg.preset!r}", "preset")
-    p = PRESETS[cfg.preset]
+def config_for(preset: str = "solve", env_id: str | None = None, **overrides: Any) -> Config:
+    """``Config`` of ``preset`` (its toy-text values with ``env_id``), then ``overrides``; the recipe's command
+    line starts from it, so every field is concrete before parsing and a flag wins. A size's budget comes from the
+    preset (solve: max(500, 20 x size); fig2.2: the report's per-size episodes) unless ``episodes`` or
+    ``episodes_per_size`` is given.
 
-    def preset(name: str, value: Any) -> Any:  # the field's value, else the preset's (its toy-text variant)
-        return value if value is not None else p.get(f"toy_text_{name}", p[name]) if cfg.env_id else p[name]
+    >>> config_for("fig2.2", sizes=(15, 30)).episodes_per_size, config_for("fig2.2", episodes=20).episodes_per_size
+    ((2000, 500), None)
+    """
+    if preset not in PRESETS:
+        raise ConfigError(f"preset must be one of {tuple(PRESETS)}, got {preset!r}", "preset")
+    p = PRESETS[preset]
 
-    sizes = p["sizes"] if cfg.sizes is None else tuple(cfg.sizes)
-    per_size = None if cfg.episodes_per_size is None else tuple(cfg.episodes_per_size)
-    sized = "size_episodes" in p or "episodes_per_side" in p  # a budget per size: given, or 20 x size (solve)
-    if per_size is None and cfg.episodes is None and cfg.env_id is None and sized:
-        scaled = {s: max(p["episodes"], p.get("episodes_per_side", 0) * s) for s in sizes}
-        per_size = tuple(p.get("size_episodes", {}).get(s, scaled[s]) for s in sizes)
-    return dataclasses.replace(
-        cfg,
-        sizes=sizes,
-        episodes_per_size=per_size,
-        episodes=preset("episodes", cfg.episodes),
-        gamma=preset("gamma", cfg.gamma),
-        alpha=preset("alpha", cfg.alpha),
-        planning=preset("planning", cfg.planning),
-        eps_init=preset("eps_init", cfg.eps_init),
-    )
+    def value(name: str) -> Any:  # the preset's value, its toy-text variant with a gymnasium env
+        return p.get(f"toy_text_{name}", p[name]) if env_id else p[name]
+
+    sizes = tuple(overrides.get("sizes", p["sizes"]))
+    per_size = None
+    if env_id is None and "episodes" not in overrides and ("size_episodes" in p or "episodes_per_side" in p):
+        per_size = tuple(
+            p.get("size_episodes", {}).get(s, max(p["episodes"], p.get("episodes_per_side", 0) * s)) for s in sizes
+        )
+    fields = {
+        "preset": preset,
+        "env_id": env_id,
+        "sizes": sizes,
+        "episodes": value("episodes"),
+        "episodes_per_size": per_size,
+        **{name: value(name) for name in ("gamma", "alpha", "planning", "eps_init", "optimistic")},
+    }
+    return Config(**{**fields, **overrides})
 
 
 def _finite(name: str, value: float, low: float, high: float, low_open=False, high_open=False) -> None:

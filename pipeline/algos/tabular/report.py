@@ -89,9 +89,9 @@ def exploration_of(cfg: Config, task: Task, opt: Optimum, greedy: torch.Tensor, 
 
 def save_outputs(cfg: Config, task: Task, opt: Optimum, qmodule, greedy: torch.Tensor, out: Path) -> None:
     save_torch(out / "q_table.pt", qmodule.module.tables.detach())
-    if task.layout is None:
-        return
     size, starts = task.size, task.mdp.starts
+    if task.layout is None or size is None:
+        return
     save_layout(task.layout, out / "layout.txt")
     cap = min(4 * size * size, int(5 * opt.optimal_expected_steps) + 50)  # the picture's episode, bounded
     path = greedy_path(task.mdp, greedy, cap, seed=cfg.seed + 1)

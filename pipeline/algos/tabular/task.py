@@ -7,8 +7,7 @@ from dataclasses import dataclass
 import torch
 from torchrl.envs import RewardSum, StepCounter, TransformedEnv
 
-from pipeline.algos.tabular.config import Config, learner_of, resolve, resumed, validate
-from pipeline.algos.tabular.presets import PRESETS
+from pipeline.algos.tabular.config import Config, learner_of, resumed, validate
 from pipeline.envs import make_env
 from pipeline.envs.maze import MazeModel, QMazeEnv
 from pipeline.envs.maze_layout import prim_maze
@@ -35,10 +34,12 @@ class Task:
 
 
 def make_task(cfg: Config, size: int | None) -> Task:
-    if cfg.env_id is None:
+    """The maze of ``size`` (``None``: the config's gymnasium env) with its transition table."""
+    if size is not None:
         layout = prim_maze(size, seed=cfg.maze_seed if cfg.maze_seed is not None else cfg.seed)
         model = MazeModel(layout)
         return Task(FiniteMDP.from_maze(model, cfg.move_prob, cfg.max_steps_factor * size * size), layout, size)
+    assert cfg.env_id is not None, "a task without a size is the config's gymnasium env"
     return Task(FiniteMDP.from_gym(cfg.env_id), None, None)
 
 
@@ -73,10 +74,10 @@ class EpisodeLog:
 
 
 def initial_value(cfg: Config, task: Task) -> float:
-    """Every Q entry's start: ``--init``, else the preset's (solve: the largest reward of the MDP, optimistic)."""
+    """Every Q entry's start: ``--init``, else the largest reward of the MDP with ``optimistic``, else 0."""
     if cfg.init is not None:
         return cfg.init
-    return float(task.mdp.reward.max()) if PRESETS[cfg.preset]["optimistic"] else 0.0
+    return float(task.mdp.reward.max()) if cfg.optimistic else 0.0
 
 
 def entry_of(
@@ -115,12 +116,11 @@ def entry_of(
 
 
 def prepare(cfg: Config) -> tuple[Config, list]:
-    """The resolved config to run and, with ``--resume``, the sizes already finished; read and checked before
-    anything is written."""
+    """The config to run and, with ``--resume``, the sizes already finished; read and checked before anything is
+    written."""
     done: list = []
     if cfg.resume is not None:
         cfg, done = resumed(cfg.resume)
-    cfg = resolve(cfg)
     validate(cfg)
     return cfg, done
 
