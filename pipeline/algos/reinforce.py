@@ -86,7 +86,7 @@ def validate(cfg: Config) -> None:
         raise ConfigError(f"gamma must be in [0, 1], got {cfg.gamma}", "gamma")
     if not 0 <= cfg.max_grad_norm < float("inf"):
         raise ConfigError(f"max_grad_norm must be finite and >= 0, got {cfg.max_grad_norm}", "max_grad_norm")
-    if any(h < 1 for h in cfg.critic_hidden):
+    if any(h < 1 for h in cfg.critic_hidden):  # the network's own check names its "hidden"; here the field's name
         raise ConfigError(f"critic_hidden must be positive widths, got {list(cfg.critic_hidden)}", "critic_hidden")
     require_discrete(cfg.env_id, "reinforce_linear's softmax policy")
 

@@ -10,7 +10,29 @@ from torchrl.data import Categorical as CategoricalSpec
 from torchrl.envs import EnvBase
 from torchrl.modules import MLP, ActorValueOperator, ProbabilisticActor, TanhNormal, ValueOperator
 
+from pipeline.run.errors import ConfigError
+
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
+
+
+def check_networks(
+    hidden: tuple[int, ...],
+    activation: str,
+    shared: bool = False,
+    continuous: bool = False,
+    *,
+    empty_ok: bool = False,
+    env_id: str = "the env",
+) -> None:
+    """Refuse widths, an activation or a shared trunk the networks cannot take, with one :class:`ConfigError`
+    naming the field (``empty_ok``: no hidden layer is allowed, a linear network; ``env_id``: named in the
+    refusal of a shared trunk for continuous actions)."""
+    if activation not in ACTIVATIONS:
+        raise ConfigError(f"activation must be one of {tuple(ACTIVATIONS)}, got {activation!r}", "activation")
+    if (not hidden and not empty_ok) or any(h < 1 for h in hidden):
+        raise ConfigError(f"hidden must be positive widths, got {list(hidden)}", "hidden")
+    if shared and continuous:
+        raise ConfigError(f"shared is for discrete actions; {env_id} has continuous ones", "shared")
 
 
 def _sizes(env: EnvBase) -> tuple[int, int]:
@@ -60,15 +82,11 @@ def make_actor_critic(
         >>> td["action"].shape, td["state_value"].shape
         (torch.Size([]), torch.Size([1]))
     """
-    if activation not in ACTIVATIONS:
-        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
-    if not hidden or any(h < 1 for h in hidden):
-        raise ValueError(f"hidden must be a non-empty tuple of positive widths, got {hidden!r}")
+    continuous = not isinstance(env.action_spec, CategoricalSpec)
+    check_networks(hidden, activation, shared, continuous)
     obs_dim, num_actions = _sizes(env)
     act = ACTIVATIONS[activation]
-    if not isinstance(env.action_spec, CategoricalSpec):
-        if shared:
-            raise ValueError("shared=True is for discrete actions; a continuous actor has its own network")
+    if continuous:
         return _tanh_normal_actor(
             env, obs_dim, num_actions, hidden, act, device, log_std_init, loc_bound, return_log_prob
         ), ValueOperator(
@@ -172,10 +190,7 @@ def make_linear_actor(env: EnvBase, device=None) -> ProbabilisticActor:
 
 def make_critic(env: EnvBase, hidden: tuple[int, ...] = (64,), activation: str = "tanh", device=None) -> ValueOperator:
     """A state-value network ``V(observation)`` writing ``state_value``; ``hidden=()`` makes it linear."""
-    if activation not in ACTIVATIONS:
-        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
-    if any(h < 1 for h in hidden):
-        raise ValueError(f"hidden must be positive widths, got {hidden!r}")
+    check_networks(hidden, activation, empty_ok=True)
     obs_dim, _ = _sizes(env)
     net = MLP(
         in_features=obs_dim,

@@ -97,7 +97,7 @@ CASES = [
     ),
     ("a2c_sweep", ["--grid", '{"depth": [2]}'], "--grid keys must be among ('num_envs', 'lr', 'hidden', 'episodes')"),
     ("qmaze_tabular", ["--sizes"], "--sizes needs at least one size"),
-    ("qmaze_tabular", ["--episodes", "x"], "--episodes: no type matching"),
+    ("qmaze_tabular", ["--episodes", "x"], "--episodes: invalid literal for int() with base 10: 'x'"),
     ("a2c_sweep", ["--grid", "{lr"], "--grid is not valid JSON"),
     ("a2c_sweep", ["--seeds", "0"], "--seeds, --test-episodes and --cpus must be >= 1"),
     ("reinforce_linear", ["--baseline", "maybe"], "--baseline must be one of ('without', 'with', 'both')"),

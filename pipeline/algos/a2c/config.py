@@ -16,7 +16,7 @@ from pipeline.algos.record import TrainingRecord
 from pipeline.algos.session import Budget
 from pipeline.envs import action_kind, require_vector_observation
 from pipeline.envs.memory import rollout_needs
-from pipeline.modules.actor_critic import ACTIVATIONS
+from pipeline.modules.actor_critic import check_networks
 from pipeline.run.errors import ConfigError
 from pipeline.run.resources import device_of, require
 from pipeline.run.rundir import read_config
@@ -239,7 +239,6 @@ def validate(cfg: Config) -> None:
         ("optimizer", cfg.optimizer, get_args(Optimizer)),
         ("critic_loss", cfg.critic_loss, get_args(CriticLoss)),
         ("lr_schedule", cfg.lr_schedule, get_args(LrSchedule)),
-        ("activation", cfg.activation, tuple(ACTIVATIONS)),
     ):
         if choice not in allowed:
             raise ConfigError(f"{name} must be one of {allowed}, got {choice!r}", name)
@@ -250,16 +249,14 @@ def validate(cfg: Config) -> None:
             f"on a shared trunk); {cfg.env_id!r} has continuous ones: use preset project",
             "preset",
         )
-    if cfg.shared and action_kind(cfg.env_id) == "continuous":
-        raise ConfigError(f"shared is for discrete actions; {cfg.env_id!r} has continuous ones", "shared")
+    continuous = action_kind(cfg.env_id) == "continuous"
+    check_networks(cfg.hidden, cfg.activation, cfg.shared, continuous, env_id=repr(cfg.env_id))
     if not 0 < cfg.reward_scale < float("inf"):
         raise ConfigError(f"reward_scale must be finite and > 0, got {cfg.reward_scale}", "reward_scale")
     if not -20 <= cfg.log_std_init <= 5:
         raise ConfigError(f"log_std_init must be in [-20, 5], got {cfg.log_std_init}", "log_std_init")
     if not (cfg.loc_bound is None or 0 < cfg.loc_bound <= 20):
         raise ConfigError(f"loc_bound must be in (0, 20] or None (unbounded), got {cfg.loc_bound}", "loc_bound")
-    if not cfg.hidden or min(cfg.hidden) < 1:
-        raise ConfigError(f"hidden must be positive widths, got {list(cfg.hidden)}", "hidden")
     check_memory(cfg)
 
 
