@@ -9,7 +9,8 @@ from pipeline.algos import reinforce
 from pipeline.envs import make_env
 from pipeline.modules.actor_critic import make_critic, make_linear_actor
 from pipeline.run.logger import read_events
-from tests.conftest import load_recipe
+from tests.conftest import load_recipe, run_recipe
+from tests.learning_cases import CASES
 
 
 def _batch_of_episodes(lengths, gamma):
@@ -158,18 +159,10 @@ def test_one_update_moves_the_linear_policy_along_advantage_times_grad_log_pi(tm
 
 @pytest.mark.parametrize("baseline", ["without", "with"])
 def test_a_short_run_with_the_default_normalisation_learns_cartpole(tmp_path, baseline):
-    """10,000 frames (about 2 s of training per variant): the 20-play test well above a random policy's
-    ~22 on CartPole-v1."""
-    s = load_recipe("reinforce_linear")[1](
-        reinforce.Config(
-            seeds=1,
-            baseline=baseline,
-            frames=10_000,
-            eval_every=0,
-            test_episodes=20,
-            out=tmp_path / "run",
-            progress=False,
-        )
-    )
-    assert reinforce.Config().normalize_advantage
-    assert s["runs"][0]["test"]["mean"] > 90, s["runs"][0]["test"]
+    """10,000 frames (about 2 s of training per variant): the 20-play test well above a random policy's ~22 on
+    CartPole-v1; the criterion holds on 10 of 10 other seeds (``benchmarks/check_learning_tests.py``)."""
+    case = CASES[f"reinforce_{baseline}_baseline_learns"]
+    proc = run_recipe(case.recipe, *case.argv, *case.extra, "--out", str(tmp_path / "run"))
+    s = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert reinforce.Config().normalize_advantage and s["variants"][baseline]["seeds"] == 1, proc.stdout
+    assert case.holds(case.figure(s)), s["runs"][0]["test"]

@@ -9,6 +9,7 @@ import pytest
 from pipeline.run.checkpoint import load_checkpoint
 from pipeline.run.errors import ConfigError
 from tests.conftest import ROOT, read_json, run_recipe
+from tests.learning_cases import CASES, RANDOM_PENDULUM
 
 TINY = [
     "--num-envs",
@@ -163,14 +164,15 @@ def test_sigint_and_kill_9_resume_to_the_same_result_as_one_go(tmp_path):
 
 
 def test_the_default_run_solves_cartpole_v1_in_seconds(tmp_path):
-    """The default config on CartPole-v1 at the default seed: early-stopped at the threshold after 150,080 frames
-    (about 4 s of training; README's main command), the 20-play test at 475 or more (random: ~22)."""
+    """The default config on CartPole-v1 at the default seed (README's main command): early-stopped at the
+    threshold, the 20-play test at 475 or more (random: ~22); the criterion holds on 10 of 10 other seeds
+    (``benchmarks/check_learning_tests.py``)."""
+    case = CASES["a2c_solves_cartpole"]
     out = tmp_path / "v1"
-    run_recipe("a2c_cartpole", "--test-episodes", "20", "--no-progress", "--out", str(out))
+    run_recipe(case.recipe, *case.argv, *case.extra, "--out", str(out))
     s = read_json(out / "summary.json")
     assert s["env_id"] == "CartPole-v1" and s["reward_threshold"] == 475.0
-    assert s["frames"] <= 200_000 and s["frames_to_stable_solve"] is not None, s["frames"]
-    assert s["test"]["mean"] >= 475, s["test"]
+    assert case.holds(case.figure(s)), s["test"]
 
 
 def _random_pendulum_return(episodes: int) -> float:
@@ -192,19 +194,16 @@ def _random_pendulum_return(episodes: int) -> float:
 
 
 def test_a_short_pendulum_run_improves_well_above_random(tmp_path):
-    """Pendulum-v1 on 100,000 frames (16 envs x 16 steps at 5e-3, about 6 s of training; the swing-up to -250 is
-    the slow test's 2M frames): the 10-play test mean at least 400 above random torques' (~-1,200) on the same
-    seeds."""
+    """Pendulum-v1 on 300,000 frames at its own defaults, the rate 3e-3 annealed over the budget (the swing-up to
+    -250 is the slow test's 2M frames): the 10-play test mean at least 400 above random torques' (~-1,200) on the
+    same seeds; it holds on 10 of 10 other seeds (``benchmarks/check_learning_tests.py``)."""
+    case = CASES["a2c_pendulum_improves"]
     out = tmp_path / "pendulum"
-    run_recipe(
-        "a2c_cartpole",
-        *("--env-id", "Pendulum-v1", "--frames", "100000", "--num-envs", "16", "--steps", "16", "--lr", "5e-3"),
-        *("--eval-every", "0", "--test-episodes", "10", "--no-progress", "--out", str(out)),
-    )
+    run_recipe(case.recipe, *case.argv, *case.extra, "--out", str(out))
     s = read_json(out / "summary.json")
     random_mean = _random_pendulum_return(10)
-    assert -1400 < random_mean < -1000, random_mean
-    assert s["test"]["mean"] > random_mean + 400, (s["test"]["mean"], random_mean)
+    assert random_mean == pytest.approx(RANDOM_PENDULUM, abs=0.1)
+    assert case.holds(case.figure(s)), (s["test"]["mean"], random_mean)
 
 
 @pytest.mark.slow

@@ -1,6 +1,7 @@
 import pytest
 
 from tests.conftest import read_json, run_recipe
+from tests.learning_cases import CASES
 
 KEYS = (
     "size",
@@ -22,9 +23,11 @@ KEYS = (
 
 
 def test_qmaze_default_learner_solves_small_mazes(tmp_path):
+    case = CASES["maze_solves_size_9"]
     out = tmp_path / "q"
-    proc = run_recipe("qmaze_tabular", "--sizes", "9", "--episodes", "200", "--num-envs", "20", "--out", str(out))
+    proc = run_recipe(case.recipe, *case.argv, *case.extra, "--out", str(out))
     s = read_json(out / "summary.json")
+    assert case.holds(case.figure(s))
     assert [r["size"] for r in s["runs"]] == [9]
     # the judge leads: success within the cap and the steps against the fewest, then the value gap at gamma 1
     assert list(s)[0] == "judge" and s["config"]["gamma"] == 1.0
@@ -53,39 +56,23 @@ def test_qmaze_default_learner_solves_small_mazes(tmp_path):
     assert "loss/size9/td_error" in scalars and "eval/size9/greedy_success_rate" in scalars
 
 
-# SARSA learns the value of its exploring policy (epsilon is still ~0.94 after 60 episodes): a looser gap
 @pytest.mark.parametrize(
-    "engine,extra,name,gap",
+    "name,engine",
     [
-        ("collector", ("--planning", "2"), "collector", 0.05),
-        ("fused", ("--planning", "2", "--no-compile"), "fused (eager)", 0.05),
-        ("collector", ("--rule", "double_q", "--planning", "0"), "collector", 0.05),
-        ("collector", ("--rule", "sarsa", "--planning", "0"), "collector", 0.2),
+        ("collector_dyna", "collector"),
+        ("eager_dyna", "fused (eager)"),
+        ("collector_double_q", "collector"),
+        ("collector_sarsa", "collector"),
     ],
 )
-def test_maze_through_the_collector_chain_and_eager_engine(tmp_path, engine, extra, name, gap):
+def test_maze_through_the_collector_chain_and_eager_engine(tmp_path, name, engine):
+    case = CASES[f"maze_{name}"]
     out = tmp_path / "run"
-    run_recipe(
-        "qmaze_tabular",
-        "--sizes",
-        "7",
-        "--episodes",
-        "60",
-        "--num-envs",
-        "6",
-        "--engine",
-        engine,
-        "--bonus",
-        "0.5",
-        "--eps-init",  # the coursework's epsilon (the solve preset's 0.5 relies on 20 x size episodes)
-        "1.0",
-        *extra,
-        "--out",
-        str(out),
-    )
-    r = read_json(out / "summary.json")["runs"][0]
-    assert r["engine"] == name and r["episodes"] == 60 and r["learner_options"]["bonus"] == 0.5
-    assert r["greedy_success_rate"] > 0.99 and r["normalised_gap"] < gap
+    run_recipe(case.recipe, *case.argv, *case.extra, "--out", str(out))
+    s = read_json(out / "summary.json")
+    r = s["runs"][0]
+    assert r["engine"] == engine and r["episodes"] == 60 and r["learner_options"]["bonus"] == 0.5
+    assert case.holds(case.figure(s)), (r["greedy_success_rate"], r["normalised_gap"])
 
 
 def test_coursework_preset_explains_its_gamma(tmp_path):
@@ -113,13 +100,14 @@ def test_coursework_preset_explains_its_gamma(tmp_path):
 
 
 def test_frozenlake_reaches_its_optimum(tmp_path):
+    case = CASES["frozenlake_optimum"]
     out = tmp_path / "fl"
-    run_recipe("qmaze_tabular", "--env-id", "FrozenLake-v1", "--episodes", "1000", "--out", str(out))
+    run_recipe(case.recipe, *case.argv, *case.extra, "--out", str(out))
     r = read_json(out / "summary.json")["runs"][0]
+    assert case.holds(case.figure(read_json(out / "summary.json")))
     assert r["engine"] == "fused (eager)" and r["compile_seconds"] == 0.0  # a few eager calls beat compiling
     assert read_json(out / "summary.json")["config"]["gamma"] == 0.99  # its steps are free: no gamma 1
     assert r["optimal_value"] == pytest.approx(0.5420, abs=1e-3)
-    assert r["normalised_gap"] <= 0.05 and r["greedy_success_rate"] >= r["optimal_success"] - 0.08
     assert r["learner"].startswith("Dyna-Q (n=8), initial value 1")
 
 
@@ -137,9 +125,9 @@ def test_a_run_over_sizes_resumes_at_the_size_it_had_reached(tmp_path):
 
     train = load_recipe("qmaze_tabular")[1]
     args = dict(sizes=(7, 9), episodes=40, num_envs=5, compile=False, fused_steps=64, progress=False)
-    whole = train(tabular.Config(**args, out=tmp_path / "whole"))
+    whole = train(tabular.config_for(**args, out=tmp_path / "whole"))
     cut = tmp_path / "cut"
-    train(tabular.Config(**{**args, "sizes": (7,)}, out=cut))
+    train(tabular.config_for(**{**args, "sizes": (7,)}, out=cut))
     # as if killed after the first size: the stored config asks for both sizes
     stored = json.loads((cut / "config.json").read_text())
     stored["config"]["sizes"] = [7, 9]
