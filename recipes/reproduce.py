@@ -1,14 +1,16 @@
 """Reproduce a document: every task at its settings, then each of its numbers and claims judged by measurement.
 
-    python recipes/reproduce.py coursework --quick --out runs/repro     # ~15 minutes on 2 cores, reduced budgets
-    python recipes/reproduce.py coursework --out runs/repro_full        # the report's settings (hours on 2 cores)
+    python recipes/reproduce.py coursework --out runs/repro_full        # the report's settings, 5 seeds (hours)
+    python recipes/reproduce.py coursework --quick --out runs/repro     # reduced budgets: provisional verdicts
+    python recipes/reproduce.py coursework --resume runs/repro_full     # finish it, or judge it again
     python recipes/reproduce.py coursework --address auto               # the sweeps on a Ray cluster
-    python recipes/reproduce.py lecture --quick --out runs/lecture      # exp01-exp09's numbers, ~2 minutes
+    python recipes/reproduce.py lecture --out runs/lecture              # exp01-exp09's numbers
 
-Writes ``DIR/claims.json`` (one entry per claim: id, where, claim, document, measured, interval, rule, verdict, why;
-``pipeline.analysis.claims.verdict`` recomputes any verdict from its entry) and ``DIR/report.md`` (the tables
-beside the report's, the figures, the claims). Every task runs its recipe as a command (``run_recipe``), so each
-part is also one command a reader can rerun alone: they are listed in ``report.md``.
+Writes ``DIR/claims.json`` (the run's command, budget, machine and one entry per claim: id, where, claim,
+document, measured, interval, rule, n, budget, verdict, why; ``pipeline.analysis.claims.verdict`` recomputes any
+verdict from its entry) and ``DIR/report.md``, its rendering (``pipeline.reproduction.page.render``). Every task
+runs its recipe as a command, so each part is also one command a reader can rerun alone (listed in the page);
+the children end when this process ends, however it is stopped.
 """
 
 from __future__ import annotations
@@ -16,33 +18,21 @@ from __future__ import annotations
 import json
 import shutil
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
 
 import tyro
 
-from pipeline.algos import a2c, tabular
 from pipeline.analysis import claims as judged
-from pipeline.reproduction import coursework, lecture
+from pipeline.reproduction import coursework, lecture, runs
+from pipeline.reproduction.children import run_child
+from pipeline.reproduction.page import machine, render
 from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, start_run
 from pipeline.run.errors import ConfigError
-from pipeline.run.launch import run_command, run_recipe, shown_command
-from pipeline.run.rundir import release_lock, write_json, write_text
-
-# What --quick changes, stated in report.md: the maze at the report's settings but fewer seeds; the sweeps on a
-# 2 x 2 x 2 x 2 corner of the grid at a twentieth of its budgets; the Adam/RMSprop pair at 5,000 vector steps
-QUICK_GRID = {"num_envs": [12, 24], "lr": [0.001, 0.003], "hidden": [64, 128], "episodes": [2500, 5000]}
-QUICK_OPTIM_STEPS = 5000
-LIFTED_CAP = 1000  # Fig 2.2's maze runs: episodes capped at 1,000 x size^2 steps, in effect none
-# --smoke: the smallest run through every step (the tests); its numbers judge nothing about the report
-SMOKE = {
-    "maze": {"sizes": (7, 9), "episodes": 30, "num_envs": 5, "compile": False, "fused_steps": 64},
-    "grid": {"num_envs": [4], "lr": [0.001, 0.003], "hidden": [16], "episodes": [100]},
-    "optim_steps": 100,
-    "test_episodes": 5,
-}
+from pipeline.run.launch import shown_command
+from pipeline.run.rundir import read_config, release_lock, write_json, write_text
 
 
 @dataclass(frozen=True)
@@ -52,123 +42,122 @@ class Config(RunConfig):
     document: tyro.conf.Positional[Literal["coursework", "lecture"]] = "coursework"
     """Which document: coursework (the coursework report) or lecture (the lecture's exp01-exp09)."""
     quick: bool = False
-    """Reduced budgets (stated in report.md): ~15 minutes on 2 cores."""
+    """Reduced budgets (stated in report.md): provisional verdicts, none counted."""
     smoke: bool = False
-    """The smallest run through every step, in ~2 minutes (for tests): its numbers judge nothing."""
+    """The smallest run through every step, in minutes (for tests): its verdicts judge nothing."""
     seeds: int | None = None
-    """Seeds of the maze runs and of the Adam/RMSprop pair (default: 3; --quick 2); the sweeps run --sweep-seeds."""
+    """coursework: seeds of the maze runs, the optimiser pair and (full runs) Fig 5's and the selected
+    configurations (default 5, the rules' minimum; --quick 2, --smoke 1). The lecture takes none."""
     sweep_seeds: int = 1
-    """Seeds per configuration of the two sweeps (the report ran 1: its 54 models)."""
+    """coursework: seeds per configuration of the two sweeps (the report ran 1: its 54 models)."""
     address: str | None = None
-    """A Ray cluster for the sweeps (default: Ray on this machine)."""
+    """coursework: a Ray cluster for the sweeps (default: Ray on this machine)."""
     cpus: int | None = None
-    """CPUs the local Ray may use for the sweeps (default: all)."""
+    """coursework: CPUs the local Ray may use for the sweeps (default: all)."""
+    resume: Path | None = None
+    """A reproduction directory to finish and judge again with its stored settings: finished child runs are
+    read, not rerun (the other flags are those it stored)."""
 
 
-def maze_runs(cfg: Config, out: Path, seeds: list[int], commands: list[str]) -> dict[str, list[list[dict]]]:
-    """Tasks 1-2: the maze's two report settings (Fig 2.1: --preset coursework; Fig 2.2: --preset fig2.2)."""
-    runs = {}
-    for preset in ("coursework", "fig2.2"):
-        runs[preset] = []
-        for seed in seeds:
-            # Fig 2.2's episodes run to 41,764 steps on average: past the project's cap of 10 x size^2, so its
-            # runs lift the cap (the report had none) and its averages are not cut (docs/reproduction/maze.md)
-            lifted = {"max_steps_factor": LIFTED_CAP} if preset == "fig2.2" else {}
-            maze = tabular.Config(
-                preset=preset,
-                seed=seed,
-                out=out / "maze" / f"{preset}_seed{seed}",
-                overwrite=True,
-                progress=False,
-                device=cfg.device,
-                **(SMOKE["maze"] if cfg.smoke else lifted),
-            )
-            runs[preset].append(run_recipe("qmaze_tabular", maze)["runs"])
-        commands.append(
-            shown_command(
-                "qmaze_tabular",
-                [
-                    "--preset",
-                    preset,
-                    "--seed",
-                    str(seeds[0]),
-                    *(["--max-steps-factor", str(LIFTED_CAP)] if lifted else []),
-                ],
-            )
-        )
-    return runs
+def budget_of(cfg: Config) -> str:
+    return "smoke" if cfg.smoke else "quick" if cfg.quick else "full"
 
 
-def sweep(cfg: Config, out: Path, env_id: str, commands: list[str]) -> dict:
-    """Task 3 (CartPole-v1) or Task 4's model (CartPole-v0): the report's grid with its A2C, on Ray."""
-    argv = [
-        "--preset",
-        "coursework",
-        "--env-id",
-        env_id,
-        "--seeds",
-        str(cfg.sweep_seeds),
-        "--seed",
-        str(cfg.seed),
-        "--device",
-        cfg.device,
+def validate(cfg: Config) -> Config:
+    """``cfg`` checked (one line and exit 2 on bad input, before any work), a resume read from its directory."""
+    if cfg.resume is not None:
+        stored = Path(cfg.resume) / "config.json"
+        try:
+            document = json.loads(stored.read_text())["config"]["document"]
+        except (OSError, ValueError, KeyError, TypeError):
+            document = None
+        if document not in ("coursework", "lecture"):
+            raise ConfigError(f"resume {str(cfg.resume)!r} is not a reproduction directory", "resume")
+        cfg = read_config(cfg.resume, Config, "reproduce", overwrite=True)
+    if cfg.quick and cfg.smoke:
+        raise ConfigError("give quick or smoke, not both", "quick", "smoke")
+    if cfg.cpus is not None and cfg.cpus < 1:
+        raise ConfigError(f"cpus must be >= 1, got {cfg.cpus}", "cpus")
+    if cfg.document == "lecture":
+        unused = [f for f in ("seeds", "address", "cpus") if getattr(cfg, f) is not None]
+        unused += ["sweep_seeds"] if cfg.sweep_seeds != 1 else []
+        if unused:
+            raise ConfigError(f"the lecture does not use {', '.join(unused)}", *unused)
+        return cfg
+    if cfg.sweep_seeds < 1:
+        raise ConfigError(f"sweep_seeds must be >= 1, got {cfg.sweep_seeds}", "sweep_seeds")
+    seeds = cfg.seeds if cfg.seeds is not None else 1 if cfg.smoke else 2 if cfg.quick else judged.MIN_RUNS
+    if seeds < 1 or (budget_of(cfg) == "full" and seeds < judged.MIN_RUNS):
+        least = judged.MIN_RUNS if budget_of(cfg) == "full" else 1
+        raise ConfigError(f"seeds must be >= {least} for a {budget_of(cfg)} run, got {seeds}", "seeds")
+    return replace(cfg, seeds=seeds)
+
+
+def run_coursework(cfg: Config, out: Path, commands: list[str]) -> tuple[list[dict], str]:
+    """Tasks 1-4 at the report's settings, then every row of the claims judged. Returns the entries and the
+    page's notes."""
+    resume, seeds = cfg.resume is not None, list(range(cfg.seed, cfg.seed + (cfg.seeds or 1)))
+    # Tasks 1-2: the maze at the report's two settings
+    maze = runs.maze_runs(cfg, out, seeds, commands, resume)
+    # Task 3: the sweep on CartPole-v1, and the optimiser pair
+    v1 = runs.sweep(cfg, out / "sweep_v1", "CartPole-v1", commands, resume)
+    adam, rmsprop = runs.optimizer_pair(cfg, out / "optimizers", seeds, commands, resume)
+    # Task 4: the sweep on CartPole-v0, each sweep's model by the report's rule, tested both ways
+    v0 = runs.sweep(cfg, out / "sweep_v0", "CartPole-v0", commands, resume)
+    sweeps = ["--v0-sweep", str(out / "sweep_v0"), "--v1-sweep", str(out / "sweep_v1"), "--rule", "report"]
+    cross = runs.cross_test(cfg, out / "cross", sweeps, resume)
+    commands.append(shown_command("cross_eval", ["--v0-sweep", "V0", "--v1-sweep", "V1", "--rule", "report"]))
+    selected = {s["env_id"]: {h: s["best_by_report_rule"][h] for h in runs.HYPERS} for s in (v0, v1)}
+
+    # Full runs: Fig 5's rows and the selected configurations on every seed, and their cross-test
+    if budget_of(cfg) == "full":
+        fig5 = {
+            k: runs.summaries(runs.config_runs(cfg, out / "configs", "CartPole-v1", row, seeds, resume))
+            for k, row in enumerate(coursework.FIG5, 1)
+        }
+        dirs = {env: runs.config_runs(cfg, out / "configs", env, h, seeds, resume) for env, h in selected.items()}
+        argv = ["--v0-runs", *map(str, dirs["CartPole-v0"]), "--v1-runs", *map(str, dirs["CartPole-v1"])]
+        seeded = runs.cross_test(cfg, out / "cross_seeds", argv, resume)
+        task4 = {env: runs.summaries(d) for env, d in dirs.items()}
+        commands.append(shown_command("cross_eval", ["--v0-runs", "V0_RUNS...", "--v1-runs", "V1_RUNS..."]))
+    else:
+        fig5 = {k: runs.table_runs(v1["table"], row) for k, row in enumerate(coursework.FIG5, 1)}
+        task4 = {s["env_id"]: runs.summaries(s["best_by_report_rule"]["trial_dirs"]) for s in (v0, v1)}
+        seeded = cross
+
+    # Judge: every row of the claims on what the runs measured
+    measured = {
+        **coursework.maze_measurements(maze),
+        **coursework.a2c_measurements(fig5, task4, adam, rmsprop, v1["table"], seeded, selected),
+    }
+    entries = coursework.coursework_claims(measured, budget_of(cfg))
+    tested = "cross_seeds" if seeded is not cross else "cross"
+    for name, src in (("sweep_v1_metrics_vs_lr.png", "sweep_v1/metrics_vs_lr.png"),
+                      ("cross_test_rewards.png", f"{tested}/test_rewards.png")):  # fmt: skip
+        if (out / src).exists():
+            shutil.copyfile(out / src, out / name)
+    notes = [
+        "## Task 4: Fig 9 beside ours",
+        "",
+        "```",
+        coursework.fig9_table(seeded["matrix"]),
+        "```",
+        "",
+        "Selected by the report's rule: "
+        + "; ".join(f"{env}: " + ", ".join(f"{h} {v}" for h, v in hy.items()) for env, hy in selected.items())
+        + ".",
+        "",
+        "![cross-test](cross_test_rewards.png)",
+        "",
+        "![sweep](sweep_v1_metrics_vs_lr.png)",
     ]
-    if cfg.quick or cfg.smoke:
-        argv += ["--grid", json.dumps(SMOKE["grid"] if cfg.smoke else QUICK_GRID)]
-    if cfg.smoke:
-        argv += ["--test-episodes", str(SMOKE["test_episodes"])]
-    if cfg.address:
-        argv += ["--address", cfg.address]
-    if cfg.cpus:
-        argv += ["--cpus", str(cfg.cpus)]
-    commands.append(shown_command("a2c_sweep", argv))
-    return run_command("a2c_sweep", [*argv, "--out", str(out), "--overwrite"], out)
+    return entries, "\n".join(notes)
 
 
-def optimizer_pair(cfg: Config, out: Path, seeds: list[int], commands: list[str]) -> tuple[list[dict], list[dict]]:
-    """Task 3's "RMSProp clearly stabilised the reward variance": the report's A2C with Adam and with RMSprop."""
-    runs = {}
-    for optimizer in ("adam", "rmsprop"):
-        runs[optimizer] = []
-        for seed in seeds:
-            run = a2c.config_for(
-                "CartPole-v1",
-                "coursework",
-                optimizer=optimizer,
-                seed=seed,
-                progress=False,
-                out=out / f"{optimizer}_seed{seed}",
-                overwrite=True,
-                device=cfg.device,
-                **(
-                    {"vector_steps": SMOKE["optim_steps"], "test_episodes": SMOKE["test_episodes"]}
-                    if cfg.smoke
-                    else {"vector_steps": QUICK_OPTIM_STEPS}
-                    if cfg.quick
-                    else {}
-                ),
-            )
-            runs[optimizer].append(run_recipe("a2c_cartpole", run))
-        steps = SMOKE["optim_steps"] if cfg.smoke else QUICK_OPTIM_STEPS if cfg.quick else None
-        commands.append(
-            shown_command(
-                "a2c_cartpole",
-                [
-                    "--preset",
-                    "coursework",
-                    "--optimizer",
-                    optimizer,
-                    *(["--vector-steps", str(steps)] if steps else []),
-                ],
-            )
-        )
-    return runs["adam"], runs["rmsprop"]
-
-
-def run_lecture(cfg: Config, out: Path) -> tuple[list[dict], list[str], dict]:
+def run_lecture(cfg: Config, out: Path, commands: list[str]) -> tuple[list[dict], str]:
     """exp01-exp09: the setup check, the random policy's episodes, the returns, the policy comparison (twice from
-    the same seed: the reproducibility criterion). Returns the claims, the commands and the comparison."""
-    episodes = "20" if cfg.smoke else "200" if cfg.quick else "1000"
+    the same seed: the determinism check). Returns the entries and the page's notes."""
+    episodes = {"smoke": "20", "quick": "200", "full": "1000"}[budget_of(cfg)]
     jobs = [
         ("check_setup", []),
         ("rl_basics", ["--episodes", episodes]),
@@ -176,11 +165,12 @@ def run_lecture(cfg: Config, out: Path) -> tuple[list[dict], list[str], dict]:
         ("policy_comparison", ["--episodes", episodes, "--tags", "lecture"]),
         ("policy_comparison", ["--episodes", episodes]),
     ]
-    done, commands = [], []
+    done = []
     for k, (name, argv) in enumerate(jobs):
         argv = [*argv, "--seed", str(cfg.seed), "--device", cfg.device]
         commands.append(shown_command(name, argv))
-        done.append(run_command(name, [*argv, "--out", str(out / f"{k}_{name}"), "--overwrite"], out / f"{k}_{name}"))
+        run_dir = out / f"{k}_{name}"
+        done.append(run_child(name, [*argv, "--out", str(run_dir), "--overwrite"], run_dir, resume=bool(cfg.resume)))
     check, basics, disc, comp, again = done
     entries = [
         *lecture.setup_claims(check),
@@ -188,104 +178,13 @@ def run_lecture(cfg: Config, out: Path) -> tuple[list[dict], list[str], dict]:
         *lecture.random_policy_claims(basics),
         *lecture.comparison_claims(comp, again, cfg.seed),
     ]
-    return entries, commands, comp
-
-
-def main(cfg: Config) -> dict:
-    if cfg.document == "lecture":
-        return main_lecture(cfg)
-    seeds = list(range(cfg.seed, cfg.seed + (cfg.seeds if cfg.seeds is not None else 2 if cfg.quick else 3)))
-    if len(seeds) < 1 or cfg.sweep_seeds < 1:
-        raise ConfigError(f"--seeds and --sweep-seeds must be >= 1, got {cfg.seeds}, {cfg.sweep_seeds}")
-    if cfg.quick and cfg.smoke:
-        raise ConfigError("give --quick or --smoke, not both")
-    run = start_run(cfg, "reproduce")
-    out, commands, t0 = run.dir, [], time.perf_counter()
-
-    # Tasks 1-2: the maze at the report's two settings
-    maze = maze_runs(cfg, out, seeds, commands)
-    # Task 3: the sweep on CartPole-v1, and the optimiser pair
-    v1 = sweep(cfg, out / "sweep_v1", "CartPole-v1", commands)
-    adam, rmsprop = optimizer_pair(cfg, out / "optimizers", seeds, commands)
-    # Task 4: the sweep on CartPole-v0, each sweep's model by the report's rule, tested both ways
-    sweep(cfg, out / "sweep_v0", "CartPole-v0", commands)
-    cross_argv = [
-        "--v0-sweep",
-        str(out / "sweep_v0"),
-        "--v1-sweep",
-        str(out / "sweep_v1"),
-        "--rule",
-        "report",
-        *(["--plays", str(SMOKE["test_episodes"])] if cfg.smoke else []),
-    ]
-    commands.append(shown_command("cross_eval", ["--v0-sweep", "V0", "--v1-sweep", "V1"]))
-    cross = run_command("cross_eval", [*cross_argv, "--out", str(out / "cross"), "--overwrite"], out / "cross")
-
-    # Judge: every number and testable claim of Tasks 1-4
-    chosen = json.loads((Path(v1["best_by_report_rule"]["trial_dirs"][0]) / "summary.json").read_text())
-    entries = [
-        *coursework.maze_claims(maze, tabular.REPORT_FIGURES),
-        *coursework.sweep_claims(v1["table"], at_report_budget=not (cfg.quick or cfg.smoke)),
-        *coursework.optimizer_claims(adam, rmsprop),
-        *coursework.cross_claims(cross, coursework.FIG9),
-        coursework.variance_growth_claim(chosen["evaluations"]),
-    ]
-    write_json(out / "claims.json", entries)
-
-    # Report
-    minutes = (time.perf_counter() - t0) / 60
-    for name, src in (
-        ("sweep_v1_metrics_vs_lr.png", out / "sweep_v1" / "metrics_vs_lr.png"),
-        ("cross_test_rewards.png", out / "cross" / "test_rewards.png"),
-    ):
-        if src.exists():
-            shutil.copyfile(src, out / name)
-    write_text(out / "report.md", report_md(cfg, maze, v1, cross, entries, commands, minutes))
-    summary = {
-        "document": cfg.document,
-        "quick": cfg.quick,
-        "minutes": minutes,
-        "claims": len(entries),
-        **judged.counts(entries),
-    }
-    write_json(out / "summary.json", summary)
-    release_lock(out)
-    c = judged.counts(entries)
-    print(
-        f"{len(entries)} claims: {c['reproduced']} reproduced, {c['not reproduced']} not reproduced, "
-        f"{c['not testable']} not testable; {minutes:.1f} minutes; {out / 'report.md'}"
-    )
-    return summary
-
-
-def main_lecture(cfg: Config) -> dict:
-    if cfg.quick and cfg.smoke:
-        raise ConfigError("give --quick or --smoke, not both")
-    run = start_run(cfg, "reproduce")
-    t0 = time.perf_counter()
-    entries, commands, comp = run_lecture(cfg, run.dir)
-    write_json(run.dir / "claims.json", entries)
-    minutes = (time.perf_counter() - t0) / 60
     for name in ("return_distributions.png", "return_vs_epsilon.png"):
-        src = run.dir / "3_policy_comparison" / name
-        if src.exists():
-            shutil.copyfile(src, run.dir / name)
-    kind = "smoke" if cfg.smoke else "quick" if cfg.quick else "full"
-    episodes = {"smoke": 20, "quick": 200, "full": 1000}[kind]
-    lines = [
-        f"# The lecture, reproduced ({kind} run)",
-        "",
-        f"Made by `python recipes/reproduce.py lecture{'' if kind == 'full' else ' --' + kind}` in {minutes:.1f} "
-        f"minutes (seed {cfg.seed}): {episodes} episodes per policy on CartPole-v1, every policy on the same "
-        "starts (episode i from seed i). The lecture's \"mean +- x\" is read as the mean and the episodes' "
-        "standard deviation, each held against its 95% bootstrap interval; a success rate against its 95% "
-        'Wilson interval; a range it states ("15-30") must hold our number.',
-        "",
-        "## The commands",
-        "",
-        *[f"- `{c}`" for c in commands],
-        "",
+        if (out / "3_policy_comparison" / name).exists():
+            shutil.copyfile(out / "3_policy_comparison" / name, out / name)
+    notes = [
         "## The policies",
+        "",
+        f"{episodes} episodes per policy on CartPole-v1, every policy on the same starts (episode i from seed i).",
         "",
         "| policy | mean | std | 95% CI of the mean | success |",
         "|---|---|---|---|---|",
@@ -298,79 +197,43 @@ def main_lecture(cfg: Config) -> dict:
         "![returns](return_distributions.png)",
         "",
         "![epsilon](return_vs_epsilon.png)",
-        "",
-        "## Every claim",
-        "",
-        judged.markdown(entries),
-        "",
     ]
-    write_text(run.dir / "report.md", "\n".join(lines))
-    summary = {
-        "document": "lecture",
-        "quick": cfg.quick,
+    return judged.tagged(entries, budget_of(cfg)), "\n".join(notes)
+
+
+def command_of(cfg: Config) -> str:
+    """The command that makes this run again (its directory aside)."""
+    argv = [cfg.document, *([f"--{budget_of(cfg)}"] if budget_of(cfg) != "full" else []), "--seed", str(cfg.seed)]
+    if cfg.document == "coursework":
+        argv += ["--seeds", str(cfg.seeds), *(["--sweep-seeds", str(cfg.sweep_seeds)] if cfg.sweep_seeds != 1 else [])]
+    return shown_command("reproduce", argv)
+
+
+def main(cfg: Config) -> dict:
+    cfg = validate(cfg)
+    run = start_run(cfg, "reproduce")
+    out, commands, t0 = run.dir, [], time.perf_counter()
+    entries, notes = (run_lecture if cfg.document == "lecture" else run_coursework)(cfg, out, commands)
+    minutes = (time.perf_counter() - t0) / 60
+    payload = {
+        "document": cfg.document,
+        "budget": budget_of(cfg),
+        "command": command_of(cfg),
+        "seed": cfg.seed,
         "minutes": minutes,
-        "claims": len(entries),
-        **judged.counts(entries),
+        "machine": machine(),
+        "commands": commands,
+        "notes": notes,
+        "entries": entries,
     }
-    write_json(run.dir / "summary.json", summary)
-    release_lock(run.dir)
-    c = judged.counts(entries)
-    print(
-        f"{len(entries)} claims: {c['reproduced']} reproduced, {c['not reproduced']} not reproduced, "
-        f"{c['not testable']} not testable; {minutes:.1f} minutes; {run.dir / 'report.md'}"
-    )
+    write_json(out / "claims.json", payload)
+    write_text(out / "report.md", render(payload))
+    summary = {"document": cfg.document, "budget": budget_of(cfg), "minutes": minutes, "claims": len(entries)}
+    summary.update(judged.counts(entries))
+    write_json(out / "summary.json", summary)
+    release_lock(out)
+    print(f"{judged.headline(entries)} {minutes:.1f} minutes; {out / 'report.md'}")
     return summary
-
-
-def report_md(
-    cfg: Config, maze: dict, v1: dict, cross: dict, entries: list[dict], commands: list[str], minutes: float
-) -> str:
-    budget = (
-        "**A smoke run (--smoke)**: the smallest budgets through every step; its numbers judge nothing."
-        if cfg.smoke
-        else f"**Reduced budgets (--quick):** the maze at the report's settings on {len(maze['coursework'])} seeds; "
-        f"each sweep on the corner {json.dumps(QUICK_GRID)} of the report's grid (budgets in vector steps, a "
-        f"twentieth of its 50,000 / 100,000), {cfg.sweep_seeds} seed per configuration; the Adam/RMSprop pair "
-        f"at {QUICK_OPTIM_STEPS:,} vector steps. Fig 5's rows need the full budgets and are marked not testable."
-        if cfg.quick
-        else f"The report's settings throughout; sweeps with {cfg.sweep_seeds} seed(s) per "
-        f"configuration, the maze and the optimiser pair on {len(maze['coursework'])} seeds."
-    )
-    kind = "smoke" if cfg.smoke else "quick" if cfg.quick else "full"
-    lines = [
-        f"# The coursework report, reproduced ({kind} run)",
-        "",
-        f"Made by `python recipes/reproduce.py coursework{'' if kind == 'full' else ' --' + kind}` in {minutes:.0f} "
-        f"minutes (seed {cfg.seed}). {budget}",
-        "",
-        "Every verdict follows from its entry's rule (`within`: the report's number inside the interval; `sign`: "
-        "the measured sign is the report's; `at_least` / `at_most`: against the report's or the stated bound), "
-        "and `pipeline.analysis.claims.verdict` recomputes it from `claims.json`.",
-        "",
-        "## The commands",
-        "",
-        *[f"- `{c}`" for c in commands],
-        "",
-        "## Task 4: Fig 9 beside ours",
-        "",
-        "```",
-        coursework.fig9_table(cross["matrix"]),
-        "```",
-        "",
-        "Selected by the report's rule on CartPole-v1: "
-        + ", ".join(f"{h} {v1['best_by_report_rule'][h]}" for h in ("num_envs", "lr", "hidden", "episodes"))
-        + ".",
-        "",
-        "![cross-test](cross_test_rewards.png)",
-        "",
-        "![sweep](sweep_v1_metrics_vs_lr.png)",
-        "",
-        "## Every claim",
-        "",
-        judged.markdown(entries),
-        "",
-    ]
-    return "\n".join(lines)
 
 
 if __name__ == "__main__":

@@ -1,108 +1,284 @@
-"""A document's claims judged by measurement: one entry per claim, its verdict from a rule that can fail.
+"""A document's claims judged by measurement: one entry per claim, its verdict from a rule with a stated error rate.
 
-An entry is plain JSON: ``{"id", "where", "claim", "document", "measured", "interval", "rule", "verdict",
-"why"}``. ``rule`` names how the verdict follows from the numbers, and :func:`verdict` recomputes it from the entry
-alone, so a reader (or a test) can check every verdict, and flipping a number flips it:
+An entry is plain JSON: ``{"id", "where", "claim", "document", "measured", "interval", "rule", "n", "budget",
+"verdict", "why"}``, plus the raw numbers its rule reads (``values``, or ``x`` and ``y``). :func:`verdict` recomputes
+the verdict from the entry alone, so a reader (or a test) can check every one, and moving a number moves it.
 
-- ``within``: the document's number lies inside ``interval`` (the range our seeds give, or a confidence interval:
-  ``why`` says which).
-- ``sign``: ``measured`` has the sign the document states (``document`` is ``+1`` or ``-1``).
-- ``at_least`` / ``at_most``: ``measured`` is at least / at most ``document``.
-- ``in_range``: ``measured`` lies inside ``interval``, the range the document states ("15-30").
+Statistical rules (each needs ``n >= MIN_RUNS`` independent runs behind it, else ``inconclusive``):
+
+- ``predict``: a single-run number of the document against our runs. ``values`` are our per-seed numbers; the
+  normal-theory 95% prediction interval for one new run, ``mean +- t(0.975, n-1) * s * sqrt(1 + 1/n)``, must hold
+  the document's number. A true claim fails it about 5% of the time (if the runs are roughly normal).
+- ``within``: the document's number inside ``interval``, a 95% confidence interval of our statistic (``why`` says
+  which: a bootstrap over episodes, a Wilson interval of a share).
+- ``in_range``: ``document`` is a range ``[lo, hi]`` the document states; reproduced when our 95% interval lies
+  inside it, not reproduced when it lies wholly outside, inconclusive when it straddles an end.
+- ``at_least`` / ``at_most``: against the bound ``document``, by our 95% ``interval``: reproduced when the whole
+  interval is on the claimed side, not reproduced when it is wholly on the other, inconclusive otherwise.
+- ``direction``: a claim of the sign of an effect (``document`` is ``+1`` or ``-1``). With ``values`` (per-run
+  effects, paired by seed) a two-sided one-sample t-test at 0.05; without, the 95% ``interval`` of the effect.
+  Significant on the document's side: reproduced; significant on the other: not reproduced; else inconclusive.
+- ``trend``: a monotone trend over configurations: Spearman's rho of ``x`` and ``y`` and its p-value (scipy),
+  judged as ``direction`` is.
+
+Rules without a statistical verdict (never counted as reproduced or not):
+
+- ``exact``: a deterministic computation (the same for every seed): ``measured`` inside ``interval``, the
+  document's rounding. Counted, with ``n`` 1: there is no noise to need more runs.
+- ``check``: a check of our own code (its setup tests, determinism): ``check passed`` / ``check failed``.
+- ``not_comparable``: the document computes a different statistic (``why`` says how).
+- ``by_construction``: the claim holds by how the code is built (``why`` says where), so measuring it tests nothing.
 - ``untestable``: the claim cannot be measured here (``why`` says why); ``measured`` may still be reported.
 
-    >>> e = claim("t1", "Fig 1", "ten steps", 10.0, 9.5, rule="within", interval=[8.0, 9.9], why="range of 3 seeds")
-    >>> e["verdict"]
-    'not reproduced'
-    >>> verdict({**e, "interval": [8.0, 10.5]})
+An entry's ``budget`` is ``full`` (the document's settings), ``quick`` or ``smoke``: only ``full`` entries count
+(:func:`counts`), and :func:`markdown` prints the others apart as provisional.
+
+    >>> e = claim("t1", "Fig 1", "ten steps", 10.0, rule="predict", values=[8.0, 8.2, 8.4, 8.6, 8.8])
+    >>> e["verdict"], e["n"]
+    ('not reproduced', 5)
+    >>> verdict({**e, "values": [8.0, 8.5, 9.0, 9.2, 9.4]})
     'reproduced'
+    >>> verdict({**e, "values": [8.0, 10.0]})
+    'inconclusive'
 """
 
 from __future__ import annotations
 
 import math
+import statistics
 from collections.abc import Sequence
 
-RULES = ("within", "in_range", "sign", "at_least", "at_most", "untestable")
-VERDICTS = ("reproduced", "not reproduced", "not testable")
+from scipy.stats import spearmanr, t, ttest_1samp
+
+MIN_RUNS = 5
+ALPHA = 0.05
+STATISTICAL = ("predict", "within", "in_range", "at_least", "at_most", "direction", "trend")
+RULES = (*STATISTICAL, "exact", "check", "not_comparable", "by_construction", "untestable")
+COUNTED = ("reproduced", "not reproduced", "inconclusive")
+VERDICTS = (*COUNTED, "not testable", "not comparable", "by construction", "check passed", "check failed")
+BUDGETS = ("full", "quick", "smoke")
+_FIXED = {"untestable": "not testable", "not_comparable": "not comparable", "by_construction": "by construction"}
 
 
 def _number(x) -> float | None:
     return None if x is None or (isinstance(x, float) and math.isnan(x)) else float(x)
 
 
+def _inside(x: float | None, interval) -> bool:
+    lo, hi = (_number(v) for v in interval)
+    return x is not None and (lo is None or lo <= x) and (hi is None or x <= hi)
+
+
+def prediction_interval(values: Sequence[float]) -> list[float]:
+    """The normal-theory 95% prediction interval for one new run from ``values`` (``n >= 2``)."""
+    n, m = len(values), statistics.mean(values)
+    half = t.ppf(0.975, n - 1) * statistics.stdev(values) * math.sqrt(1 + 1 / n)
+    return [m - half, m + half]
+
+
+def mean_interval(values: Sequence[float]) -> list[float]:
+    """The t 95% confidence interval of the mean of ``values`` (``n >= 2``)."""
+    n, m = len(values), statistics.mean(values)
+    half = t.ppf(0.975, n - 1) * statistics.stdev(values) / math.sqrt(n)
+    return [m - half, m + half]
+
+
+def _side(sign: float, interval) -> str:
+    """Which side of 0 a 95% interval lies on, against the claimed sign."""
+    lo, hi = (_number(v) for v in interval)
+    if lo is None or hi is None:
+        return "not testable"
+    if (lo > 0 and sign > 0) or (hi < 0 and sign < 0):
+        return "reproduced"
+    if (lo > 0 and sign < 0) or (hi < 0 and sign > 0):
+        return "not reproduced"
+    return "inconclusive"
+
+
+def _significant(sign: float, effect: float, p: float) -> str:
+    if math.isnan(p) or p >= ALPHA or effect == 0:
+        return "inconclusive"
+    return "reproduced" if effect * sign > 0 else "not reproduced"
+
+
+def t_test(values: Sequence[float]) -> tuple[float, float]:
+    """The mean of ``values`` and the two-sided p-value of a one-sample t-test against 0 (0 when every value is the
+    same non-zero number, 1 when they are all 0)."""
+    m = statistics.mean(values)
+    if len(set(values)) == 1:
+        return m, 1.0 if m == 0 else 0.0
+    return m, float(ttest_1samp(values, 0.0).pvalue)
+
+
+def spearman(x: Sequence[float], y: Sequence[float]) -> tuple[float, float]:
+    """Spearman's rho of ``x`` and ``y`` and its p-value (nan when either is constant)."""
+    if len(set(x)) < 2 or len(set(y)) < 2:
+        return math.nan, math.nan
+    r = spearmanr(x, y)
+    return float(r.statistic), float(r.pvalue)
+
+
+def _runs(entry: dict) -> int:
+    """The independent runs behind an entry: its own ``values`` or ``x`` where it carries them, else ``n``."""
+    if entry["rule"] == "trend":
+        return len(entry["x"])
+    if entry["rule"] in ("predict", "direction") and entry.get("values") is not None:
+        return len(entry["values"])
+    return int(entry.get("n") or 0)
+
+
+def _statistical(entry: dict, rule: str, doc, got) -> str:
+    if rule == "predict":
+        return "reproduced" if _inside(doc, prediction_interval(entry["values"])) else "not reproduced"
+    if rule == "within":
+        return "reproduced" if _inside(doc, entry["interval"]) else "not reproduced"
+    if rule == "trend":
+        rho, p = spearman(entry["x"], entry["y"])
+        return _significant(doc, rho, p)
+    if rule == "direction":
+        if entry.get("values"):
+            return _significant(doc, *t_test(entry["values"]))
+        return _side(doc, entry["interval"])
+    lo, hi = (_number(v) for v in entry["interval"])
+    if lo is None or hi is None:
+        return "not testable"
+    if rule == "in_range":
+        a, b = (float(v) for v in entry["document"])
+        return "reproduced" if a <= lo and hi <= b else "not reproduced" if hi < a or lo > b else "inconclusive"
+    return _side(+1 if rule == "at_least" else -1, [lo - doc, hi - doc])
+
+
 def verdict(entry: dict) -> str:
-    """The verdict that ``entry``'s rule gives for its numbers."""
-    rule, doc, got = entry["rule"], _number(entry.get("document")), _number(entry.get("measured"))
+    """The verdict that ``entry``'s rule gives for its numbers (the entry alone decides it)."""
+    rule = entry["rule"]
     if rule not in RULES:
         raise ValueError(f"rule must be one of {RULES}, got {rule!r}")
-    if rule == "untestable":
+    if rule in _FIXED:
+        return _FIXED[rule]
+    got = _number(entry.get("measured"))
+    if rule in ("exact", "check"):
+        ok = _inside(got, entry["interval"])
+        return (
+            ("reproduced" if ok else "not reproduced") if rule == "exact" else f"check {'passed' if ok else 'failed'}"
+        )
+    doc = entry.get("document") if rule == "in_range" else _number(entry.get("document"))
+    if got is None or doc is None:
         return "not testable"
-    if rule in ("within", "in_range"):
-        lo, hi = entry["interval"]
-        x = doc if rule == "within" else got
-        ok = x is not None and lo is not None and hi is not None and lo <= x <= hi
-    elif got is None or doc is None:
-        return "not testable"
-    elif rule == "sign":
-        ok = got * doc > 0
-    elif rule == "at_least":
-        ok = got >= doc
-    else:
-        ok = got <= doc
-    return "reproduced" if ok else "not reproduced"
+    if _runs(entry) < MIN_RUNS:
+        return "inconclusive"
+    return _statistical(entry, rule, doc, got)
 
 
 def claim(
-    id: str, where: str, text: str, document, measured, rule: str, interval: Sequence | None = None, why: str = ""
+    id: str,
+    where: str,
+    text: str,
+    document,
+    measured=None,
+    rule: str = "untestable",
+    interval: Sequence | None = None,
+    why: str = "",
+    n: int | None = None,
+    values: Sequence[float] | None = None,
+    x: Sequence[float] | None = None,
+    y: Sequence[float] | None = None,
+    budget: str = "full",
 ) -> dict:
-    """One entry, its verdict computed by :func:`verdict`."""
+    """One entry, its verdict computed by :func:`verdict`. ``values`` (``predict``, ``direction``) or ``x`` and
+    ``y`` (``trend``) fill ``measured``, ``interval`` and ``n`` from themselves."""
+    extra: dict = {}
+    if values is not None:
+        values = [float(v) for v in values if _number(v) is not None]
+        extra["values"] = values
+        n = len(values)
+        if values:
+            measured = statistics.mean(values)
+            if len(values) >= 2:
+                interval = prediction_interval(values) if rule == "predict" else mean_interval(values)
+        if rule == "direction" and values:
+            extra["p"] = t_test(values)[1]
+    if x is not None and y is not None:
+        extra.update(x=[float(v) for v in x], y=[float(v) for v in y])
+        n = len(extra["x"])
+        measured, extra["p"] = spearman(extra["x"], extra["y"])
+    if "p" in extra:
+        extra["p"] = _number(extra["p"])
+    if isinstance(measured, float):
+        measured = _number(measured)  # JSON has no nan: an unmeasured number is null
     entry = {
         "id": id,
         "where": where,
         "claim": text,
         "document": document,
         "measured": measured,
-        "interval": None if interval is None else [float(interval[0]), float(interval[1])],
+        "interval": None if interval is None else [_number(interval[0]), _number(interval[1])],
         "rule": rule,
+        "n": n,
+        "budget": budget,
         "why": why,
+        **extra,
     }
     entry["verdict"] = verdict(entry)
     return entry
 
 
-def seed_range(values: Sequence[float]) -> list[float]:
-    """``[min, max]`` of the values our seeds gave: the interval a single run of the document is held against."""
-    return [float(min(values)), float(max(values))]
+def tagged(entries: list[dict], budget: str) -> list[dict]:
+    """The entries marked with the budget they were measured at."""
+    if budget not in BUDGETS:
+        raise ValueError(f"budget must be one of {BUDGETS}, got {budget!r}")
+    return [{**e, "budget": budget} for e in entries]
 
 
 def counts(entries: list[dict]) -> dict:
-    return {v: sum(e["verdict"] == v for e in entries) for v in VERDICTS}
+    """Verdicts of the full-budget entries (quick and smoke ones are provisional and count nothing)."""
+    full = [e for e in entries if e.get("budget", "full") == "full"]
+    return {v: sum(e["verdict"] == v for e in full) for v in VERDICTS}
+
+
+def headline(entries: list[dict]) -> str:
+    """One line: how many full-budget claims each verdict has, and how many provisional ones are left out."""
+    c, full = counts(entries), sum(e.get("budget", "full") == "full" for e in entries)
+    said = ", ".join(f"{c[v]} {v}" for v in VERDICTS if c[v] or v in COUNTED)
+    return f"{full} claims at the document's budget: {said}; {len(entries) - full} provisional (not counted)."
+
+
+def _fmt(x) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, list):
+        return "[" + ", ".join(_fmt(v) for v in x) + "]"
+    if isinstance(x, float):
+        return f"{x:,.4g}" if abs(x) < 1e5 else f"{x:,.0f}"
+    return str(x)
+
+
+def _table(entries: list[dict]) -> list[str]:
+    lines = [
+        "| id | where | claim | document | measured | interval | n | rule | verdict | why |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for e in entries:
+        lines.append(
+            f"| {e['id']} | {e['where']} | {e['claim']} | {_fmt(e['document'])} | {_fmt(e['measured'])} | "
+            f"{_fmt(e['interval'])} | {_fmt(e.get('n'))} | {e['rule']} | **{e['verdict']}** | {e['why']} |"
+        )
+    return lines
 
 
 def markdown(entries: list[dict]) -> str:
-    """The claims as a table: where, the claim, the document's number, ours, the interval, the verdict, why."""
-
-    def fmt(x):
-        if x is None:
-            return "-"
-        if isinstance(x, float):
-            return f"{x:,.4g}" if abs(x) < 1e5 else f"{x:,.0f}"
-        return str(x)
-
-    lines = [
-        "| id | where | claim | document | measured | interval | verdict | why |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
-    for e in entries:
-        interval = "-" if e["interval"] is None else f"[{fmt(e['interval'][0])}, {fmt(e['interval'][1])}]"
-        lines.append(
-            f"| {e['id']} | {e['where']} | {e['claim']} | {fmt(e['document'])} | {fmt(e['measured'])} | "
-            f"{interval} | **{e['verdict']}** | {e['why']} |"
-        )
-    c = counts(entries)
-    lines.append(
-        f"\n{len(entries)} claims: {c['reproduced']} reproduced, {c['not reproduced']} not reproduced, "
-        f"{c['not testable']} not testable."
-    )
+    """The claims as tables: the full-budget ones with the headline, then the provisional ones apart."""
+    full = [e for e in entries if e.get("budget", "full") == "full"]
+    rest = [e for e in entries if e.get("budget", "full") != "full"]
+    lines = _table(full) if full else ["No claim was measured at the document's budget."]
+    lines.append(f"\n{headline(entries)}")
+    if rest:
+        budgets = sorted({e["budget"] for e in rest})
+        lines += [
+            "",
+            f"### Provisional ({' and '.join(budgets)} budget): not counted",
+            "",
+            "Measured below the document's budget: these verdicts say where a full run may land, and judge nothing.",
+            "",
+            *_table(rest),
+        ]
     return "\n".join(lines)

@@ -1,9 +1,9 @@
 """The coursework report's numbers and claims, judged against the summaries of the runs that reproduce them.
 
-Each function takes the ``summary.json`` contents of the recipes that ``recipes/reproduce.py coursework`` ran and
-returns claim entries (:func:`pipeline.analysis.claims.claim`). The report's own numbers live here as data (the
-maze's Fig 2.1 / 2.2 in :data:`pipeline.algos.tabular.REPORT_FIGURES`, Fig 9 in ``recipes/cross_eval.py``'s
-here, :data:`FIG9`).
+The claims are rows of data (:data:`ROWS`: id, where, text, the report's number, what is measured, the rule);
+the runs' summaries become measurements (:func:`maze_measurements`, :func:`a2c_measurements`) and
+:func:`coursework_claims` judges every row on them. The report's own figures live as data too (the maze's
+Fig 2.1 / 2.2 in :data:`pipeline.algos.tabular.REPORT_FIGURES`, Fig 5, Fig 6's v0 row and Fig 9 here).
 
     >>> FIG5[0]["mean_reward"], FIG5[0]["num_envs"]
     (140.426, 24)
@@ -11,18 +11,20 @@ here, :data:`FIG9`).
 
 from __future__ import annotations
 
-from pipeline.reproduction.coursework.a2c import cross_claims, optimizer_claims, sweep_claims, variance_growth_claim
-from pipeline.reproduction.coursework.figures import FIG5, FIG9, SEED_RANGE, fig9_table
-from pipeline.reproduction.coursework.maze import maze_claims
+from pipeline.reproduction.coursework.a2c import a2c_measurements
+from pipeline.reproduction.coursework.figures import FIG5, FIG6_V0, FIG9, fig9_table
+from pipeline.reproduction.coursework.maze import maze_measurements
+from pipeline.reproduction.coursework.table import ROWS, Row, coursework_claims, judge
 
 __all__ = [
     "FIG5",
+    "FIG6_V0",
     "FIG9",
-    "SEED_RANGE",
-    "cross_claims",
+    "ROWS",
+    "Row",
+    "a2c_measurements",
+    "coursework_claims",
     "fig9_table",
-    "maze_claims",
-    "optimizer_claims",
-    "sweep_claims",
-    "variance_growth_claim",
+    "judge",
+    "maze_measurements",
 ]

@@ -1,192 +1,76 @@
-"""The coursework report's A2C claims (the sweep, the optimisers, the cross-test), judged on the runs'
-summaries."""
+"""What the A2C runs measured (Tasks 3-4), per claim of :mod:`pipeline.reproduction.coursework.table`.
+
+Inputs are run summaries (``a2c_cartpole``'s ``summary.json``): ``fig5[k]`` the seeds of Fig 5's row k, ``task4[env]``
+the seeds of the configuration the report's rule selects on that env, ``adam`` / ``rmsprop`` the optimiser pair
+(paired by seed), ``table`` the CartPole-v1 sweep's per-configuration table (means over its seeds), ``cross`` a
+``cross_eval`` summary (its ``per_seed`` rows are paired by seed index) and ``selected`` the hypers each sweep's
+report rule chose.
+"""
 
 from __future__ import annotations
 
 import statistics
 
-from scipy.stats import spearmanr
+from pipeline.reproduction.coursework.figures import FIG9
 
-from pipeline.analysis.claims import claim
-from pipeline.reproduction.coursework.figures import FIG5, within_seed_range
-
-
-def _rank_corr(rows: list[dict], x: str, y: str) -> float | None:
-    xs, ys = [r[x] for r in rows], [r[y] for r in rows]
-    if len(set(xs)) < 2 or len(set(ys)) < 2:
-        return None
-    return float(spearmanr(xs, ys).statistic)
+RUN_METRICS = ("mean_reward", "min_reward", "max_reward", "reward_std", "mean_overall_loss", "wall_time")
+GRID = ("num_envs", "episodes", "lr", "hidden", "mean_reward", "max_reward", "reward_variance", "mean_overall_loss")
 
 
-def sweep_claims(table: list[dict], at_report_budget: bool) -> list[dict]:
-    """Fig 5's rows against the same configurations of our sweep (``table``: its per-configuration entries, means
-    over seeds), then the text's claims about the grid as rank correlations over its configurations."""
-    out = []
-    for k, row in enumerate(FIG5, 1):
-        key = {h: row[h] for h in ("num_envs", "episodes", "lr", "hidden")}
-        ours = [e for e in table if all(e[h] == v for h, v in key.items())]
-        label = f"{row['num_envs']} envs, lr {row['lr']}, 128 wide, 100,000"
-        for metric, ours_metric in (
-            ("mean_reward", "mean_reward"),
-            ("min_reward", "min_reward"),
-            ("max_reward", "max_reward"),
-            ("reward_std", "reward_variance"),
-            ("mean_overall_loss", "mean_overall_loss"),
-        ):
-            text = f"{metric.replace('_', ' ')} of training ({label})"
-            if not ours or not at_report_budget:
-                why = "the grid ran at reduced budgets (--quick): not this row's 100,000 vector steps"
-                out.append(claim(f"Fig5-{k}-{metric}", "Task 3, Fig 5", text, row[metric], None, "untestable", why=why))
-                continue
-            value = ours[0][ours_metric] ** 0.5 if metric == "reward_std" else ours[0][ours_metric]
-            why = {
-                "reward_std": "ours: the standard deviation of all training episode returns",
-                "min_reward": "ours: of raw episode returns; the report's are of smoothed ones (37.9 is no return)",
-                "max_reward": "ours: of raw episode returns; the report's of smoothed ones",
-                "mean_overall_loss": "A2CLoss's terms; the report's loss scale is its own code's",
-            }.get(metric, "")
-            out.append(within_seed_range(f"Fig5-{k}-{metric}", "Task 3, Fig 5", text, row[metric], [value], why=why))
-        out.append(
-            claim(
-                f"Fig5-{k}-wall_time",
-                "Task 3, Fig 5",
-                f"wall time s ({label})",
-                row["wall_time"],
-                ours[0]["wall_time"] if ours and at_report_budget else None,
-                "untestable",
-                why="a wall time of another machine",
-            )
-        )
-    grid_claims = [
-        ("T3-envs-mean", "more environments: sizeable increases in mean reward", "num_envs", "mean_reward", +1),
-        ("T3-envs-max", "more environments: sizeable increases in max reward", "num_envs", "max_reward", +1),
-        ("T3-lr-max", "a higher learning rate: a higher max reward", "lr", "max_reward", +1),
-        ("T3-lr-variance", "a higher learning rate: an increase in reward variance", "lr", "reward_variance", +1),
-        ("T3-hidden-max", "a larger hidden layer: the highest max reward", "hidden", "max_reward", +1),
-        ("T3-hidden-loss", "a larger hidden layer: the lowest mean overall loss", "hidden", "mean_overall_loss", -1),
-        ("T3-budget-variance", "more episodes: a lower reward variance", "episodes", "reward_variance", -1),
-        (
-            "T3-variance-loss",
-            "reward variance decreases as mean overall loss increases",
-            "mean_overall_loss",
-            "reward_variance",
-            -1,
-        ),
-        ("T3-max-mean", "max and mean reward are positively correlated", "max_reward", "mean_reward", +1),
-    ]
-    for id, text, x, y, sign in grid_claims:
-        out.append(
-            claim(
-                id,
-                "Task 3",
-                text,
-                sign,
-                _rank_corr(table, x, y),
-                "sign",
-                why=f"the sign of Spearman's rank correlation of {x} and {y} over the {len(table)} "
-                "configurations of our grid (means over seeds)",
-            )
-        )
+def run_metric(summary: dict, metric: str) -> float:
+    """One run's flat metric; ``reward_std`` is the standard deviation of its training episode returns."""
+    return summary["reward_variance"] ** 0.5 if metric == "reward_std" else summary[metric]
+
+
+def _runs(prefix: str, runs: list[dict]) -> dict[str, dict]:
+    return {f"{prefix}/{m}": {"values": [run_metric(s, m) for s in runs]} for m in RUN_METRICS if runs}
+
+
+def _variance_growth(summary: dict) -> float | None:
+    """The variance of the greedy evaluations in the second half of a run minus the first half's."""
+    evals = [e["mean"] for e in summary.get("evaluations", [])]
+    half = len(evals) // 2
+    return None if half < 2 else statistics.pvariance(evals[half:]) - statistics.pvariance(evals[:half])
+
+
+def _paired(adam: list[dict], rmsprop: list[dict], get) -> list[float]:
+    return [get(a) - get(r) for a, r in zip(adam, rmsprop, strict=False)]
+
+
+def a2c_measurements(
+    fig5: dict[int, list[dict]] | None = None,
+    task4: dict[str, list[dict]] | None = None,
+    adam: list[dict] | None = None,
+    rmsprop: list[dict] | None = None,
+    table: list[dict] | None = None,
+    cross: dict | None = None,
+    selected: dict[str, dict] | None = None,
+) -> dict[str, dict]:
+    out: dict[str, dict] = {}
+    for k, runs in (fig5 or {}).items():
+        out.update(_runs(f"fig5/{k}", runs))
+    for env_id, runs in (task4 or {}).items():
+        out.update(_runs(f"task4/{env_id}", runs))
+        growth = [g for g in map(_variance_growth, runs) if g is not None]
+        if growth:
+            out[f"task4/{env_id}/variance_grows"] = {"values": growth}
+    if adam and rmsprop:
+        out["optim/reward_variance"] = {"values": _paired(adam, rmsprop, lambda s: s["reward_variance"])}
+        out["optim/max_reward"] = {"values": _paired(adam, rmsprop, lambda s: s["max_reward"])}
+        out["optim/test_mean"] = {"values": _paired(adam, rmsprop, lambda s: s["test"]["mean"])}
+    if table:
+        for x in GRID:
+            for y in GRID:
+                out[f"grid/{x}/{y}"] = {"x": [e[x] for e in table], "y": [e[y] for e in table]}
+    if cross:
+        per = {(m["trained_on"], m["tested_on"]): m["per_seed"] for m in cross["matrix"]}
+        for key, (ref, *_) in FIG9.items():
+            for stat in ("min", "max", "std", "mean"):
+                out[f"fig9/{ref}/{stat}"] = {"values": [p[stat] for p in per.get(key, [])]}
+        for env_id in ("CartPole-v0", "CartPole-v1"):
+            v0, v1 = per.get(("CartPole-v0", env_id), []), per.get(("CartPole-v1", env_id), [])
+            out[f"cross/{env_id}"] = {"values": [a["mean"] - b["mean"] for a, b in zip(v0, v1, strict=False)]}
+    for env_id, hypers in (selected or {}).items():
+        for h, v in hypers.items():
+            out[f"select/{env_id}/{h}"] = {"measured": v}
     return out
-
-
-def optimizer_claims(adam: list[dict], rmsprop: list[dict]) -> list[dict]:
-    """ "RMSProp clearly stabilised the reward variance ... but the max reward also remained very low": the report's
-    A2C with Adam and with RMSprop on the same seeds (run summaries)."""
-    var = statistics.mean(a["reward_variance"] - r["reward_variance"] for a, r in zip(adam, rmsprop, strict=False))
-    top = statistics.mean(a["max_reward"] - r["max_reward"] for a, r in zip(adam, rmsprop, strict=False))
-    test = statistics.mean(a["test"]["mean"] - r["test"]["mean"] for a, r in zip(adam, rmsprop, strict=False))
-    n = f"{len(adam)} seeds"
-    return [
-        claim(
-            "T3-rmsprop-variance",
-            "Task 3",
-            "RMSProp clearly stabilised the reward variance (against Adam)",
-            +1,
-            var,
-            "sign",
-            why=f"Adam's training reward variance minus RMSprop's, mean over {n}, must be positive",
-        ),
-        claim(
-            "T3-rmsprop-max",
-            "Task 3",
-            "with RMSProp the max reward remained very low",
-            +1,
-            top,
-            "sign",
-            why=f"Adam's max training reward minus RMSprop's, mean over {n}, must be positive",
-        ),
-        claim(
-            "T3-rmsprop-test",
-            "Task 3",
-            "with RMSProp performance was unsatisfying",
-            +1,
-            test,
-            "sign",
-            why=f"Adam's 100-play test mean minus RMSprop's, mean over {n}, must be positive",
-        ),
-    ]
-
-
-def cross_claims(cross: dict, fig9: dict) -> list[dict]:
-    """Fig 9 (Task 4, and its row 1: Task 3's best model in 100 plays) against the cross-test's per-seed models,
-    and the surprise of its text."""
-    out = []
-    for m in cross["matrix"]:
-        ref, lo, hi, sd, mean = fig9[(m["trained_on"], m["tested_on"])]
-        where = "Task 3 (100 plays), Fig 9 row 1" if ref == 1 else f"Task 4, Fig 9 row {ref}"
-        label = f"A2C-{m['trained_on'][-2:]} on {m['tested_on']}"
-        for stat, doc in (("min", lo), ("max", hi), ("std", sd), ("mean", mean)):
-            name = "reward variance (a standard deviation)" if stat == "std" else f"{stat} reward"
-            out.append(
-                within_seed_range(
-                    f"Fig9-{ref}-{stat}", where, f"{name}, {label}", doc, [p[stat] for p in m["per_seed"]]
-                )
-            )
-    comp = {c["tested_on"]: c for c in cross["comparisons"]}
-    for env_id, id, text in (
-        ("CartPole-v1", "T4-v0-beats-v1", "A2C-v0 significantly surpassed A2C-v1 on CartPole-v1"),
-        ("CartPole-v0", "T4-v1-under-on-v0", "A2C-v1 on CartPole-v0 clearly underperformed A2C-v0"),
-    ):
-        c = comp[env_id]
-        out.append(
-            claim(
-                id,
-                "Task 4",
-                text,
-                +1,
-                c["paired_ci_low"],
-                "sign",
-                why=f"the lower end of the 95% interval of the paired difference v0-trained minus "
-                f"v1-trained on {env_id} (over seeds) must be positive",
-            )
-        )
-    return out
-
-
-def variance_growth_claim(evaluations: list[dict]) -> dict:
-    """ "A pattern of reward variance markedly increasing as episodes were accumulated" (Task 4's opening): the spread
-    of the greedy evaluations over the second half of training against the first half, for the best model's run."""
-    half = len(evaluations) // 2
-    if half < 2:
-        return claim(
-            "T4-variance-grows",
-            "Task 4",
-            "reward variance markedly increases as episodes accumulate",
-            +1,
-            None,
-            "untestable",
-            why="fewer than 4 evaluations in the run",
-        )
-    first = statistics.pvariance([e["mean"] for e in evaluations[:half]])
-    second = statistics.pvariance([e["mean"] for e in evaluations[half:]])
-    return claim(
-        "T4-variance-grows",
-        "Task 4",
-        "reward variance markedly increases as episodes accumulate",
-        +1,
-        second - first,
-        "sign",
-        why="the variance of the greedy evaluations in the second half of the "
-        "chosen v1 model's training minus the first half's must be positive",
-    )

@@ -1,11 +1,6 @@
-"""The coursework report's own figures (Fig 5, Fig 9) as data, and the seed-range claim they share."""
+"""The coursework report's own figures (Fig 5, Fig 6's CartPole-v0 row, Fig 9) as data."""
 
 from __future__ import annotations
-
-import math
-import statistics
-
-from pipeline.analysis.claims import claim, seed_range
 
 # Fig 5: the chosen model (first row) and its neighbours in the report's sort; its "reward_variance" is read as a
 # standard deviation (as Fig 9's), its min and max rewards are not integers, so they are of smoothed rewards
@@ -71,6 +66,19 @@ FIG5 = [
         "mean_overall_loss": 0.9016,
     },
 ]
+# The second "Fig.6" (Task 4): the best model trained on CartPole-v0, one run
+FIG6_V0 = {
+    "num_envs": 24,
+    "episodes": 100_000,
+    "lr": 0.003,
+    "hidden": 128,
+    "wall_time": 424.64,
+    "min_reward": 35.3,
+    "max_reward": 197.3,
+    "mean_reward": 134.481,
+    "reward_std": 33.101,
+    "mean_overall_loss": 0.7759,
+}
 # The coursework report's Fig 9 (100 plays each): (trained on, tested on) -> (ref, min, max, "reward variance", mean).
 # Its "reward variance" is a standard deviation: 75.21 around a mean of 119.95 between 11 and 448 (a variance of
 # 75 would be a spread of +-9), so it is printed beside our standard deviation, and our variance beside it.
@@ -97,22 +105,3 @@ def fig9_table(matrix: list[dict]) -> str:
         )
     lines.append("ours, with the coursework report's Fig 9 figure in parentheses")
     return "\n".join(lines)
-
-
-SEED_RANGE = "the range our seeds give"
-
-
-def within_seed_range(id, where, text, document, values, why=""):
-    values = [v for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
-    if not values:
-        return claim(id, where, text, document, None, "untestable", why=why or "no run measured it")
-    return claim(
-        id,
-        where,
-        text,
-        document,
-        statistics.mean(values),
-        "within",
-        seed_range(values),
-        why=(f"{SEED_RANGE} ({len(values)} seed{'s' if len(values) > 1 else ''})" + (f"; {why}" if why else "")),
-    )

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import itertools
 
+import numpy as np
 import torch
-from scipy.stats import binomtest
+from scipy.stats import binomtest, bootstrap
 
-from pipeline.analysis.claims import claim
+from pipeline.analysis.claims import claim, mean_interval
 from pipeline.reproduction.lecture.figures import geometric_at_most
 
 
@@ -19,8 +20,10 @@ def setup_claims(check: dict) -> list[dict]:
             "ALL TESTS PASSED: environment, API, seeding, device",
             1,
             1 if check["passed"] else 0,
-            "at_least",
-            why=f"check_setup's {len(check['checks'])} checks all pass",
+            "check",
+            [1, 1],
+            why=f"check_setup's {len(check['checks'])} checks all pass: a check of our setup, not a measurement",
+            n=1,
         )
     ]
 
@@ -38,9 +41,10 @@ def returns_claims(disc: dict) -> list[dict]:
             "five rewards of 1, gamma 0.9: G_0 = 4.095",
             4.095,
             five["0.9"],
-            "within",
-            [five["0.9"] - 5e-4, five["0.9"] + 5e-4],
-            why="ours to the lecture's 3 decimals",
+            "exact",
+            [4.095 - 5e-4, 4.095 + 5e-4],
+            why="a deterministic sum: ours within the lecture's 3 decimals",
+            n=1,
         ),
         claim(
             "exp03-0.99",
@@ -48,9 +52,10 @@ def returns_claims(disc: dict) -> list[dict]:
             "five rewards of 1, gamma 0.99: G_0 = 4.901",
             4.901,
             five["0.99"],
-            "within",
-            [five["0.99"] - 5e-4, five["0.99"] + 5e-4],
-            why="ours to the lecture's 3 decimals",
+            "exact",
+            [4.901 - 5e-4, 4.901 + 5e-4],
+            why="a deterministic sum: ours within the lecture's 3 decimals",
+            n=1,
         ),
         claim(
             "exp03-recursion",
@@ -58,8 +63,10 @@ def returns_claims(disc: dict) -> list[dict]:
             "G_t = r_t+1 + gamma G_t+1 on real episodes",
             1e-5,
             max(disc["recursion_max_error"].values()),
-            "at_most",
-            why="the largest error of the recursion over every gamma and step",
+            "exact",
+            [0.0, 1e-5],
+            why="the largest error of the recursion over every gamma and step, at most 1e-5",
+            n=1,
         ),
         claim(
             "exp03-higher-gamma",
@@ -67,10 +74,17 @@ def returns_claims(disc: dict) -> list[dict]:
             "higher gamma, higher returns for the same episode",
             0.0,
             rising,
-            "at_least",
-            why=f"the smallest rise of G_0 from one gamma to the next ({gammas}) must be >= 0",
+            "exact",
+            [0.0, None],
+            why=f"the smallest rise of G_0 from one gamma to the next ({gammas}) must be >= 0 (the same episodes)",
+            n=1,
         ),
     ]
+
+
+def _wilson(k: int, n: int) -> list[float]:
+    ci = binomtest(k, n).proportion_ci(0.95, method="wilson")
+    return [float(ci.low), float(ci.high)]
 
 
 def random_policy_claims(basics: dict) -> list[dict]:
@@ -78,16 +92,25 @@ def random_policy_claims(basics: dict) -> list[dict]:
     short = sum(x <= 8 for x in lengths)
     ci = binomtest(short, n).proportion_ci(0.95, method="wilson")
     p95 = float(torch.tensor(basics["returns"]).quantile(0.95))
+    p95_ci = bootstrap(
+        (basics["returns"],),
+        lambda r, axis: np.quantile(r, 0.95, axis=axis),
+        n_resamples=2000,
+        method="percentile",
+        random_state=0,
+    ).confidence_interval
+    trunc, term = round(basics["truncated_fraction"] * n), round(basics["terminated_fraction"] * n)
     return [
         claim(
             "rand-length",
             "Understanding Random Policy Results",
             "expected length ~20-25 steps on CartPole",
-            None,
+            [20, 25],
             basics["mean_length"],
             "in_range",
-            [20, 25],
-            why=f"mean length of {n} random episodes",
+            mean_interval(lengths),
+            why=f"the t 95% interval of the mean length of {n} random episodes must lie in 20-25",
+            n=n,
         ),
         claim(
             "rand-geometric",
@@ -99,6 +122,7 @@ def random_policy_claims(basics: dict) -> list[dict]:
             [float(ci.low), float(ci.high)],
             why="a geometric length of the measured mean puts this share of episodes at <= 8 steps; the measured "
             f"share's 95% Wilson interval over {n} episodes must hold it",
+            n=n,
         ),
         claim(
             "rand-rare-500",
@@ -107,7 +131,9 @@ def random_policy_claims(basics: dict) -> list[dict]:
             0.01,
             basics["truncated_fraction"],
             "at_most",
-            why="the share of truncated episodes, at most 1%",
+            _wilson(trunc, n),
+            why=f"the 95% Wilson interval of the share of truncated episodes (of {n}) must lie under 1%",
+            n=n,
         ),
         claim(
             "rand-falls",
@@ -116,16 +142,19 @@ def random_policy_claims(basics: dict) -> list[dict]:
             0.5,
             basics["terminated_fraction"],
             "at_least",
-            why="the share of terminated episodes, at least half",
+            _wilson(term, n),
+            why=f"the 95% Wilson interval of the share of terminated episodes (of {n}) must lie above half",
+            n=n,
         ),
         claim(
             "rand-ceiling",
             "Understanding Random Policy Results",
             "performance ceiling around ~30 reward",
-            None,
+            [24, 36],
             p95,
             "in_range",
-            [24, 36],
-            why="the 95th percentile of the returns within 30 +- 20%",
+            [float(p95_ci.low), float(p95_ci.high)],
+            why=f"the 95th percentile of {n} returns (its 95% bootstrap interval) within 30 +- 20%",
+            n=n,
         ),
     ]

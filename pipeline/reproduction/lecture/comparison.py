@@ -7,7 +7,24 @@ import math
 from scipy.stats import binomtest
 
 from pipeline.analysis.claims import claim
-from pipeline.reproduction.lecture.figures import BENCHMARKS, EPS, EXP04, HEURISTIC, RANDOM, spread_claims
+from pipeline.reproduction.lecture.figures import (
+    BENCHMARKS,
+    EPS,
+    EXP04,
+    HEURISTIC,
+    RANDOM,
+    paired_ci,
+    spread_claims,
+)
+
+
+def _diff(p: dict, a: str, b: str, seed: int, statistic: str = "mean") -> list[float]:
+    return paired_ci(p[a]["returns"], p[b]["returns"], seed, statistic)
+
+
+def _wilson(k: int, n: int) -> list[float]:
+    ci = binomtest(k, n).proportion_ci(0.95, method="wilson")
+    return [float(ci.low), float(ci.high)]
 
 
 def comparison_claims(comp: dict, again: dict, seed: int) -> list[dict]:
@@ -19,28 +36,36 @@ def comparison_claims(comp: dict, again: dict, seed: int) -> list[dict]:
     for name, (m, pm) in EXP04.items():
         if name != RANDOM:
             out += spread_claims(f"exp04-{name}", "exp04 expected ranking", f"{name} {m} +- {pm}", m, pm, p[name], seed)
-    ranking = min(mean[HEURISTIC] - mean[EPS.format(0.2)], mean[EPS.format(0.2)] - mean[RANDOM])
+    n = len(p[RANDOM]["returns"])
+    gaps = [(HEURISTIC, EPS.format(0.2)), (EPS.format(0.2), RANDOM)]
+    a, b = min(gaps, key=lambda g: mean[g[0]] - mean[g[1]])
     out.append(
         claim(
             "exp04-ranking",
             "exp04 expected ranking",
             "heuristic > epsilon 0.2 > random",
-            0.0,
-            ranking,
-            "at_least",
-            why="the smaller of the two gaps between neighbours in the ranking must be > 0",
+            +1,
+            mean[a] - mean[b],
+            "direction",
+            _diff(p, a, b, seed),
+            why=f"the smaller gap of the ranking ({a} minus {b}): its paired 95% bootstrap interval over {n} "
+            "episodes must lie above 0",
+            n=n,
         )
     )
-    small = max(mean[EPS.format(0.05)], mean[EPS.format(0.1)]) - mean[EPS.format(0.0)]
+    best_small = max((EPS.format(0.05), EPS.format(0.1)), key=lambda e: mean[e])
     out.append(
         claim(
             "exp04-small-helps",
             "exp04 key finding",
             "small exploration helps in noisy environments",
             +1,
-            small,
-            "sign",
-            why="the better of epsilon 0.05 and 0.1 minus epsilon 0 (CartPole-v1, common seeds) must be positive",
+            mean[best_small] - mean[EPS.format(0.0)],
+            "untestable",
+            why=f"CartPole-v1 is not noisy (deterministic from its start) and epsilon 0 already averages "
+            f"{mean[EPS.format(0.0)]:.1f} of the 500 cap here, so no test on it can show exploration helping; "
+            "shown: the better of epsilon 0.05 and 0.1 minus epsilon 0",
+            n=n,
         )
     )
     for name, (m, pm, rate) in BENCHMARKS.items():
@@ -58,89 +83,46 @@ def comparison_claims(comp: dict, again: dict, seed: int) -> list[dict]:
                 "within",
                 [float(ci.low), float(ci.high)],
                 why=f"95% Wilson interval of the share of {n} episodes at 500 (the time limit)",
+                n=n,
             )
         )
     eps = [EPS.format(e) for e in (0.0, 0.05, 0.1, 0.2, 0.4)]
+    ci = {name: [t["ci_low"], t["ci_high"]] for name, t in p.items()}
+    heur = p[HEURISTIC]
+    k500 = round(heur["success_rate"] * n)
+    best_other = max(eps[1:], key=lambda e: mean[e])
+    of_mean = f"the 95% bootstrap interval of the mean over {n} episodes"
     out += [
-        claim(
-            "crit-random", "Success Criteria", "random: 15-30 average return", None, mean[RANDOM], "in_range", [15, 30]
-        ),
-        claim(
-            "crit-heuristic", "Success Criteria", "heuristic: > 400 average return", 400, mean[HEURISTIC], "at_least"
-        ),
-        claim(
-            "crit-eps-0.1",
-            "Success Criteria",
-            "epsilon-greedy 0.1 between random and heuristic",
-            None,
-            mean[EPS.format(0.1)],
-            "in_range",
-            [mean[RANDOM], mean[HEURISTIC]],
-            why="between the two measured means",
-        ),
-        claim(
-            "crit-eps-0.2",
-            "Success Criteria",
-            "epsilon-greedy 0.2 between random and heuristic",
-            None,
-            mean[EPS.format(0.2)],
-            "in_range",
-            [mean[RANDOM], mean[HEURISTIC]],
-            why="between the two measured means",
-        ),
-        claim(
-            "crit-repro",
-            "Success Criteria",
-            "reproducibility: < 1% variation across runs",
-            0.01,
-            max(abs(again["policies"][n]["mean"] - mean[n]) / max(abs(mean[n]), 1e-9) for n in mean),
-            "at_most",
-            why="the largest relative difference of a policy's mean between two runs from the same seed",
-        ),
-        claim(
-            "heur-range",
-            "Understanding Heuristic Policy Results",
-            "much better than random: 400-500 reward",
-            None,
-            mean[HEURISTIC],
-            "in_range",
-            [400, 500],
-        ),
-        claim(
-            "heur-500",
-            "Understanding Heuristic Policy Results",
-            "often reaches 500-step truncation",
-            0.5,
-            p[HEURISTIC]["success_rate"],
-            "at_least",
-            why="at least half of its episodes",
-        ),
-        claim(
-            "heur-variability",
-            "Understanding Heuristic Policy Results",
-            "lower variability than random",
-            +1,
-            p[RANDOM]["std"] - p[HEURISTIC]["std"],
-            "sign",
-            why="random's standard deviation minus the heuristic's",
-        ),
-        claim(
-            "eps-0-best",
-            "epsilon-Greedy Trade-offs",
-            "epsilon = 0: highest average performance",
-            0.0,
-            mean[eps[0]] - max(mean[e] for e in eps[1:]),
-            "at_least",
-            why="epsilon 0's mean minus the best other epsilon's",
-        ),
-        claim(
-            "eps-0.4-hurts",
-            "epsilon-Greedy Trade-offs",
-            "epsilon > 0.2: too much exploration hurts",
-            +1,
-            mean[eps[3]] - mean[eps[4]],
-            "sign",
-            why="epsilon 0.2's mean minus epsilon 0.4's",
-        ),
-    ]
+        claim("crit-random", "Success Criteria", "random: 15-30 average return", [15, 30], mean[RANDOM],
+              "in_range", ci[RANDOM], why=f"{of_mean} must lie in 15-30", n=n),
+        claim("crit-heuristic", "Success Criteria", "heuristic: > 400 average return", 400, mean[HEURISTIC],
+              "at_least", ci[HEURISTIC], why=f"{of_mean} must lie above 400", n=n),
+        *[
+            claim(f"crit-eps-{e}", "Success Criteria", f"epsilon-greedy {e} between random and heuristic",
+                  [mean[RANDOM], mean[HEURISTIC]], mean[EPS.format(e)], "in_range", ci[EPS.format(e)],
+                  why=f"{of_mean} must lie between the measured random and heuristic means", n=n)
+            for e in (0.1, 0.2)
+        ],
+        claim("crit-repro", "Success Criteria", "reproducibility: < 1% variation across runs (same seed)", 0.01,
+              max(abs(again["policies"][k]["mean"] - mean[k]) / max(abs(mean[k]), 1e-9) for k in mean), "check",
+              [0.0, 0.01], why="a determinism check: the largest relative difference of a policy's mean between two "
+              "runs from the same seed; not a statistic over seeds", n=1),
+        claim("heur-range", "Understanding Heuristic Policy Results", "much better than random: 400-500 reward",
+              [400, 500], mean[HEURISTIC], "in_range", ci[HEURISTIC], why=f"{of_mean} must lie in 400-500", n=n),
+        claim("heur-500", "Understanding Heuristic Policy Results", "often reaches 500-step truncation", 0.5,
+              heur["success_rate"], "at_least", _wilson(k500, n),
+              why=f"the 95% Wilson interval of its share of {n} episodes at 500 must lie above half", n=n),
+        claim("heur-variability", "Understanding Heuristic Policy Results", "lower variability than random", +1,
+              p[RANDOM]["std"] - heur["std"], "direction", _diff(p, RANDOM, HEURISTIC, seed, "std"),
+              why=f"random's standard deviation minus the heuristic's: its paired 95% bootstrap interval over {n} "
+              "episodes", n=n),
+        claim("eps-0-best", "epsilon-Greedy Trade-offs", "epsilon = 0: highest average performance", +1,
+              mean[eps[0]] - mean[best_other], "direction", _diff(p, eps[0], best_other, seed),
+              why=f"epsilon 0's mean minus the best other epsilon's ({best_other}): its paired 95% bootstrap "
+              f"interval over {n} episodes", n=n),
+        claim("eps-0.4-hurts", "epsilon-Greedy Trade-offs", "epsilon > 0.2: too much exploration hurts", +1,
+              mean[eps[3]] - mean[eps[4]], "direction", _diff(p, eps[3], eps[4], seed),
+              why=f"epsilon 0.2's mean minus epsilon 0.4's: its paired 95% bootstrap interval over {n} episodes",
+              n=n),
+    ]  # fmt: skip
     return [e for e in out if not (isinstance(e["measured"], float) and math.isnan(e["measured"]))]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from scipy.stats import bootstrap
 
 from pipeline.analysis.claims import claim
@@ -22,6 +23,22 @@ EXP04 = {HEURISTIC: (480, 50), EPS.format(0.2): (380, 70), RANDOM: (22, 20)}
 def geometric_at_most(k: int, mean: float) -> float:
     """P(L <= k) for a geometric length (support 1, 2, ...) of the given mean."""
     return round(1 - (1 - 1 / mean) ** k, 4)
+
+
+def paired_ci(a: list[float], b: list[float], seed: int, statistic: str = "mean") -> list[float]:
+    """95% percentile-bootstrap interval of ``statistic(a) - statistic(b)`` over episodes paired by start (episode
+    i of every policy starts from seed i)."""
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if len(set(x.tolist()) | set(y.tolist())) < 2:
+        d = float(getattr(np, statistic)(x) - getattr(np, statistic)(y))
+        return [d, d]
+
+    def diff(u, v, axis):
+        f = getattr(np, statistic)
+        return f(u, axis=axis) - f(v, axis=axis)
+
+    r = bootstrap((x, y), diff, paired=True, n_resamples=2000, method="percentile", random_state=seed)
+    return [float(r.confidence_interval.low), float(r.confidence_interval.high)]
 
 
 def _std_ci(returns: list[float], seed: int) -> list[float]:
@@ -47,6 +64,7 @@ def spread_claims(id, where, text, doc_mean, doc_pm, entry: dict, seed) -> list[
             "within",
             [entry["ci_low"], entry["ci_high"]],
             why=f"95% bootstrap interval of the mean over {n} episodes",
+            n=n,
         ),
         claim(
             f"{id}-spread",
@@ -57,5 +75,6 @@ def spread_claims(id, where, text, doc_mean, doc_pm, entry: dict, seed) -> list[
             "within",
             _std_ci(entry["returns"], seed),
             why=f"95% bootstrap interval of the standard deviation over {n} episodes",
+            n=n,
         ),
     ]
