@@ -87,7 +87,7 @@ def engine_steps(device: str, size: int, calls: int) -> dict:
     mdp = FiniteMDP.from_maze(MazeModel(prim_maze(size, seed=0)), 0.6, 10 * size * size)
     table = torch.full((mdp.num_states, 4), float(mdp.reward.max()), device=device)
     engine = TabularEngine(
-        mdp, table, num_envs=100, alpha=0.1, gamma=0.99, planning=8, seed=0, steps_per_call=256, compile=True
+        mdp, table, num_envs=100, alpha=0.1, gamma=0.99, planning=8, seed=0, steps_per_call=256, compile="on"
     )
     compile_s = engine.compile_now()
     frames, t = 0, time.perf_counter()

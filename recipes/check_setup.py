@@ -35,7 +35,7 @@ class Config(RunConfig):
     env_id: str = "CartPole-v1"
     """Env to check (CartPole-v0/v1 also check the torch backend against gymnasium)."""
     experiments: bool = False
-    """exp09's full validation: also run the lecture's experiments 02-08 (their recipes, small budgets, ~30 s) and
+    """exp09's full validation: also run the lecture's experiments 02-08 (their recipes, small budgets) and
     check what each wrote."""
 
 

@@ -113,7 +113,7 @@ def train_fused(cfg: Config, task: tabular.Task, table: torch.Tensor, log: tabul
         model_slots=cfg.model_slots,
         seed=cfg.seed,
         steps_per_call=cfg.fused_steps,
-        compile=None if cfg.compile else False,  # None: the engine compiles once its estimate says that pays
+        compile=cfg.compile,  # auto: the engine compiles once its estimate says that pays
     )
     # Training loop: fused_steps steps per call, then log (by default the engine compiles once it finds that pays)
     frames = 0

@@ -89,7 +89,7 @@ def _gap(summary: dict) -> float:
 # preset's 0.5 relies on 20 x size episodes); SARSA learns the value of its exploring policy: a looser gap
 for name, extra, gap in (
     ("collector_dyna", ("--engine", "collector", "--planning", "2"), 0.05),
-    ("eager_dyna", ("--engine", "fused", "--planning", "2", "--no-compile"), 0.05),
+    ("eager_dyna", ("--engine", "fused", "--planning", "2", "--compile", "off"), 0.05),
     ("collector_double_q", ("--engine", "collector", "--rule", "double_q", "--planning", "0"), 0.05),
     ("collector_sarsa", ("--engine", "collector", "--rule", "sarsa", "--planning", "0"), 0.2),
 ):

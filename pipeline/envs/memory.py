@@ -15,9 +15,8 @@ from collections.abc import Sequence
 from pipeline.envs.factory import TORCH_ENVS, time_limit
 from pipeline.run.resources import Need
 
-# Host bytes one env copy holds (its state row, counters and its own numpy Generator, ~0.9 kB): measured as
-# resident memory over 100,000 copies of the torch CartPole (~2.6 kB); a gymnasium copy (its Python objects,
-# spaces and wrappers) is far larger
+# Host bytes one env copy holds (its state row, counters and its own numpy Generator; a gymnasium copy also its
+# Python objects, spaces and wrappers), measured (docs/benchmarks.md, "Memory estimates")
 ENV_COPY_BYTES = {"torch": 2_600, "gym": 40_000}
 # A batch's TensorDict is held ~6 times at its peak (the Collector's per-step tensordicts, the stacked batch,
 # the critic's vmapped copies in GAE, the loss's copies)

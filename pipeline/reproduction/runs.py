@@ -19,7 +19,7 @@ from pipeline.run.launch import shown_command
 LIFTED_CAP = 1000  # Fig 2.2's maze runs: episodes capped at 1,000 x size^2 steps, in effect none
 QUICK_GRID = {"num_envs": [12, 24], "lr": [0.001, 0.003], "hidden": [64, 128], "episodes": [2500, 5000]}
 QUICK_OPTIM_STEPS = 5000
-SMOKE_MAZE: dict = {"sizes": (7, 9), "episodes": 30, "num_envs": 5, "compile": False, "fused_steps": 64}
+SMOKE_MAZE: dict = {"sizes": (7, 9), "episodes": 30, "num_envs": 5, "compile": "off", "fused_steps": 64}
 SMOKE: dict = {
     "grid": {"num_envs": [4], "lr": [0.001, 0.003], "hidden": [16], "episodes": [100]},
     "optim_steps": 100,

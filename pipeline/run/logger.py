@@ -13,9 +13,9 @@ TB_SUBDIR = "tb"
 class _QueuedTensorboardLogger(TensorboardLogger):
     """TorchRL's logger, its writer made through the subclass hook ``_create_experiment`` (TorchRL 0.15's
     ``TensorboardLogger`` takes no writer options) with a longer event queue (with the default 10,
-    logging every episode blocks the learner on the writer thread: 0.6 s of 3.5 s in the QMaze recipe)
-    and, for a resumed run, ``purge_step``: events at or after it, written after the last checkpoint
-    by the run that was killed, are dropped, so each step is in TensorBoard once."""
+    logging every episode blocks the learner on the writer thread) and, for a resumed run, ``purge_step``: events at
+    or after it, written after the last checkpoint by the run that was killed, are dropped, so each step is in
+    TensorBoard once."""
 
     def __init__(self, exp_name: str, log_dir: str, purge_step: int | None = None):
         self._purge_step = purge_step

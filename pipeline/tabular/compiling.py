@@ -10,13 +10,12 @@ from typing import Any
 
 import torch
 
-# compiling the loop and the planning loop takes ~3 s warm and ~20 s cold here, and an eager call of the default
-# maze (size 40, Dyna-Q n=8, 100 envs) ~6x a compiled one (docs/benchmarks.md): the estimate ``compile=None``
-# decides by
+# what compiling the loop costs and how much slower an eager call of the default maze is than a compiled one, as
+# measured (docs/benchmarks.md, "QMaze and toy-text"): the estimates ``compile=None`` decides by
 COMPILE_SECONDS, EAGER_SLOWDOWN = 8.0, 6.0
 # inductor's FX graph cache refuses higher-order ops unless marked: ``scan``'s body graphs are part of the cache
-# key (they are submodules of the graph it hashes), so a cached loop is the loop traced; this cuts a warm compile
-# of the maze's loops from ~6 s to ~3 s (docs/benchmarks.md). Set only around the engine's own first calls.
+# key (they are submodules of the graph it hashes), so a cached loop is the loop traced and a warm compile reuses
+# it. Set only around the engine's own first calls.
 _SCAN_CACHEABLE = {"torch.ops.higher_order.scan": torch.__version__}
 
 

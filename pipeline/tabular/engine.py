@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Literal
 
 import torch
 from tensordict import TensorDict
@@ -59,15 +60,15 @@ class TabularEngine(CompiledLoops):
         model_slots: outcomes the Dyna model keeps per pair.
         seed: seed of the engine's generator.
         steps_per_call: steps run by one call.
-        compile: compile the loops with ``torch.compile`` (True), run them eagerly (False: the same loops, the
-            same numbers), or None: eagerly until the eager calls have cost what compiling would, then compiled
+        compile: ``"on"``: compile the loops with ``torch.compile``; ``"off"``: run them eagerly (the same loops,
+            the same numbers); ``"auto"``: eagerly until the eager calls have cost what compiling would, then compiled
             if what is left can pay for it (:meth:`run_call`; a toy-text env and the size-40 maze stay eager).
 
     Examples:
         >>> from pipeline.envs.maze import MazeModel
         >>> from pipeline.envs.maze_layout import prim_maze
         >>> mdp = FiniteMDP.from_maze(MazeModel(prim_maze(9, seed=0)), move_prob=0.6, max_steps=800)
-        >>> engine = TabularEngine(mdp, torch.zeros(81, 4), num_envs=4, alpha=0.1, gamma=0.9, seed=0, compile=False)
+        >>> engine = TabularEngine(mdp, torch.zeros(81, 4), num_envs=4, alpha=0.1, gamma=0.9, seed=0, compile="off")
         >>> int(engine.run_call()["frames"])
         64
     """
@@ -88,7 +89,7 @@ class TabularEngine(CompiledLoops):
         model_slots: int = 8,
         seed: int = 0,
         steps_per_call: int = 16,
-        compile: bool | None = True,
+        compile: Literal["auto", "on", "off"] = "on",
     ):
         S, A, K = mdp.next.shape
         if table.shape != (S, A):
@@ -138,10 +139,12 @@ class TabularEngine(CompiledLoops):
             "visits": torch.zeros(P, dtype=torch.float64, device=dev),
         }
         self.model = DynaModel(S, A, model_slots).to(dev) if planning else None
-        self.auto, self.compiled, self.compile_seconds = compile is None, False, 0.0
-        self.eager_seconds = 0.0  # of the calls run before deciding (compile=None)
+        if compile not in ("auto", "on", "off"):
+            raise ValueError(f"compile must be auto, on or off, got {compile!r}")
+        self.auto, self.compiled, self.compile_seconds = compile == "auto", False, 0.0
+        self.eager_seconds = 0.0  # of the calls run before deciding (compile auto)
         self._call, self._plan = self._loop, self._plan_loop
-        if compile:
+        if compile == "on":
             self._compile()
 
     num_uniforms = _NUM_U  # per agent and step
@@ -253,7 +256,7 @@ class TabularEngine(CompiledLoops):
         (None: no limit; past it the agents still move, but nothing is learned or counted); then, with
         Dyna-Q, count the call's transitions into the model and run its planning updates.
 
-        With ``compile=None`` the call runs eagerly and then compiles the loops once the eager calls have cost
+        With ``compile="auto"`` the call runs eagerly and then compiles the loops once the eager calls have cost
         what compiling would and what is left can pay for it (:meth:`_compile_pays`); the numbers are the same
         either way.
 

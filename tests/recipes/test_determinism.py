@@ -18,7 +18,10 @@ CASES = [
     ("epsilon_decay", ["--episodes", "12"]),
     ("sample_size", ["--pilot", "6"]),
     ("tune_heuristic", ["--generations", "1", "--population", "3", "--elite", "2", "--episodes", "3"]),
-    ("qmaze_tabular", ["--sizes", "7", "--episodes", "30", "--num-envs", "5", "--no-compile", "--fused-steps", "64"]),
+    (
+        "qmaze_tabular",
+        ["--sizes", "7", "--episodes", "30", "--num-envs", "5", "--compile", "off", "--fused-steps", "64"],
+    ),
     (
         "reinforce_linear",
         [

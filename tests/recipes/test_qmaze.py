@@ -124,7 +124,7 @@ def test_a_run_over_sizes_resumes_at_the_size_it_had_reached(tmp_path):
     from tests.conftest import load_recipe
 
     train = load_recipe("qmaze_tabular")[1]
-    args = dict(sizes=(7, 9), episodes=40, num_envs=5, compile=False, fused_steps=64, progress=False)
+    args = dict(sizes=(7, 9), episodes=40, num_envs=5, compile="off", fused_steps=64, progress=False)
     whole = train(tabular.config_for(**args, out=tmp_path / "whole"))
     cut = tmp_path / "cut"
     train(tabular.config_for(**{**args, "sizes": (7,)}, out=cut))

@@ -75,7 +75,7 @@ def test_the_maze_logs_the_documented_tags(tmp_path):
     out = tmp_path / "maze"
     run_recipe(
         "qmaze_tabular",
-        *("--sizes", "7", "--episodes", "30", "--num-envs", "5", "--no-compile", "--fused-steps", "64"),
+        *("--sizes", "7", "--episodes", "30", "--num-envs", "5", "--compile", "off", "--fused-steps", "64"),
         *("--out", str(out)),
     )
     tags = logged_tags(out)["scalars"]

@@ -21,7 +21,7 @@ def room_mdp(slip=0.6, max_steps=100, layout=ROOM):
 
 
 def engine_on(mdp, table, num_envs, **kw):
-    args = dict(alpha=0.5, gamma=0.9, eps_init=0.0, seed=0, steps_per_call=1, compile=False)
+    args = dict(alpha=0.5, gamma=0.9, eps_init=0.0, seed=0, steps_per_call=1, compile="off")
     args.update(kw)
     return TabularEngine(mdp, table, num_envs=num_envs, **args)
 
@@ -225,7 +225,7 @@ def test_epsilon_one_draws_uniform_actions():
 def test_compiled_equals_eager_and_same_seed_same_numbers(planning, bonus):
     mdp = FiniteMDP.from_maze(MazeModel(prim_maze(9, seed=3)), 0.6, 400)
     runs = []
-    for compile in (False, True, True):
+    for compile in ("off", "on", "on"):
         table = torch.zeros(81, 4)
         engine = TabularEngine(
             mdp,
@@ -285,7 +285,9 @@ def test_failed_compilation_falls_back_to_the_same_eager_loop():
     tables = []
     for broken in (False, True):
         table = torch.zeros(49, 4)
-        engine = engine_on(mdp, table, 4, alpha=0.1, eps_init=1.0, seed=2, steps_per_call=64, compile=broken)
+        engine = engine_on(
+            mdp, table, 4, alpha=0.1, eps_init=1.0, seed=2, steps_per_call=64, compile="on" if broken else "off"
+        )
         if broken:
 
             def no_compiler(*args):
@@ -304,7 +306,7 @@ def test_failed_compilation_falls_back_to_the_same_eager_loop():
 def test_auto_compile_waits_until_eager_calls_cost_what_compiling_would():
     from pipeline.tabular.compiling import COMPILE_SECONDS, EAGER_SLOWDOWN
 
-    engine = engine_on(room_mdp(), torch.zeros(25, 4), 2, compile=None)
+    engine = engine_on(room_mdp(), torch.zeros(25, 4), 2, compile="auto")
     assert engine.auto and not engine.compiled
     # below the compile's cost in eager seconds: stay eager, whatever is left
     assert not engine._compile_pays(0.5 * COMPILE_SECONDS, episodes=10**6)
@@ -325,7 +327,7 @@ def test_auto_compile_is_reached_from_run_call_only_when_it_pays(monkeypatch):
 
     for compile_seconds, expect in ((8.0, False), (0.0, True)):
         monkeypatch.setattr(compiling, "COMPILE_SECONDS", compile_seconds)
-        engine = engine_on(room_mdp(), torch.zeros(25, 4), 2, steps_per_call=8, compile=None)
+        engine = engine_on(room_mdp(), torch.zeros(25, 4), 2, steps_per_call=8, compile="auto")
         calls = []
         monkeypatch.setattr(engine, "compile_now", lambda calls=calls: calls.append(1) or 0.0)
         engine.run_call(10**6)

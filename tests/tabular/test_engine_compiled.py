@@ -15,10 +15,10 @@ def test_a_compiled_engine_runs_compiled_and_matches_eager():
     # test_engine's own compiled-equals-eager maze and settings: inductor's cache serves the second compile
     mdp = FiniteMDP.from_maze(MazeModel(prim_maze(9, seed=3)), 0.6, 400)
     runs = []
-    for compile in (False, True):
+    for compile in ("off", "on"):
         table = torch.zeros(81, 4)
         engine = TabularEngine(mdp, table, num_envs=8, alpha=0.1, gamma=0.9, seed=5, steps_per_call=64, compile=compile)
-        if compile:
+        if compile == "on":
             engine.compile_now()
             assert engine.compiled, "the compile fell back to eager: nothing compiled would be compared"
             assert engine._call != engine._loop  # the call runs the compiled loop, not the eager one

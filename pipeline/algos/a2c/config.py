@@ -94,7 +94,7 @@ class Config(ProtocolConfig):
     """Continuous actions: the initial log of the TanhNormal's state-independent scale."""
     loc_bound: float | None = 2.5
     """Continuous actions: the TanhNormal's location before the squash stays within +-this (TorchRL's tanh_loc;
-    None: unbounded, as runs made before it existed)."""
+    None: unbounded)."""
     compile: bool = False
     """torch.compile the actor and critic networks (forward and backward: collection, GAE and loss all use
     them), as TorchRL's sota A2C script compiles its update. Off by default: on 2 CPU cores it gains nothing
@@ -116,7 +116,7 @@ ENV_DEFAULTS = {
         "gae_lambda": 0.9,
         "optimizer": "adam",
         "lr": 1e-3,
-        "optim_eps": 1e-5,  # the study's (CartPole's default eps changed in issue 22)
+        "optim_eps": 1e-5,  # the study's: Adam at Pendulum's rate, not CartPole's RMSprop eps
         "reward_scale": 0.1,
         "frames": 2_000_000,
         "eval_every": 100_000,

@@ -54,10 +54,10 @@ class Config(RunConfig):
     """Collector engine: steps per env between updates (frames per batch = num_envs * steps)."""
     fused_steps: int = 256
     """Fused engine: steps per compiled call (it updates at every step)."""
-    compile: bool = True
-    """Fused engine: let it compile its loop with torch.compile once its eager calls have cost what compiling would
-    and what is left can pay for it (toy-text and the size-40 maze stay eager, size 100 compiles); False: always
-    eager (same numbers, slower)."""
+    compile: Literal["auto", "on", "off"] = "auto"
+    """Fused engine: auto lets it compile its loop with torch.compile once its eager calls have cost what
+    compiling would and what is left can pay for it (toy-text and the size-40 maze stay eager, size 100
+    compiles); on: compile from the start; off: always eager (the same numbers)."""
     alpha: float = 0.1
     """Learning rate of the TD update (SGD lr; preset 0.1; fig2.2 0.01)."""
     gamma: float = 1.0
@@ -204,6 +204,8 @@ def validate(cfg: Config) -> None:
     )
     if cfg.num_envs > least[1]:
         raise ConfigError(f"num_envs must be at most {least[0]} = {least[1]}, got {cfg.num_envs}", "num_envs")
+    if cfg.compile not in ("auto", "on", "off"):
+        raise ConfigError(f"compile must be one of ('auto', 'on', 'off'), got {cfg.compile!r}", "compile")
     if cfg.engine not in ENGINES:
         raise ConfigError(f"engine must be one of {ENGINES}, got {cfg.engine!r}", "engine")
     if cfg.rule not in RULES:
