@@ -15,6 +15,7 @@ the children end when this process ends, however it is stopped.
 
 from __future__ import annotations
 
+import atexit
 import json
 import shutil
 import time
@@ -132,8 +133,9 @@ def run_coursework(cfg: Config, out: Path, commands: list[str]) -> tuple[list[di
     }
     entries = coursework.coursework_claims(measured, budget_of(cfg))
     tested = "cross_seeds" if seeded is not cross else "cross"
-    for name, src in (("sweep_v1_metrics_vs_lr.png", "sweep_v1/metrics_vs_lr.png"),
-                      ("cross_test_rewards.png", f"{tested}/test_rewards.png")):  # fmt: skip
+    # the figures named as docs/reproduction/ keeps them, so a committed page's links hold
+    for name, src in (("coursework_sweep_metrics_vs_lr.png", "sweep_v1/metrics_vs_lr.png"),
+                      ("coursework_cross_test_rewards.png", f"{tested}/test_rewards.png")):  # fmt: skip
         if (out / src).exists():
             shutil.copyfile(out / src, out / name)
     notes = [
@@ -147,9 +149,9 @@ def run_coursework(cfg: Config, out: Path, commands: list[str]) -> tuple[list[di
         + "; ".join(f"{env}: " + ", ".join(f"{h} {v}" for h, v in hy.items()) for env, hy in selected.items())
         + ".",
         "",
-        "![cross-test](cross_test_rewards.png)",
+        "![cross-test](coursework_cross_test_rewards.png)",
         "",
-        "![sweep](sweep_v1_metrics_vs_lr.png)",
+        "![sweep](coursework_sweep_metrics_vs_lr.png)",
     ]
     return entries, "\n".join(notes)
 
@@ -178,9 +180,9 @@ def run_lecture(cfg: Config, out: Path, commands: list[str]) -> tuple[list[dict]
         *lecture.random_policy_claims(basics),
         *lecture.comparison_claims(comp, again, cfg.seed),
     ]
-    for name in ("return_distributions.png", "return_vs_epsilon.png"):
+    for name in ("return_distributions.png", "return_vs_epsilon.png"):  # named as docs/reproduction/ keeps them
         if (out / "3_policy_comparison" / name).exists():
-            shutil.copyfile(out / "3_policy_comparison" / name, out / name)
+            shutil.copyfile(out / "3_policy_comparison" / name, out / f"lecture_{name}")
     notes = [
         "## The policies",
         "",
@@ -194,11 +196,27 @@ def run_lecture(cfg: Config, out: Path, commands: list[str]) -> tuple[list[dict]
             for n, t in comp["policies"].items()
         ],
         "",
-        "![returns](return_distributions.png)",
+        "![returns](lecture_return_distributions.png)",
         "",
-        "![epsilon](return_vs_epsilon.png)",
+        "![epsilon](lecture_return_vs_epsilon.png)",
     ]
     return judged.tagged(entries, budget_of(cfg)), "\n".join(notes)
+
+
+class WallClock:
+    """The run's wall time over every invocation: a resumed run adds its own to what ``wall.json`` holds, and each
+    invocation writes its total there as it exits (an invocation killed with SIGKILL loses its own minutes)."""
+
+    def __init__(self, path: Path, resumed: bool) -> None:
+        self.path, self.t0 = path, time.perf_counter()
+        self.before = json.loads(path.read_text())["minutes"] if resumed and path.exists() else 0.0
+        atexit.register(self.save)
+
+    def minutes(self) -> float:
+        return self.before + (time.perf_counter() - self.t0) / 60
+
+    def save(self) -> None:
+        write_json(self.path, {"minutes": self.minutes()})
 
 
 def command_of(cfg: Config) -> str:
@@ -212,9 +230,10 @@ def command_of(cfg: Config) -> str:
 def main(cfg: Config) -> dict:
     cfg = validate(cfg)
     run = start_run(cfg, "reproduce")
-    out, commands, t0 = run.dir, [], time.perf_counter()
+    out, commands = run.dir, []
+    clock = WallClock(out / "wall.json", resumed=cfg.resume is not None)
     entries, notes = (run_lecture if cfg.document == "lecture" else run_coursework)(cfg, out, commands)
-    minutes = (time.perf_counter() - t0) / 60
+    minutes = clock.minutes()
     payload = {
         "document": cfg.document,
         "budget": budget_of(cfg),
