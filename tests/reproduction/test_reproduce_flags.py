@@ -82,3 +82,14 @@ def test_a_committed_page_is_what_its_claims_render(document):
         text = (DOCS / "maze.md").read_text()
         start, end = text.index(MAZE_BEGIN), text.index(MAZE_END) + len(MAZE_END)
         assert text[start:end] == maze_block(payload)
+
+
+def test_readmes_lecture_counts_are_the_committed_claims():
+    """README's headline of the lecture is the committed claims' own (no hand-copied count)."""
+    from pipeline.analysis.claims import headline
+
+    payload = json.loads((DOCS / "lecture.claims.json").read_text())
+    line = headline(payload["entries"]).split("; ")[0]  # "40 claims at the document's budget: 20 reproduced, ..."
+    readme = " ".join((DOCS.parents[1] / "README.md").read_text().split())
+    assert line in readme, line
+    assert f"in {payload['minutes']:.1f} minutes" in readme
