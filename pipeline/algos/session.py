@@ -152,6 +152,7 @@ class TrainingSession:
         """Checkpoint everything a resumed run needs to finish equal to one go (a no-op without checkpoints)."""
         if self.checkpoint_every is None:
             return
+        self.logger.experiment.flush()  # the events logged so far reach the disk with the checkpoint they precede
         save_checkpoint(
             self.dir,
             {
