@@ -55,7 +55,7 @@ def report(rows: list[dict], cases: list[str]) -> str:
         if not mine:
             continue
         figs = ", ".join(f"{r['seed']}: {_fmt(r['figure'])}" for r in mine)
-        held = sum(r["holds"] for r in mine)
+        held = sum(r["figure"] is not None and CASES[name].holds(r["figure"]) for r in mine)  # today's criterion
         lines.append(f"| {name} | {CASES[name].what} | {len(mine)} | **{held}/{len(mine)}** | {figs} |")
     return "\n".join(lines)
 

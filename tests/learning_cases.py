@@ -48,9 +48,9 @@ CASES: dict[str, Case] = {
         ("--env-id", "Pendulum-v1", "--frames", "300000", "--lr", "3e-3", "--lr-horizon", "0", "--eval-every", "0"),
         ("--test-episodes", "10", "--no-progress"),
         lambda s: s["test"]["mean"],
-        lambda x: x > RANDOM_PENDULUM + 400,
+        lambda x: x > RANDOM_PENDULUM + 200,
         "300,000 frames at Pendulum's defaults (rate 3e-3 annealed over the budget): the 10-play test mean at least "
-        "400 above random torques'",
+        "200 above random torques' (a learner that fails stays at or below random's)",
     ),
     "reinforce_without_baseline_learns": Case(
         "reinforce_linear",

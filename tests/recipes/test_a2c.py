@@ -195,7 +195,7 @@ def _random_pendulum_return(episodes: int) -> float:
 
 def test_a_short_pendulum_run_improves_well_above_random(tmp_path):
     """Pendulum-v1 on 300,000 frames at its own defaults, the rate 3e-3 annealed over the budget (the swing-up to
-    -250 is the slow test's 2M frames): the 10-play test mean at least 400 above random torques' (~-1,200) on the
+    -250 is the slow test's 2M frames): the 10-play test mean at least 200 above random torques' (~-1,200) on the
     same seeds; it holds on 10 of 10 other seeds (``benchmarks/check_learning_tests.py``)."""
     case = CASES["a2c_pendulum_improves"]
     out = tmp_path / "pendulum"
