@@ -174,7 +174,16 @@ def main(cfg: Config) -> dict:
         runs.append(
             {
                 **tabular.entry_of(
-                    cfg_size, task, opt, log, score, init, engine, frames, train_seconds, compile_seconds
+                    cfg_size,
+                    task,
+                    opt,
+                    log,
+                    score=score,
+                    init=init,
+                    engine=engine,
+                    frames=frames,
+                    train_seconds=train_seconds,
+                    compile_seconds=compile_seconds,
                 ),
                 **tabular.exploration_of(cfg_size, task, opt, greedy, len(log.returns)),
             }

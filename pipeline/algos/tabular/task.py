@@ -85,6 +85,7 @@ def entry_of(
     task: Task,
     opt: Optimum,
     log: EpisodeLog,
+    *,
     score: dict,
     init: float,
     engine: str,
