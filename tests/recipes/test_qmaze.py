@@ -37,8 +37,9 @@ def test_qmaze_default_learner_solves_small_mazes(tmp_path):
     header = next(line for line in proc.stdout.splitlines() if line.strip().startswith("task"))
     assert header.split()[:3] == ["task", "success", "steps"]
     for r in s["runs"]:
-        # a run this short stays eager: the engine compiles only once eager calls have cost what compiling would
-        assert r["engine"] == "fused (eager)" and r["compile_seconds"] == 0 and r["learner"].startswith("Dyna-Q (n=8)")
+        # whether the engine compiled is the auto rule's call on this machine's timings (tests/tabular/test_engine.py
+        # checks the rule itself): the numbers are the same either way
+        assert r["engine"] in ("fused", "fused (eager)") and r["learner"].startswith("Dyna-Q (n=8)")
         for key in KEYS:
             assert key in r, key
         assert r["episodes"] == 200
@@ -105,7 +106,7 @@ def test_frozenlake_reaches_its_optimum(tmp_path):
     run_recipe(case.recipe, *case.argv, *case.extra, "--out", str(out))
     r = read_json(out / "summary.json")["runs"][0]
     assert case.holds(case.figure(read_json(out / "summary.json")))
-    assert r["engine"] == "fused (eager)" and r["compile_seconds"] == 0.0  # a few eager calls beat compiling
+    assert r["engine"] in ("fused", "fused (eager)")  # the auto rule's call on this machine's timings
     assert read_json(out / "summary.json")["config"]["gamma"] == 0.99  # its steps are free: no gamma 1
     assert r["optimal_value"] == pytest.approx(0.5420, abs=1e-3)
     assert r["learner"].startswith("Dyna-Q (n=8), initial value 1")
