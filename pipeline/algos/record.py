@@ -66,29 +66,35 @@ class TrainingRecord:
         """Record one update; returns the namespaced metrics to log against frames.
 
         ``losses``: the loss module's output (any TorchRL loss: its ``loss_*`` terms are filed by
-        :func:`loss_role`; pass only the terms that were optimised); ``total``: the loss the step was taken on."""
+        :func:`loss_role`; pass only the terms that were optimised); ``total``: the loss the step was taken on.
+        ``advantage`` None: a learner without one (DQN), no advantage metrics; ``total`` None: a batch with no
+        gradient step (DQN's warm-up), its frames and episodes only (no loss, no gradient norm)."""
         self.frames += frames
         self.updates += 1
         self.episodes += finished.numel()
         self.episode_returns.extend(finished.tolist())
         self.episode_frames.extend([self.frames] * finished.numel())
-        values = {role: 0.0 for role in (*self.loss_terms, *self.losses) if role != "total"}
-        values.update({loss_role(k): losses[k].item() for k in losses.keys() if k.startswith("loss_")})
-        values["total"] = total.item()
-        for k, v in values.items():
-            self.losses.setdefault(k, []).append(v)
-        metrics = {f"loss/{k}": v for k, v in values.items()}
+        metrics: dict = {}
+        if total is not None:
+            values = {role: 0.0 for role in (*self.loss_terms, *self.losses) if role != "total"}
+            values.update({loss_role(k): losses[k].item() for k in losses.keys() if k.startswith("loss_")})
+            values["total"] = total.item()
+            for k, v in values.items():
+                self.losses.setdefault(k, []).append(v)
+            metrics = {f"loss/{k}": v for k, v in values.items()}
+        if advantage is not None:
+            metrics["train/advantage_mean"] = advantage.mean().item()
+            metrics["train/advantage_std"] = advantage.std().item()
+        if total is not None:
+            metrics["train/grad_norm"] = float(grad_norm)
         metrics.update(
             {
-                "train/advantage_mean": advantage.mean().item(),
-                "train/advantage_std": advantage.std().item(),
-                "train/grad_norm": float(grad_norm),
                 "train/episodes": self.episodes,
                 "time/wall": self.train_seconds,
                 "time/fps": self.frames / max(self.train_seconds, 1e-9),
             }
         )
-        if "entropy" in losses.keys():
+        if losses is not None and "entropy" in losses.keys():
             metrics["train/entropy"] = losses["entropy"].item()
         if finished.numel():
             metrics["train/episode_return"] = finished.float().mean().item()

@@ -1,0 +1,164 @@
+"""DQN on CartPole-v1: time to a solved model for this project's DQN (or Double DQN) and SB3's DQN, one protocol,
+one run.
+
+The protocol is ``bench_a2c.py``'s (its pieces imported from it): greedy evaluation of 20 episodes (seeds
+2,000,000+) every 10,000 frames with the evaluation time off the clock; stop after 3 evaluations in a row at 475
+or more (or at the budget, 100,000 frames for both); then the 100-play test (seeds 1,000,000+) of the model at
+the stop, "solved" if its mean is 475 or more. Training seconds are the clock without evaluations. SB3's DQN runs
+rl-baselines3-zoo's tuned CartPole-v1 hyperparameters (1 env, Adam 2.3e-3, batch 64, buffer 100k, learning starts
+1,000, gamma 0.99, target update interval 10 env steps, train_freq 256, gradient_steps 128, epsilon 1 -> 0.04 over
+8,000 frames: zoo's exploration_fraction 0.16 of its 50,000-frame budget, net [256, 256]); ours is
+``python recipes/dqn_cartpole.py`` at its defaults (``--double`` for Double DQN). Both see the same training seeds
+(default 300-309: no test and no study uses them). Needs ``pip install -e ".[bench]"``.
+
+    python benchmarks/bench_dqn.py                          # 10 seeds, both peers (heavy: SB3 takes 25k steps/run)
+    python benchmarks/bench_dqn.py --seeds 300 301 --only ours --double
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import torch
+from bench_a2c import EVAL_EPISODES, EVERY, IN_A_ROW, TEST_EPISODES, THRESHOLD, greedy_returns  # benchmarks/
+
+from pipeline.algos import dqn
+from pipeline.algos.protocol import EVAL_SEED, TEST_SEED
+from pipeline.run.launch import run_recipe
+
+BUDGET = 100_000
+PEERS = ("ours", "sb3_dqn")
+
+
+def run_sb3(seed: int) -> dict:
+    from stable_baselines3 import DQN
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.env_util import make_vec_env
+
+    class Protocol(BaseCallback):
+        """bench_a2c's protocol: evaluations off the clock every EVERY frames, and the early stop."""
+
+        def __init__(self):
+            super().__init__()
+            self.evals, self.off, self.next = [], 0.0, EVERY
+
+        def _on_step(self):
+            if self.num_timesteps < self.next:
+                return True
+            now = time.perf_counter()
+            mean = greedy_returns(self.model, EVAL_EPISODES, EVAL_SEED).mean()
+            self.off += time.perf_counter() - now
+            self.evals.append({"frames": self.num_timesteps, "mean": float(mean)})
+            self.next += EVERY
+            return not (len(self.evals) >= IN_A_ROW and all(e["mean"] >= THRESHOLD for e in self.evals[-IN_A_ROW:]))
+
+    model = DQN(
+        "MlpPolicy",
+        make_vec_env("CartPole-v1", n_envs=1, seed=seed),
+        learning_rate=2.3e-3,
+        batch_size=64,
+        buffer_size=100_000,
+        learning_starts=1_000,
+        gamma=0.99,
+        target_update_interval=10,
+        train_freq=256,
+        gradient_steps=128,
+        exploration_fraction=8_000 / BUDGET,
+        exploration_final_eps=0.04,
+        policy_kwargs={"net_arch": [256, 256]},
+        seed=seed,
+        device="cpu",
+        verbose=0,
+    )
+    cb = Protocol()
+    t = time.perf_counter()
+    model.learn(BUDGET, callback=cb)
+    train = time.perf_counter() - t - cb.off
+    test = greedy_returns(model, TEST_EPISODES, TEST_SEED)
+    return {
+        "frames": int(model.num_timesteps),
+        "train_seconds": train,
+        "test_mean": float(test.mean()),
+        "evals": cb.evals,
+    }
+
+
+def run_ours(seed: int, out: Path, double: bool, fields: dict | None = None) -> dict:
+    cfg = dqn.Config(
+        **(fields or {}),
+        double=double,
+        frames=BUDGET,
+        seed=seed,
+        eval_every=EVERY,
+        eval_episodes=EVAL_EPISODES,
+        early_stop=IN_A_ROW,
+        test_episodes=TEST_EPISODES,
+        out=out,
+        overwrite=True,
+        progress=False,
+        device="cpu",
+    )
+    s = run_recipe(dqn.RECIPE, cfg)  # the recipe as a command: its start-up is not in train_seconds
+    return {
+        "frames": s["frames"],
+        "train_seconds": s["train_seconds"],
+        "test_mean": s["test"]["mean"],
+        "evals": [{"frames": e["frames"], "mean": e["mean"]} for e in s["evaluations"]],
+    }
+
+
+def table(rows: dict) -> None:
+    print("\n| peer | solved | median training s | slowest s | median frames | median frames/s |")
+    print("|---|---|---|---|---|---|")
+    med = {}
+    for name, rs in rows.items():
+        if not rs:
+            continue
+        secs = [r["train_seconds"] for r in rs]
+        med[name] = statistics.median(secs)
+        fps = statistics.median(r["frames"] / r["train_seconds"] for r in rs)
+        print(
+            f"| {name} | {sum(r['test_mean'] >= THRESHOLD for r in rs)}/{len(rs)} | {med[name]:.1f} | "
+            f"{max(secs):.1f} | {statistics.median(r['frames'] for r in rs):,.0f} | {fps:,.0f} |"
+        )
+    if "ours" in med and "sb3_dqn" in med:
+        print(f"ours / sb3_dqn: median training time {med['ours'] / med['sb3_dqn']:.2f}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--seeds", type=int, nargs="+", default=list(range(300, 310)))
+    parser.add_argument("--only", choices=PEERS, nargs="+", default=list(PEERS))
+    parser.add_argument("--double", action="store_true", help="ours: Double DQN")
+    parser.add_argument("--json", type=Path, default=None, help="also write every run's figures here")
+    parser.add_argument("--set", type=json.loads, default={}, help="ours: dqn.Config fields (JSON)")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    rows: dict = {name: [] for name in args.only}
+    print("| peer | seed | frames at the stop | training s | frames/s | 100-play test |")
+    print("|---|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as tmp:
+        for seed in args.seeds:
+            for name in rows:
+                if name == "ours":
+                    r = run_ours(seed, Path(tmp) / f"s{seed}", args.double, args.set)
+                else:
+                    r = run_sb3(seed)
+                rows[name].append({"seed": seed, **r})
+                print(
+                    f"| {name} | {seed} | {r['frames']:,} | {r['train_seconds']:.1f} | "
+                    f"{r['frames'] / r['train_seconds']:,.0f} | {r['test_mean']:.1f} |",
+                    flush=True,
+                )
+    table(rows)
+    if args.json:
+        args.json.write_text(json.dumps({"double": args.double, "ours_with": args.set, "runs": rows}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
