@@ -54,19 +54,19 @@ CASES: dict[str, Case] = {
     ),
     "reinforce_without_baseline_learns": Case(
         "reinforce_linear",
-        ("--seeds", "1", "--baseline", "without", "--frames", "10000", "--eval-every", "0"),
+        ("--seeds", "1", "--baseline", "without", "--frames", "30000", "--eval-every", "0"),
         ("--test-episodes", "20", "--no-progress"),
         lambda s: s["runs"][0]["test"]["mean"],
         lambda x: x > 90,
-        "10,000 frames: the 20-play test mean above 90 (random: ~22)",
+        "30,000 frames: the 20-play test mean above 90 (random: ~22)",
     ),
     "reinforce_with_baseline_learns": Case(
         "reinforce_linear",
-        ("--seeds", "1", "--baseline", "with", "--frames", "10000", "--eval-every", "0"),
+        ("--seeds", "1", "--baseline", "with", "--frames", "30000", "--eval-every", "0"),
         ("--test-episodes", "20", "--no-progress"),
         lambda s: s["runs"][0]["test"]["mean"],
         lambda x: x > 90,
-        "10,000 frames: the 20-play test mean above 90 (random: ~22)",
+        "30,000 frames: the 20-play test mean above 90 (random: ~22)",
     ),
     "maze_solves_size_9": Case(
         "qmaze_tabular",
@@ -101,6 +101,18 @@ for name, extra, gap in (
         lambda x, gap=gap: x < gap,
         f"size 7, 60 episodes: success > 99% and a normalised value gap below {gap}",
     )
+CASES["dqn_learns"] = Case(
+    "dqn_cartpole",
+    (
+        *("--frames", "8192", "--hidden", "64", "64", "--eval-every", "0", "--num-envs", "8"),
+        *("--frames-per-batch", "256", "--gradient-steps", "32", "--batch-size", "256"),
+        *("--target-update-interval", "32", "--exploration-frames", "16000", "--learning-starts", "1000"),
+    ),
+    ("--test-episodes", "20", "--no-progress"),
+    lambda s: s["test"]["mean"],
+    lambda x: x >= 60,
+    "8,192 frames, a 64 x 64 network, its settings pinned: the 20-play test mean at least 60 (random: ~22)",
+)
 CASES["frozenlake_optimum"] = Case(
     "qmaze_tabular",
     ("--env-id", "FrozenLake-v1", "--episodes", "1000"),

@@ -7,6 +7,7 @@ from pipeline.algos.session import TrainingSession
 from pipeline.run.cli import run_cli
 from pipeline.run.logger import read_events
 from tests.conftest import load_recipe, read_json, run_recipe
+from tests.learning_cases import CASES
 
 TINY = [
     "--frames",
@@ -129,19 +130,13 @@ def test_bad_input_exits_2_with_one_line(tmp_path, args, message):
     assert not out.exists()
 
 
-# the short run's settings, pinned (measured over seeds 100-109 at these values, whatever the defaults become)
-SHORT = ("--num-envs", "8", "--frames-per-batch", "256", "--gradient-steps", "32", "--batch-size", "256")
-SHORT += ("--target-update-interval", "32", "--exploration-frames", "16000", "--learning-starts", "1000")
-
-
 def test_a_short_run_learns_well_above_random(tmp_path):
-    """8,192 frames, 8 envs, 32 gradient steps of 256 after each 256 frames, a 64 x 64 network (928 gradient steps;
-    ~20 s of training on 2 busy cores): the 20-play greedy test mean at least 60, where a random policy scores ~22.
-    Seeds 100-109 (docs/benchmarks.md, "DQN on CartPole-v1"): 10 of 10 above it (83-245, median 153), the default
-    seed 0 at 99.9."""
+    """8,192 frames, 8 envs, 32 gradient steps of 256 after each 256 frames, a 64 x 64 network (928 gradient steps),
+    its settings pinned whatever the defaults become: the 20-play greedy test mean at least 60, where a random policy
+    scores ~22; the criterion holds on 10 of 10 other seeds (``benchmarks/check_learning_tests.py``)."""
     out = tmp_path / "short"
-    args = ("--frames", "8192", "--hidden", "64", "64", "--eval-every", "0", "--test-episodes", "20", *SHORT)
-    run_recipe("dqn_cartpole", *args, "--no-progress", "--out", str(out))
+    case = CASES["dqn_learns"]
+    run_recipe(case.recipe, *case.argv, *case.extra, "--out", str(out))
     s = read_json(out / "summary.json")
     assert s["frames"] == 8192 and s["gradient_steps"] == 928
-    assert s["test"]["mean"] >= 60, s["test"]
+    assert case.holds(case.figure(s)), s["test"]
