@@ -53,6 +53,8 @@ def main(cfg: Config) -> dict:
         raise ConfigError(
             f"need --pilot >= 2 and --alpha, --power in (0, 1), got {cfg.pilot}, {cfg.alpha}, {cfg.power}"
         )
+    if not 0 <= cfg.eval_seed < 2**31:
+        raise ConfigError(f"--eval-seed must be in [0, 2**31), got {cfg.eval_seed}")
     run = start_run(cfg, "sample_size")
     ra = evaluate(cfg.env_id, policies[cfg.a], cfg.pilot, cfg.eval_seed)["returns"]
     rb = evaluate(cfg.env_id, policies[cfg.b], cfg.pilot, cfg.eval_seed)["returns"]

@@ -35,7 +35,7 @@ def seed_everything(seed: int) -> None:
     if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**63:
         from pipeline.run.errors import ConfigError
 
-        raise ConfigError(f"seed must be an integer in [0, 2**63), got {seed!r}")
+        raise ConfigError(f"seed must be an integer in [0, 2**63), got {seed!r}", "seed")
     random.seed(seed)
     np.random.seed(seed % 2**32)
     torch.manual_seed(seed)

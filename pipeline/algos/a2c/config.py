@@ -205,9 +205,9 @@ def validate(cfg: Config) -> None:
         raise ConfigError(f"checkpoint_every must be >= 0, got {cfg.checkpoint_every}", "checkpoint_every")
     if cfg.lr_horizon < 0:
         raise ConfigError(f"lr_horizon must be >= 0 frames, got {cfg.lr_horizon}", "lr_horizon")
-    if not cfg.max_grad_norm > 0 or not cfg.optim_eps > 0:  # NaN fails both
+    if not 0 < cfg.max_grad_norm < float("inf") or not 0 < cfg.optim_eps < float("inf"):  # NaN fails both
         raise ConfigError(
-            f"max_grad_norm and optim_eps must be > 0, got {cfg.max_grad_norm}, {cfg.optim_eps}",
+            f"max_grad_norm and optim_eps must be finite and > 0, got {cfg.max_grad_norm}, {cfg.optim_eps}",
             "max_grad_norm",
             "optim_eps",
         )
