@@ -80,7 +80,7 @@ def collector_fps(device: str, num_envs: int, seconds: float) -> dict:
 
 def engine_steps(device: str, size: int, calls: int) -> dict:
     from pipeline.envs.maze import MazeModel
-    from pipeline.envs.maze_layout import prim_maze
+    from pipeline.envs.maze.layout import prim_maze
     from pipeline.tabular.engine import TabularEngine
     from pipeline.tabular.mdp import FiniteMDP
 

@@ -22,7 +22,7 @@ import torch
 
 from pipeline.algos import tabular
 from pipeline.envs.maze import MazeModel
-from pipeline.envs.maze_layout import prim_maze
+from pipeline.envs.maze.layout import prim_maze
 from pipeline.run.launch import run_recipe
 from pipeline.tabular.dp import maze_model, policy_evaluation, value_iteration
 

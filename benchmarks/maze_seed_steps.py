@@ -15,7 +15,7 @@ from __future__ import annotations
 import torch
 
 from pipeline.envs.maze import MazeModel
-from pipeline.envs.maze_layout import prim_maze
+from pipeline.envs.maze.layout import prim_maze
 from pipeline.tabular.dp import maze_model, min_expected_steps
 
 SEED_STEPS = {15: 28.5, 20: 43.9, 30: 79.3, 40: 113.8}

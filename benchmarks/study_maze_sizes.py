@@ -24,7 +24,7 @@ from study_tabular_learners import ladder  # this folder's sibling script (on sy
 
 from pipeline.algos.tabular.presets import PRESETS
 from pipeline.envs.maze import MazeModel
-from pipeline.envs.maze_layout import prim_maze
+from pipeline.envs.maze.layout import prim_maze
 from pipeline.tabular.engine import TabularEngine
 from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.scoring import solve_optimum

@@ -21,7 +21,7 @@ import matplotlib.pyplot as plt
 import torch
 
 from pipeline.envs.maze import MazeModel
-from pipeline.envs.maze_layout import prim_maze
+from pipeline.envs.maze.layout import prim_maze
 from pipeline.tabular.engine import TabularEngine
 from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.scoring import score_policy, solve_optimum

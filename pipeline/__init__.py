@@ -4,7 +4,7 @@ Layers, bottom to top: ``run`` (plumbing), ``envs``, ``modules``, ``losses``, ``
 ``analysis``, ``algos`` (one ``train(cfg)`` per algorithm). See ``docs/design.md``.
 """
 
-from pipeline.envs.gym_maze import register_envs
+from pipeline.envs.maze.gymnasium_env import register_envs
 from pipeline.run.errors import ConfigError
 from pipeline.run.runtime import library_versions, run_record, seed_everything, select_device
 

@@ -16,7 +16,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 import torch
 
-from pipeline.envs.maze_table import move_prob_of
+from pipeline.envs.maze.table import move_prob_of
 from pipeline.tabular import ssp
 
 

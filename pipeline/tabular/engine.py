@@ -66,7 +66,7 @@ class TabularEngine(CompiledLoops):
 
     Examples:
         >>> from pipeline.envs.maze import MazeModel
-        >>> from pipeline.envs.maze_layout import prim_maze
+        >>> from pipeline.envs.maze.layout import prim_maze
         >>> mdp = FiniteMDP.from_maze(MazeModel(prim_maze(9, seed=0)), move_prob=0.6, max_steps=800)
         >>> engine = TabularEngine(mdp, torch.zeros(81, 4), num_envs=4, alpha=0.1, gamma=0.9, seed=0, compile="off")
         >>> int(engine.run_call()["frames"])

@@ -60,7 +60,7 @@ class FiniteMDP:
     def from_maze(cls, maze_model_, move_prob: float | None = None, max_steps: int = 1, *, slip=None) -> FiniteMDP:
         """The QMaze: 4 outcomes (the moves), the intended one with probability ``move_prob`` (the coursework's
         "slip"; ``slip=`` is accepted as its name)."""
-        from pipeline.envs.maze_table import move_prob_of
+        from pipeline.envs.maze.table import move_prob_of
 
         move_prob = move_prob_of(move_prob, slip, 0.6)
         m = maze_model_

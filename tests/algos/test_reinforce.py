@@ -159,8 +159,9 @@ def test_one_update_moves_the_linear_policy_along_advantage_times_grad_log_pi(tm
 
 @pytest.mark.parametrize("baseline", ["without", "with"])
 def test_a_short_run_with_the_default_normalisation_learns_cartpole(tmp_path, baseline):
-    """10,000 frames (about 2 s of training per variant): the 20-play test well above a random policy's ~22 on
-    CartPole-v1; the criterion holds on 10 of 10 other seeds (``benchmarks/check_learning_tests.py``)."""
+    """30,000 frames (a few seconds of training per variant): the 20-play test well above a random policy's ~22 on
+    CartPole-v1; the criterion holds on 10 of 10 other seeds (``benchmarks/check_learning_tests.py``; at 10,000
+    frames it held at the default seed only)."""
     case = CASES[f"reinforce_{baseline}_baseline_learns"]
     proc = run_recipe(case.recipe, *case.argv, *case.extra, "--out", str(tmp_path / "run"))
     s = json.loads((tmp_path / "run" / "summary.json").read_text())

@@ -1,4 +1,4 @@
-"""The gymnasium Maze / QMaze (pipeline.envs.gym_maze): API, seeding, dynamics equal to the TorchRL env."""
+"""The gymnasium Maze / QMaze (pipeline.envs.maze.gymnasium_env): API, seeding, dynamics equal to the TorchRL env."""
 
 import math
 import warnings
@@ -10,9 +10,9 @@ import torch
 from gymnasium.utils.env_checker import check_env
 
 import pipeline  # noqa: F401  (registers pipeline/QMaze-v0 and pipeline/Maze-v0)
-from pipeline.envs.gym_maze import MAZE_ID, QMAZE_ID, GymMaze, GymQMaze, register_envs
 from pipeline.envs.maze import MazeEnv, MazeModel
-from pipeline.envs.maze_layout import WALL, prim_maze
+from pipeline.envs.maze.gymnasium_env import MAZE_ID, QMAZE_ID, GymMaze, GymQMaze, register_envs
+from pipeline.envs.maze.layout import WALL, prim_maze
 from pipeline.run.errors import ConfigError
 
 IDS = [QMAZE_ID, MAZE_ID]
@@ -21,7 +21,7 @@ IDS = [QMAZE_ID, MAZE_ID]
 def test_import_registers_both_ids_idempotently():
     for env_id, cls in ((QMAZE_ID, GymQMaze), (MAZE_ID, GymMaze)):
         assert env_id in gymnasium.registry
-        assert gymnasium.registry[env_id].entry_point == f"pipeline.envs.gym_maze:{cls.__name__}"
+        assert gymnasium.registry[env_id].entry_point == f"pipeline.envs.maze.gymnasium_env:{cls.__name__}"
     spec = gymnasium.registry[QMAZE_ID]
     register_envs()  # a second call must neither raise nor replace the registration
     assert gymnasium.registry[QMAZE_ID] is spec

@@ -5,7 +5,7 @@ import torch
 from torchrl.envs.utils import check_env_specs
 
 from pipeline.envs.maze import DOWN, LEFT, RIGHT, UP, MazeEnv, QMazeEnv
-from pipeline.envs.maze_layout import (
+from pipeline.envs.maze.layout import (
     EMPTY,
     EXIT,
     TREASURE,
@@ -18,7 +18,7 @@ from pipeline.envs.maze_layout import (
     reachable,
     save_layout,
 )
-from pipeline.envs.maze_render import draw_maze
+from pipeline.envs.maze.render import draw_maze
 from pipeline.run.errors import ConfigError
 
 TINY = ["#####", "#...#", "###.#", "###O#", "#####"]

@@ -4,7 +4,7 @@ import torch
 from tensordict import TensorDict
 
 from pipeline.envs.maze import MazeModel
-from pipeline.envs.maze_layout import layout_from_text, prim_maze
+from pipeline.envs.maze.layout import layout_from_text, prim_maze
 from pipeline.losses.q_learning import TabularTDLoss
 from pipeline.modules.qtable import explorative_policy, greedy_policy, q_value_module
 from pipeline.tabular.dp import (

@@ -172,7 +172,7 @@ def _api_cases():
     from pipeline.analysis import stats
     from pipeline.analysis.evaluation import plays_summary
     from pipeline.envs.maze import QMazeEnv
-    from pipeline.envs.maze_layout import prim_maze
+    from pipeline.envs.maze.layout import prim_maze
     from pipeline.modules.exploration import epsilon_at
     from pipeline.tabular.mdp import FiniteMDP
 

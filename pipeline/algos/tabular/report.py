@@ -11,9 +11,9 @@ import torch
 from pipeline.algos.tabular.config import Config
 from pipeline.algos.tabular.presets import REPORT_FIGURE_NAMES, REPORT_FIGURES
 from pipeline.algos.tabular.task import Task
-from pipeline.envs.maze_layout import save_layout
-from pipeline.envs.maze_render import draw_maze
-from pipeline.envs.maze_table import render_text
+from pipeline.envs.maze.layout import save_layout
+from pipeline.envs.maze.render import draw_maze
+from pipeline.envs.maze.table import render_text
 from pipeline.modules.exploration import epsilon_at
 from pipeline.run.config import config_dict
 from pipeline.run.rundir import save_figure, save_torch, write_text

@@ -10,7 +10,7 @@ from torchrl.envs import RewardSum, StepCounter, TransformedEnv
 from pipeline.algos.tabular.config import Config, learner_of, resumed, validate
 from pipeline.envs import make_env
 from pipeline.envs.maze import MazeModel, QMazeEnv
-from pipeline.envs.maze_layout import prim_maze
+from pipeline.envs.maze.layout import prim_maze
 from pipeline.modules.exploration import epsilon_at
 from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.scoring import Optimum

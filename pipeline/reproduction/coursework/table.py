@@ -84,7 +84,7 @@ TREND = "Spearman's rank correlation over the configurations of our CartPole-v1 
 PAIRED = "paired by seed; a t-test of the per-seed differences"
 TEXT_ROWS = [
     Row("T1-solvable", "Task 1", "a randomly generated, guaranteed-solvable maze", None, "", "by_construction",
-        "pipeline/envs/maze_layout.py's validator refuses a layout whose entrances cannot reach the exit"),
+        "pipeline/envs/maze/layout.py's validator refuses a layout whose entrances cannot reach the exit"),
     Row("T2-efficient", "Task 2", "the agent is quite efficient in optimising route even if the maze is scaled",
         1.1, "maze/efficient", "at_most",
         "per seed, the worst greedy policy's exact expected steps over the fewest possible (Fig 2.1 setting); "

@@ -5,7 +5,7 @@ Cell types are the coursework report's: EMPTY 0, WALL 1, ENTRANCE 2, EXIT 3, TRE
 LEFT 2, RIGHT 3. Rewards (its figure 1): -1 for a step onto a free cell, -5 for walking into a wall (no
 movement), -5 for stepping back onto this episode's entrance, ``size**2`` at the exit, ``treasure_reward`` on a
 treasure. :class:`~pipeline.envs.maze.MazeModel` (the TorchRL envs and the exact solvers) and
-:class:`~pipeline.envs.gym_maze.GymQMaze` both read :func:`transition_table`.
+:class:`~pipeline.envs.maze.gymnasium_env.GymQMaze` both read :func:`transition_table`.
 """
 
 from __future__ import annotations

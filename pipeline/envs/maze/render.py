@@ -6,7 +6,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
-from pipeline.envs.maze_layout import EXIT, TREASURE, WALL
+from pipeline.envs.maze.layout import EXIT, TREASURE, WALL
 
 ARROWS = {0: (0, 1), 1: (0, -1), 2: (-1, 0), 3: (1, 0)}  # UP, DOWN, LEFT, RIGHT in plot coordinates
 

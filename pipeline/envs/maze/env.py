@@ -1,7 +1,7 @@
 """The coursework report's Maze and its slippery QMaze as batched TorchRL envs.
 
 Description:
-    An agent walks a Prim's maze (:mod:`pipeline.envs.maze_layout`) from an entrance in the
+    An agent walks a Prim's maze (:mod:`pipeline.envs.maze.layout`) from an entrance in the
     second row to the exit. All ``B`` copies share one layout; each has its own agent and
     entrance, drawn again at every reset.
 
@@ -34,8 +34,8 @@ from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
-from pipeline.envs.maze_layout import entrance_candidates, validate_layout
-from pipeline.envs.maze_table import (  # noqa: F401 (the moves and rewards, re-exported)
+from pipeline.envs.maze.layout import entrance_candidates, validate_layout
+from pipeline.envs.maze.table import (  # noqa: F401 (the moves and rewards, re-exported)
     DOWN,
     ENTRANCE,
     ENTRANCE_REWARD,
@@ -57,7 +57,7 @@ MOVES = torch.tensor([[-1, 0], [1, 0], [0, -1], [0, 1]])
 
 
 class MazeModel:
-    """The layout's transition table (:func:`~pipeline.envs.maze_table.transition_table`) as tensors: for every
+    """The layout's transition table (:func:`~pipeline.envs.maze.table.transition_table`) as tensors: for every
     cell and move, the cell reached and the reward.
 
     ``next_state[s, m]`` (a wall keeps the agent in place), ``reward[s, m]`` for an entrance
@@ -95,7 +95,7 @@ class MazeEnv(EnvBase):
     """The coursework report's Maze, batched (see the module docstring).
 
     Args:
-        layout: ``[size, size]`` cell types (e.g. :func:`~pipeline.envs.maze_layout.prim_maze`).
+        layout: ``[size, size]`` cell types (e.g. :func:`~pipeline.envs.maze.layout.prim_maze`).
         batch_size: number of agents ``B`` (0 for an unbatched env).
         move_prob: probability of the intended move (1.0: deterministic Maze; ``slip`` is its coursework name).
         max_steps: truncate episodes after this many steps (None: never, as in the coursework report).
@@ -103,7 +103,7 @@ class MazeEnv(EnvBase):
         seed: seed of the env's generator (entrances and slips).
 
     Examples:
-        >>> from pipeline.envs.maze_layout import prim_maze
+        >>> from pipeline.envs.maze.layout import prim_maze
         >>> env = MazeEnv(prim_maze(9, seed=0), batch_size=4, seed=0)
         >>> env.rollout(3)["neighbours"].shape
         torch.Size([4, 3, 3, 3])

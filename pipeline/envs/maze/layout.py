@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pipeline.envs.maze_table import CHARS, EMPTY, ENTRANCE, EXIT, TREASURE, WALL, render_text  # noqa: F401
+from pipeline.envs.maze.table import CHARS, EMPTY, ENTRANCE, EXIT, TREASURE, WALL, render_text  # noqa: F401
 from pipeline.run.errors import ConfigError
 
 MIN_SIZE = 5

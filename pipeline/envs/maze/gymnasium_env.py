@@ -2,7 +2,7 @@
 
 For Stable-Baselines3, CleanRL and other gymnasium users; the TorchRL envs are
 :class:`~pipeline.envs.maze.MazeEnv` and :class:`~pipeline.envs.maze.QMazeEnv`, with the same
-dynamics (both read :func:`~pipeline.envs.maze_table.transition_table`; ``tests/envs/test_gym_maze.py``
+dynamics (both read :func:`~pipeline.envs.maze.table.transition_table`; ``tests/envs/test_gym_maze.py``
 checks that they agree). This module imports neither torchrl nor matplotlib at module level, so that
 ``import pipeline`` (which calls :func:`register_envs`) stays cheap.
 
@@ -19,8 +19,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from pipeline.envs.maze_layout import entrance_candidates, prim_maze, validate_layout
-from pipeline.envs.maze_table import ENTRANCE, ENTRANCE_REWARD, EXIT, WALL, move_prob_of, render_text, transition_table
+from pipeline.envs.maze.layout import entrance_candidates, prim_maze, validate_layout
+from pipeline.envs.maze.table import ENTRANCE, ENTRANCE_REWARD, EXIT, WALL, move_prob_of, render_text, transition_table
 from pipeline.run.errors import ConfigError
 
 RENDER_MODES = ("ansi", "rgb_array")
@@ -33,7 +33,7 @@ class GymQMaze(gym.Env):
     ## Description
     The agent starts at an entrance, drawn uniformly at every reset from the free cells of the
     maze's second row, and must reach the exit (the rightmost free cell of the bottom-most free
-    row). The layout is ``prim_maze(size, maze_seed)`` (:mod:`pipeline.envs.maze_layout`), fixed
+    row). The layout is ``prim_maze(size, maze_seed)`` (:mod:`pipeline.envs.maze.layout`), fixed
     for the env's lifetime. The floor is slippery: the agent moves as intended with probability
     ``move_prob`` (the coursework report's "slip"), otherwise in one of the three other directions, uniformly.
 
@@ -65,7 +65,7 @@ class GymQMaze(gym.Env):
     name): probability of the intended move. ``maze_seed`` (0): seed of the Prim layout. ``max_steps`` (None:
     ``10 * size**2``): truncation horizon. ``render_mode``: None, ``"ansi"`` (the text grid as a
     string: ``#`` wall, ``.`` empty, ``I`` entrance, ``O`` exit, ``A`` agent) or ``"rgb_array"``
-    (an ``H x W x 3`` uint8 image of :func:`~pipeline.envs.maze_render.draw_maze`).
+    (an ``H x W x 3`` uint8 image of :func:`~pipeline.envs.maze.render.draw_maze`).
 
     The agent's cell is ``self.state`` and this episode's entrance ``self.entrance``; tests may
     set ``self.state`` to place the agent.
@@ -161,7 +161,7 @@ class GymQMaze(gym.Env):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        from pipeline.envs.maze_render import draw_maze
+        from pipeline.envs.maze.render import draw_maze
 
         fig = Figure(figsize=(min(12, 2 + self.size * 0.18),) * 2)
         FigureCanvasAgg(fig)
@@ -228,4 +228,4 @@ def register_envs() -> None:
     with gymnasium; idempotent. ``import pipeline`` calls it."""
     for env_id, cls in ((QMAZE_ID, "GymQMaze"), (MAZE_ID, "GymMaze")):
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=f"pipeline.envs.gym_maze:{cls}")
+            gym.register(id=env_id, entry_point=f"pipeline.envs.maze.gymnasium_env:{cls}")
