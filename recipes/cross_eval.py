@@ -13,7 +13,6 @@ v1-trained models on each env, and says whether the coursework's surprise holds.
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,24 +21,18 @@ from typing import Literal
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import torch
-from torchrl.collectors import bootstrap_estimate
 
 from pipeline.algos import a2c
+from pipeline.algos.a2c.cross_eval import ENVS, comparisons_of, judge, matrix_of, report, sweep_models
 from pipeline.algos.protocol import TEST_SEED
 from pipeline.analysis.evaluation import evaluate
-from pipeline.analysis.stats import adjust, compare
-from pipeline.envs import time_limit
 from pipeline.reproduction.coursework import fig9_table
 from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, start_run
 from pipeline.run.errors import ConfigError
 from pipeline.run.logger import log_metadata, open_logger
 from pipeline.run.parallel import StudyConfig, recipe_job_of, resumed, run_jobs, validate_study
-from pipeline.run.rundir import save_figure, write_json
-
-ENVS = ("CartPole-v0", "CartPole-v1")
 
 
 @dataclass(frozen=True)
@@ -84,26 +77,6 @@ def validate(cfg: Config) -> None:
     for path in (*cfg.v0_runs, *cfg.v1_runs):
         if not (Path(path) / "last_model.pt").exists():
             raise ConfigError(f"{str(path)!r} is not a finished a2c_cartpole run (no last_model.pt)")
-
-
-def sweep_models(sweep: Path, rule: str, env_id: str) -> list[Path]:
-    """The run directories of a finished sweep's selected configuration (one per seed), by ``rule``."""
-    path = Path(sweep) / "summary.json"
-    try:
-        summary = json.loads(path.read_text())
-        chosen = summary["best_by_report_rule" if rule == "report" else "best"]
-        dirs = [Path(d) for d in chosen["trial_dirs"]]
-    except (OSError, ValueError, KeyError, TypeError):
-        raise ConfigError(
-            f"{str(sweep)!r} is not a finished a2c_sweep directory (no readable summary.json with "
-            "a selected configuration)"
-        ) from None
-    if summary.get("env_id", "CartPole-v1") != env_id:
-        raise ConfigError(f"{str(sweep)!r} is a sweep on {summary.get('env_id')}, not {env_id}")
-    for d in dirs:
-        if not (d / "last_model.pt").exists():
-            raise ConfigError(f"{str(sweep)!r}: its selected trial {str(d)!r} has no last_model.pt")
-    return dirs
 
 
 def train_models(cfg: Config, run_dir: Path) -> dict[str, list[Path]]:
@@ -156,41 +129,8 @@ def main(cfg: Config) -> dict:
                 per_model.append(evaluate(tested_on, actor, cfg.plays, TEST_SEED, deterministic=True)["returns"])
             returns[(trained_on, tested_on)] = torch.stack(per_model)
 
-    matrix = []
-    for (trained_on, tested_on), r in returns.items():
-        means = r.mean(1)
-        ci = bootstrap_estimate(means, statistic="mean", generator=torch.Generator().manual_seed(cfg.seed))
-        matrix.append(
-            {
-                "trained_on": trained_on,
-                "tested_on": tested_on,
-                "min": r.min().item(),
-                "max": r.max().item(),
-                "std": r.std().item(),
-                "var": r.var().item(),
-                "mean": r.mean().item(),
-                "ci_low": ci["ci_low"].item(),
-                "ci_high": ci["ci_high"].item(),
-                "seeds": means.tolist(),
-                "per_seed": [
-                    {"min": x.min().item(), "max": x.max().item(), "std": x.std().item(), "mean": x.mean().item()}
-                    for x in r
-                ],
-            }
-        )
-    comparisons = []
-    for tested_on in ENVS:
-        a, b = returns[("CartPole-v0", tested_on)], returns[("CartPole-v1", tested_on)]
-        comparisons.append(
-            {
-                "tested_on": tested_on,
-                "a": "trained on CartPole-v0",
-                "b": "trained on CartPole-v1",
-                **compare(a.flatten(), b.flatten(), seed=cfg.seed),
-            }
-        )
-    for c, p in zip(comparisons, adjust([c["welch_p"] for c in comparisons], "holm"), strict=False):
-        c["p_holm"] = p
+    matrix = matrix_of(returns, cfg.seed)
+    comparisons = comparisons_of(returns, cfg.seed)
     verdict, per_seed = judge(returns, runs, converged)
     wall = time.perf_counter() - t0
 
@@ -199,7 +139,6 @@ def main(cfg: Config) -> dict:
     for m in matrix:
         logger.log_scalar(f"test/{m['trained_on']}_on_{m['tested_on']}/mean_return", m["mean"], step=0)
     logger.experiment.close()
-    plot(returns, run.dir / "test_rewards.png")
     summary = {
         "matrix": matrix,
         "comparisons": comparisons,
@@ -208,62 +147,8 @@ def main(cfg: Config) -> dict:
         "wall_seconds": wall,
         "runs": {k: [str(p) for p in v] for k, v in runs.items()},
     }
-    write_json(run.dir / "summary.json", summary)
-
-    print(fig9_table(matrix))
-    for c in comparisons:
-        print(
-            f"on {c['tested_on']}: v0-trained minus v1-trained {c['paired_difference']:+.1f} "
-            f"[{c['paired_ci_low']:+.1f}, {c['paired_ci_high']:+.1f}], P(v0 better) {c['prob_improvement']:.2f}, "
-            f"Holm p {c['p_holm']:.2g}"
-        )
-    print(verdict)
-    print(f"wall time {wall:.0f} s; run directory: {run.dir}")
+    report(summary, returns, run.dir, fig9_table(matrix))
     return summary
-
-
-def judge(returns, runs, converged) -> tuple[str, list]:
-    """One sentence on the coursework's surprise (a v0-trained model beats the v1-trained one on v1)."""
-    v0, v1 = returns[("CartPole-v0", "CartPole-v1")].mean(1), returns[("CartPole-v1", "CartPole-v1")].mean(1)
-    per_seed = []
-    for k, (a, b) in enumerate(zip(v0.tolist(), v1.tolist(), strict=False)):
-        s1 = converged[("CartPole-v1", str(runs["CartPole-v1"][k]))]
-        per_seed.append(
-            {
-                "seed_index": k,
-                "v0_model_on_v1": a,
-                "v1_model_on_v1": b,
-                "v0_wins": a > b,
-                "v1_model_solved_its_env": s1.get("frames_to_solve") is not None and b >= 475,
-            }
-        )
-    wins = [p for p in per_seed if p["v0_wins"]]
-    if not wins:
-        return (
-            f"The surprise does not hold: on CartPole-v1 no v0-trained model beat the v1-trained model of the same "
-            f"seed (v0-trained {v0.mean():.1f} against v1-trained {v1.mean():.1f} on average)."
-        ), per_seed
-    why = [
-        ("the v1 model had not converged" if not p["v1_model_solved_its_env"] else "both had converged") for p in wins
-    ]
-    seeds = ", ".join(f"{p['seed_index']} ({w})" for p, w in zip(wins, why, strict=False))
-    return (
-        f"The surprise holds for {len(wins)} of {len(per_seed)} training seeds (seed index {seeds}); "
-        f"on average v0-trained {v0.mean():.1f} against v1-trained {v1.mean():.1f} on CartPole-v1."
-    ), per_seed
-
-
-def plot(returns: dict, path: Path) -> None:
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharey=True)
-    for ax, ((trained_on, tested_on), r) in zip(axes.flatten(), returns.items(), strict=False):
-        for k, row in enumerate(r):
-            ax.plot(row.numpy(), lw=0.8, label=f"seed {k}")
-        ax.set_title(f"trained on {trained_on}, tested on {tested_on}")
-        ax.set_xlabel("play")
-        ax.axhline(time_limit(tested_on), color="gray", ls=":")
-    axes[0, 0].set_ylabel("reward"), axes[1, 0].set_ylabel("reward")
-    axes[0, 0].legend(fontsize=7)
-    save_figure(fig, path)
 
 
 if __name__ == "__main__":

@@ -18,25 +18,16 @@ from typing import Literal
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 
 from pipeline.analysis.evaluation import evaluate
+from pipeline.analysis.policy_comparison import lecture_check, report, success_rule
 from pipeline.analysis.stats import adjust, compare, episodes_needed, summarize
-from pipeline.envs import reward_threshold, time_limit
-from pipeline.modules.policy_set import EPSILONS, bases_for, policy_set
+from pipeline.modules.policy_set import policy_set
 from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, config_dict, start_run
 from pipeline.run.errors import ConfigError
 from pipeline.run.logger import log_metadata, open_logger
-from pipeline.run.rundir import save_figure, write_json
 
-# the lecture's "Performance Benchmarks" (CartPole-v1): mean, its +-, success rate
-LECTURE = {
-    "random": (22, 18, 0.0),
-    "angle_velocity": (480, 45, 0.85),
-    "egreedy_angle_velocity_0.1": (430, 60, 0.75),
-    "egreedy_angle_velocity_0.2": (350, 80, 0.60),
-}
 # The lecture's experiments as policy sets (CartPole):
 # exp04's exploration rates around its heuristic, exp06's heuristics
 PRESETS = {
@@ -119,15 +110,6 @@ def tag(cfg: Config, kind: str, policy: str) -> str:
     return f"{lecture[kind]}/{policy}" if cfg.tags == "lecture" else f"eval/{policy}/{kind}"
 
 
-def success_rule(env_id: str) -> tuple[float, str]:
-    """CartPole: reaching the time limit; MountainCar/Acrobot: the env's reward threshold."""
-    if env_id.startswith("CartPole"):
-        limit = time_limit(env_id)
-        return float(limit), f"return {limit} (the time limit; the registered threshold is {reward_threshold(env_id)})"
-    thr = reward_threshold(env_id)
-    return float(thr), f"return >= {thr} (the env's registered reward threshold)"
-
-
 def main(cfg: Config) -> dict:
     validate(cfg)
     reference = cfg.reference if cfg.env_id.startswith("CartPole") or cfg.reference != "angle_velocity" else "velocity"
@@ -161,8 +143,6 @@ def main(cfg: Config) -> dict:
         logger.log_histogram(tag(cfg, "return_distribution", name), r, step=0, bins="auto")
     logger.experiment.close()
 
-    plot_distributions(returns, run.dir / "return_distributions.png", cfg.env_id)
-    plot_epsilon(table, cfg.env_id, run.dir / "return_vs_epsilon.png")
     summary = {
         "env_id": cfg.env_id,
         "episodes": cfg.episodes,
@@ -174,127 +154,8 @@ def main(cfg: Config) -> dict:
         "power": power,
         "lecture": lecture_check(table, cfg.episodes) if cfg.env_id == "CartPole-v1" else None,
     }
-    write_json(run.dir / "summary.json", summary)
-    report(cfg, summary, reference)
-    print(f"run directory: {run.dir}")
+    report(summary, returns, reference, run.dir)
     return summary
-
-
-def lecture_check(table: dict, episodes: int) -> dict:
-    """Judge each lecture figure by tests that can fail with 100 episodes.
-
-    The lecture's "mean ± x" gives an episode spread, not an uncertainty of the mean, so "the measured mean
-    within ± x" passes nearly anything. Here the mean is reproduced when the lecture's mean lies inside the
-    measured 95% bootstrap interval of the mean (``miss``: by how much it lies outside); the spread when the
-    measured std is within a factor 2 of the lecture's ± (a std of 0 is not "45"); the success rate when the
-    lecture's rate lies inside the measured rate's 95% Wilson interval. A figure is reproduced when all three are.
-    """
-    from scipy.stats import binomtest
-
-    out = {}
-    for name, (mean, pm, success) in LECTURE.items():
-        if name not in table:
-            continue
-        got = table[name]
-        miss = max(got["ci_low"] - mean, mean - got["ci_high"], 0.0)
-        wins = round(got["success_rate"] * episodes)
-        rate_ci = binomtest(wins, episodes).proportion_ci(0.95, method="wilson")
-        checks = {
-            "mean": miss == 0.0,
-            "spread": pm / 2 <= got["std"] <= 2 * pm,
-            "success": bool(rate_ci.low <= success <= rate_ci.high),
-        }
-        out[name] = {
-            "lecture_mean": mean,
-            "lecture_pm": pm,
-            "lecture_success": success,
-            "measured_mean": got["mean"],
-            "measured_ci": [got["ci_low"], got["ci_high"]],
-            "measured_std": got["std"],
-            "measured_success": got["success_rate"],
-            "success_ci": [float(rate_ci.low), float(rate_ci.high)],
-            "mean_miss": miss,
-            "checks": checks,
-            "reproduced": all(checks.values()),
-        }
-    return out
-
-
-def lecture_line(name: str, fig: dict) -> str:
-    """One sentence per lecture figure: which checks fail and by how much."""
-    if fig["reproduced"]:
-        return (
-            f"  {name}: reproduced (lecture mean {fig['lecture_mean']} inside [{fig['measured_ci'][0]:.1f}, "
-            f"{fig['measured_ci'][1]:.1f}], spread and success rate consistent)"
-        )
-    parts = []
-    if not fig["checks"]["mean"]:
-        parts.append(
-            f"the lecture's mean {fig['lecture_mean']} lies {fig['mean_miss']:.1f} outside the measured 95% "
-            f"interval of the mean [{fig['measured_ci'][0]:.1f}, {fig['measured_ci'][1]:.1f}]"
-        )
-    if not fig["checks"]["spread"]:
-        parts.append(f"the std {fig['measured_std']:.1f} is not within a factor 2 of its ± {fig['lecture_pm']}")
-    if not fig["checks"]["success"]:
-        parts.append(
-            f"its success rate {fig['lecture_success']:.0%} lies outside the measured "
-            f"[{fig['success_ci'][0]:.1%}, {fig['success_ci'][1]:.1%}] (Wilson, 95%)"
-        )
-    return f"  {name}: NOT reproduced: " + "; ".join(parts)
-
-
-def report(cfg: Config, s: dict, reference: str) -> None:
-    print(f"{cfg.env_id}: {cfg.episodes} episodes per policy, same seeds; success = {s['success']}")
-    print(f"evaluation: {s['eval_seconds']:.1f} s, {s['episodes_per_second']:,.0f} episodes/s\n")
-    print(f"{'policy':<30} {'mean ± std':>16} {'95% CI (mean)':>18} {'IQM':>7} {'success':>8}   lecture")
-    for name, t in s["policies"].items():
-        lec = ""
-        if s["lecture"] and name in s["lecture"]:
-            fig = s["lecture"][name]
-            verdict = "reproduced" if fig["reproduced"] else "NOT reproduced"
-            lec = f"{fig['lecture_mean']} ± {fig['lecture_pm']}, {fig['lecture_success']:.0%}: {verdict}"
-        print(
-            f"{name:<30} {t['mean']:>8.1f} ± {t['std']:>5.1f} [{t['ci_low']:>7.1f}, {t['ci_high']:>7.1f}] "
-            f"{t['iqm']:>7.1f} {t['success_rate']:>8.0%}   {lec}"
-        )
-    if s["lecture"]:
-        print("\nthe lecture's figures, judged by the 95% interval of the mean, the spread and the success rate:")
-        for n, fig in s["lecture"].items():
-            print(lecture_line(n, fig))
-    print(f"\nagainst {reference} (Welch p adjusted by Holm and Bonferroni over {len(s['comparisons'])} comparisons)")
-    print(f"{'policy':<30} {'diff':>8} {'p Holm':>9} {'p Bonf':>9} {'d':>7} {'P(ref better)':>13} {'n for power':>11}")
-    for c in s["comparisons"]:
-        n = s["power"][f"{c['a']} vs {c['b']}"]
-        print(
-            f"{c['b']:<30} {c['mean_difference']:>8.1f} {c['p_holm']:>9.2g} {c['p_bonferroni']:>9.2g} "
-            f"{c['cohens_d']:>7.2f} {c['prob_improvement']:>13.2f} {str(n) if n else 'never':>11}"
-        )
-
-
-def plot_distributions(returns: dict, path, env_id: str) -> None:
-    fig, ax = plt.subplots(figsize=(max(8, len(returns) * 0.6), 5))
-    ax.boxplot([r.numpy() for r in returns.values()], tick_labels=list(returns), showmeans=True)
-    ax.set_ylabel("episode return")
-    ax.set_title(f"Return distributions on {env_id}")
-    plt.setp(ax.get_xticklabels(), rotation=60, ha="right")
-    save_figure(fig, path)
-
-
-def plot_epsilon(table: dict, env_id: str, path) -> None:
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for base in bases_for(env_id)[1]:
-        names = [f"egreedy_{base}_{e}" for e in EPSILONS if f"egreedy_{base}_{e}" in table]
-        if len(names) < 2:
-            continue
-        means = [table[n]["mean"] for n in names]
-        err = [
-            [table[n]["mean"] - table[n]["ci_low"] for n in names],
-            [table[n]["ci_high"] - table[n]["mean"] for n in names],
-        ]
-        ax.errorbar([float(n.rsplit("_", 1)[1]) for n in names], means, yerr=err, marker="o", capsize=3, label=base)
-    ax.set(xlabel="epsilon", ylabel="mean return (95% bootstrap CI)", title=f"Epsilon-greedy on {env_id}")
-    ax.legend()
-    save_figure(fig, path)
 
 
 if __name__ == "__main__":

@@ -73,17 +73,12 @@ def test_epsilon_decay_and_sample_size(tmp_path):
 
 
 def test_a_lecture_figure_is_judged_by_the_interval_of_the_mean_not_the_episode_spread():
-    from tests.conftest import load_recipe
-
-    load_recipe("policy_comparison")
-    import sys
-
-    check = sys.modules["_recipe_policy_comparison"].lecture_check
+    from pipeline.analysis.policy_comparison import LECTURE as lec
+    from pipeline.analysis.policy_comparison import lecture_check as check
 
     def row(mean, ci, std, rate):
         return {"mean": mean, "ci_low": ci[0], "ci_high": ci[1], "std": std, "success_rate": rate}
 
-    lec = sys.modules["_recipe_policy_comparison"].LECTURE
     table = {name: row(m, (m - 5, m + 5), pm, s) for name, (m, pm, s) in lec.items()}
     # the case: epsilon 0.1 measured 473.6 [460.9, 484.2], lecture 430 +- 60, within the +- yet far outside
     table["egreedy_angle_velocity_0.1"] = row(473.6, (460.9, 484.2), 57.1, 0.74)
