@@ -3,7 +3,7 @@ import torch
 from tensordict import TensorDict
 
 from pipeline.envs.maze import ENTRANCE_REWARD, WALL_REWARD, MazeModel
-from pipeline.envs.maze_layout import layout_from_text, prim_maze
+from pipeline.envs.maze.layout import layout_from_text, prim_maze
 from pipeline.losses.dyna import DynaPlanningLoss
 from pipeline.losses.q_learning import TabularTDLoss
 from pipeline.modules.dyna import DynaModel, VisitCounts

@@ -5,7 +5,7 @@ import gymnasium as gym
 import torch
 
 from pipeline.envs.maze import MazeModel
-from pipeline.envs.maze_layout import prim_maze
+from pipeline.envs.maze.layout import prim_maze
 from pipeline.tabular.engine import TabularEngine
 from pipeline.tabular.mdp import FiniteMDP
 from tests.tabular.test_engine import engine_on, one_step

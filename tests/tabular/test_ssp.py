@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from pipeline.envs.maze import MazeModel
-from pipeline.envs.maze_layout import layout_from_text
+from pipeline.envs.maze.layout import layout_from_text
 from pipeline.run.errors import ConfigError
 from pipeline.tabular import ssp
 from pipeline.tabular.dp import TabularModel, expected_steps, min_expected_steps, policy_evaluation, value_iteration
