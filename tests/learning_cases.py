@@ -86,20 +86,21 @@ def _gap(summary: dict) -> float:
 
 
 # The maze on the TorchRL chain and on the eager engine, with a count bonus and the coursework's epsilon (the solve
-# preset's 0.5 relies on 20 x size episodes); SARSA learns the value of its exploring policy: a looser gap
-for name, extra, gap in (
-    ("collector_dyna", ("--engine", "collector", "--planning", "2"), 0.05),
-    ("eager_dyna", ("--engine", "fused", "--planning", "2", "--compile", "off"), 0.05),
-    ("collector_double_q", ("--engine", "collector", "--rule", "double_q", "--planning", "0"), 0.05),
-    ("collector_sarsa", ("--engine", "collector", "--rule", "sarsa", "--planning", "0"), 0.2),
+# preset's 0.5 relies on 20 x size episodes). Without Dyna's planning, Double Q and SARSA need more episodes (at 60
+# they missed on 3 and 2 of 10 seeds); SARSA learns the value of its exploring policy: a looser gap
+for name, extra, episodes, gap in (
+    ("collector_dyna", ("--engine", "collector", "--planning", "2"), 60, 0.05),
+    ("eager_dyna", ("--engine", "fused", "--planning", "2", "--compile", "off"), 60, 0.05),
+    ("collector_double_q", ("--engine", "collector", "--rule", "double_q", "--planning", "0"), 200, 0.05),
+    ("collector_sarsa", ("--engine", "collector", "--rule", "sarsa", "--planning", "0"), 200, 0.2),
 ):
     CASES[f"maze_{name}"] = Case(
         "qmaze_tabular",
-        ("--sizes", "7", "--episodes", "60", "--num-envs", "6", "--bonus", "0.5", "--eps-init", "1.0", *extra),
+        ("--sizes", "7", "--episodes", str(episodes), "--num-envs", "6", "--bonus", "0.5", "--eps-init", "1.0", *extra),
         ("--no-progress",),
         _gap,
         lambda x, gap=gap: x < gap,
-        f"size 7, 60 episodes: success > 99% and a normalised value gap below {gap}",
+        f"size 7, {episodes} episodes: success > 99% and a normalised value gap below {gap}",
     )
 CASES["dqn_learns"] = Case(
     "dqn_cartpole",
@@ -115,11 +116,11 @@ CASES["dqn_learns"] = Case(
 )
 CASES["frozenlake_optimum"] = Case(
     "qmaze_tabular",
-    ("--env-id", "FrozenLake-v1", "--episodes", "1000"),
+    ("--env-id", "FrozenLake-v1", "--episodes", "2000"),
     ("--no-progress",),
     lambda s: s["runs"][0]["normalised_gap"]
     if s["runs"][0]["greedy_success_rate"] >= s["runs"][0]["optimal_success"] - 0.08
     else float("inf"),
     lambda x: x <= 0.05,
-    "1,000 episodes: a normalised gap <= 0.05 and success within 0.08 of the optimum's",
+    "2,000 episodes (the preset's toy-text budget): a normalised gap <= 0.05 and success within 0.08 of the optimum's",
 )

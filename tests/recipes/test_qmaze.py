@@ -72,7 +72,8 @@ def test_maze_through_the_collector_chain_and_eager_engine(tmp_path, name, engin
     run_recipe(case.recipe, *case.argv, *case.extra, "--out", str(out))
     s = read_json(out / "summary.json")
     r = s["runs"][0]
-    assert r["engine"] == engine and r["episodes"] == 60 and r["learner_options"]["bonus"] == 0.5
+    episodes = int(case.argv[case.argv.index("--episodes") + 1])
+    assert r["engine"] == engine and r["episodes"] == episodes and r["learner_options"]["bonus"] == 0.5
     assert case.holds(case.figure(s)), (r["greedy_success_rate"], r["normalised_gap"])
 
 
