@@ -37,7 +37,14 @@ import torch
 from pipeline.algos.protocol import ProtocolConfig, evaluate_now, last_and_best_plays
 from pipeline.algos.record import TrainingRecord
 from pipeline.envs import reward_threshold
-from pipeline.run.checkpoint import StopRequest, env_state, load_env_state, restore_rng, save_checkpoint
+from pipeline.run.checkpoint import (
+    StopRequest,
+    env_state,
+    load_checkpoint,
+    load_env_state,
+    restore_rng,
+    save_checkpoint,
+)
 from pipeline.run.config import config_dict, start_run
 from pipeline.run.errors import ConfigError
 from pipeline.run.logger import log_metadata, open_logger
@@ -45,6 +52,23 @@ from pipeline.run.progress import progress
 from pipeline.run.rundir import release_lock, save_torch, write_json
 
 EXIT_CODES = {2: 130, 15: 143}  # SIGINT, SIGTERM: the shell's 128 + signal number
+CHECKPOINT_KEYS = ("loss_module", "optimizer", "collector", "env", "record", "torch_rng")  # what save() writes
+
+
+def prepare(cfg, resumed_config, validate, what: str, parts: tuple[str, ...] = ()):
+    """The config to run and, with ``--resume``, the checkpoint (``what`` names its kind in a refusal, ``parts``:
+    the ``state`` parts it must hold too): both read, and the config validated, before anything is written. A
+    directory without a run config, or a checkpoint that is missing, half-written, foreign or not tensors and plain
+    data, is refused with one line."""
+    ckpt = None
+    if cfg.resume is not None:
+        resumed_config(cfg.resume)  # a directory without a run config is refused first
+        ckpt = load_checkpoint(cfg.resume)  # weights_only: a crafted file is refused
+        if not isinstance(ckpt, dict) or {*CHECKPOINT_KEYS, *parts} - set(ckpt):
+            raise ConfigError(f"resume {str(cfg.resume)!r}: checkpoint.pt is not {what} checkpoint", "resume")
+        cfg = resumed_config(cfg.resume)
+    validate(cfg)
+    return cfg, ckpt
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,6 @@ from pipeline.algos.a2c.parts import (  # noqa: F401
     make_optimizer,
     make_reward_scaling,
     prepare,
-    read_state,
     set_lr,
 )
 from pipeline.algos.a2c.report import (  # noqa: F401

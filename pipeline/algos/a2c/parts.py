@@ -4,16 +4,14 @@ scale, and the checkpoint a resumed run reads (the session writes and restores i
 from __future__ import annotations
 
 import warnings
-from pathlib import Path
 
 import torch
 from torchrl.envs import RewardScaling
 from torchrl.modules import MLP
 
+from pipeline.algos import session
 from pipeline.algos.a2c.config import Config, resumed_config, validate
 from pipeline.modules.actor_critic import make_actor_critic
-from pipeline.run.checkpoint import load_checkpoint
-from pipeline.run.errors import ConfigError
 
 
 def compile_networks(modules: list[torch.nn.Module], device) -> bool:
@@ -83,21 +81,5 @@ def set_lr(optim: torch.optim.Optimizer, lr: float) -> None:
 
 
 def prepare(cfg: Config) -> tuple[Config, dict | None]:
-    """The config to run and, with ``--resume``, the checkpoint: both read, and the config validated, before
-    anything is written."""
-    ckpt = None
-    if cfg.resume is not None:
-        ckpt = read_state(cfg.resume)
-        cfg = resumed_config(cfg.resume)
-    validate(cfg)
-    return cfg, ckpt
-
-
-def read_state(run_dir: Path) -> dict:
-    """The checkpoint of ``run_dir``, refused with one line if it is missing, half-written or foreign."""
-    resumed_config(run_dir)  # a directory without a run config is refused first
-    ckpt = load_checkpoint(run_dir)  # tensors and plain data only (weights_only): a crafted file is refused
-    needed = {"loss_module", "optimizer", "collector", "env", "record", "torch_rng"}
-    if not isinstance(ckpt, dict) or needed - set(ckpt):
-        raise ConfigError(f"resume {str(run_dir)!r}: checkpoint.pt is not an A2C checkpoint", "resume")
-    return ckpt
+    """The config to run and, with ``--resume``, the checkpoint (:func:`pipeline.algos.session.prepare`)."""
+    return session.prepare(cfg, resumed_config, validate, "an A2C", ())

@@ -28,7 +28,6 @@ from pipeline.algos.dqn.parts import (  # noqa: F401
     make_replay_buffer,
     make_target_updater,
     prepare,
-    read_state,
 )
 from pipeline.algos.dqn.report import (  # noqa: F401
     algorithm,

@@ -5,18 +5,15 @@ resumed run reads (the session writes and restores it: ``pipeline.algos.session`
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from tensordict.nn import TensorDictSequential
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.modules import MLP, EGreedyModule, QValueActor
 from torchrl.objectives import DQNLoss, HardUpdate, SoftUpdate
 from torchrl.objectives.utils import TargetNetUpdater
 
+from pipeline.algos import session
 from pipeline.algos.dqn.config import Config, resumed_config, validate
 from pipeline.modules.actor_critic import ACTIVATIONS
-from pipeline.run.checkpoint import load_checkpoint
-from pipeline.run.errors import ConfigError
 
 
 def make_q_actor(env, hidden=(256, 256), activation: str = "relu", device=None) -> QValueActor:
@@ -82,21 +79,5 @@ def make_replay_buffer(cfg: Config, device=None) -> TensorDictReplayBuffer:
 
 
 def prepare(cfg: Config) -> tuple[Config, dict | None]:
-    """The config to run and, with ``--resume``, the checkpoint: both read, and the config validated, before
-    anything is written."""
-    ckpt = None
-    if cfg.resume is not None:
-        ckpt = read_state(cfg.resume)
-        cfg = resumed_config(cfg.resume)
-    validate(cfg)
-    return cfg, ckpt
-
-
-def read_state(run_dir: Path) -> dict:
-    """The checkpoint of ``run_dir``, refused with one line if it is missing, half-written or foreign."""
-    resumed_config(run_dir)  # a directory without a run config is refused first
-    ckpt = load_checkpoint(run_dir)  # tensors and plain data only (weights_only): a crafted file is refused
-    needed = {"loss_module", "optimizer", "collector", "record", "torch_rng", "replay_buffer", "target_updater"}
-    if not isinstance(ckpt, dict) or needed - set(ckpt):
-        raise ConfigError(f"resume {str(run_dir)!r}: checkpoint.pt is not a DQN checkpoint", "resume")
-    return ckpt
+    """The config to run and, with ``--resume``, the checkpoint (:func:`pipeline.algos.session.prepare`)."""
+    return session.prepare(cfg, resumed_config, validate, "a DQN", ("replay_buffer", "target_updater"))
