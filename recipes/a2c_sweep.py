@@ -107,8 +107,10 @@ def resolve_grid(cfg: Config) -> dict:
         params = dict(zip(grid, combo, strict=False), seed=cfg.seed)
         try:
             a2c.validate(trial_config(params, **settings, trial_dir=Path(".")))
+        except ConfigError as err:  # its field named as the flag; --grid blamed only when it was given
+            raise ConfigError(f"{'--grid ' if cfg.grid else ''}trial {params}: {err.as_flags()}") from None
         except (TypeError, ValueError) as err:
-            raise ConfigError(f"--grid {params}: {err}") from None
+            raise ConfigError(f"{'--grid ' if cfg.grid else ''}trial {params}: {err}") from None
     return grid
 
 

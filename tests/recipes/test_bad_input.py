@@ -93,7 +93,7 @@ CASES = [
     (
         "a2c_sweep",
         ["--grid", '{"lr": [5.0]}'],
-        "--grid {'num_envs': 6, 'lr': 5.0, 'hidden': 32, 'episodes': 1000, 'seed': 0}: lr must be in (0, 1)",
+        "--grid trial {'num_envs': 6, 'lr': 5.0, 'hidden': 32, 'episodes': 1000, 'seed': 0}: --lr must be in (0, 1)",
     ),
     ("a2c_sweep", ["--grid", '{"depth": [2]}'], "--grid keys must be among ('num_envs', 'lr', 'hidden', 'episodes')"),
     ("qmaze_tabular", ["--sizes"], "--sizes needs at least one size"),

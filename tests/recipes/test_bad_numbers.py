@@ -33,15 +33,8 @@ ALLOWED = {
     ("qmaze_tabular", "init", "-1"): "an initial Q value: negative is a pessimistic start (range [-1e12, 1e12])",
 }
 
-_GRID = "blamed on --grid (not given) and the bare field: resolve_grid wraps the trial's error"
 # (recipe, field, value): the production bug (reported; the fix is for the code, not this list)
-KNOWN_BUGS = {
-    ("a2c_sweep", "test_episodes", "-1"): _GRID,
-    ("a2c_sweep", "num_envs", "-1"): _GRID,
-    ("a2c_sweep", "hidden", "-1"): _GRID,
-    ("a2c_sweep", "episodes", "-1"): _GRID,
-    **{("a2c_sweep", "lr", value): _GRID for value in VALUES},  # a float field: all three values
-}
+KNOWN_BUGS: dict = {}  # none known today
 
 
 def _numeric(hint) -> type | None:
