@@ -14,6 +14,7 @@ already there is not run again (a killed check resumes; ``--fresh`` starts over)
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import math
 import subprocess
@@ -22,8 +23,19 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-from tests.learning_cases import CASES  # noqa: E402
+
+
+def _load_cases() -> dict:
+    """``tests/learning_cases.py``'s cases, loaded by path (the tests are not an installed package)."""
+    spec = importlib.util.spec_from_file_location("learning_cases", ROOT / "tests" / "learning_cases.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["learning_cases"] = module  # the dataclass resolves its annotations through it
+    spec.loader.exec_module(module)
+    return module.CASES
+
+
+CASES = _load_cases()
 
 RESULTS = ROOT / "docs" / "study_learning_tests.jsonl"
 

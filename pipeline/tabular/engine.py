@@ -2,8 +2,8 @@
 sharing one Q table, with the epsilon-greedy policy, the env step, the TD update and Dyna-Q's
 planning updates fused into one loop: ``steps_per_call`` steps of B agents as one
 ``torch._higher_order_ops.scan``, compiled by ``torch.compile`` (C++ wrapper) where that pays
-(:meth:`TabularEngine.run_call`), every step updating the table like the textbook algorithm. Why it
-exists, and what it costs against TorchRL's ``Collector``, is in docs/benchmarks.md.
+(:meth:`TabularEngine.run_call`), every step updating the table like the textbook algorithm (why, and
+its cost against TorchRL's ``Collector``: docs/benchmarks.md).
 
 It is the Collector chain's learner, step for step (``tests/tabular/test_engine.py``):
 
@@ -19,9 +19,9 @@ It is the Collector chain's learner, step for step (``tests/tabular/test_engine.
   (:func:`~pipeline.tabular.updates.plan_rounds`), ``n`` per real step and agent, as the chain does
   after each batch.
 
-Optimistic initial values are the table's initial value (``QTable(init=...)``).
-The random numbers are drawn outside the loop from the engine's own generator, so the compiled and
-the eager engine follow the same trajectory (tested), and an engine may switch mid-run.
+Optimistic initial values are the table's initial value (``QTable(init=...)``). The random numbers are drawn
+outside the loop from the engine's own generator, so the compiled and the eager engine follow the same trajectory
+(tested), and an engine may switch mid-run.
 """
 
 from __future__ import annotations
@@ -60,9 +60,8 @@ class TabularEngine(CompiledLoops):
         model_slots: outcomes the Dyna model keeps per pair.
         seed: seed of the engine's generator.
         steps_per_call: steps run by one call.
-        compile: ``"on"``: compile the loops with ``torch.compile``; ``"off"``: run them eagerly (the same loops,
-            the same numbers); ``"auto"``: eagerly until the eager calls have cost what compiling would, then compiled
-            if what is left can pay for it (:meth:`run_call`; a toy-text env and the size-40 maze stay eager).
+        compile: ``"on"``: compile the loops (``torch.compile``); ``"off"``: eager, the same numbers; ``"auto"``:
+            eager until that has cost what compiling would, then compiled if the rest pays for it (:meth:`run_call`).
 
     Examples:
         >>> from pipeline.envs.maze import MazeModel
@@ -141,8 +140,7 @@ class TabularEngine(CompiledLoops):
         self.model = DynaModel(S, A, model_slots).to(dev) if planning else None
         if compile not in ("auto", "on", "off"):
             raise ValueError(f"compile must be auto, on or off, got {compile!r}")
-        self.auto, self.compiled, self.compile_seconds = compile == "auto", False, 0.0
-        self.eager_seconds = 0.0  # of the calls run before deciding (compile auto)
+        self.auto, self.compiled, self.compile_seconds, self.eager_seconds = compile == "auto", False, 0.0, 0.0
         self._call, self._plan = self._loop, self._plan_loop
         if compile == "on":
             self._compile()
