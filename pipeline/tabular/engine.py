@@ -16,8 +16,7 @@ It is the Collector chain's learner, step for step (``tests/tabular/test_engine.
   (Q-learning) on the B transitions of the step (:func:`~pipeline.tabular.updates.td_update`);
 - Dyna-Q (``planning = n > 0``): after every call of ``T`` steps its ``T * B`` transitions are counted
   into :class:`~pipeline.modules.dyna.DynaModel`, then ``T`` rounds of ``n * B`` planning updates
-  (:func:`~pipeline.tabular.updates.plan_rounds`), ``n`` per real step and agent, as the chain does
-  after each batch.
+  (:func:`~pipeline.tabular.updates.plan_rounds`), ``n`` per real step and agent, as the chain's batches.
 
 Optimistic initial values are the table's initial value (``QTable(init=...)``). The random numbers are drawn
 outside the loop from the engine's own generator, so the compiled and the eager engine follow the same trajectory
