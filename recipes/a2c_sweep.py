@@ -32,7 +32,7 @@ import torch
 
 from pipeline.algos import a2c
 from pipeline.algos.a2c.sweep import HYPERS, TRIAL_ROW, report, trial_config, trial_dir_of, trial_row
-from pipeline.run.cli import run_cli
+from pipeline.run.cli import flag_value, run_cli
 from pipeline.run.config import RunConfig, start_run
 from pipeline.run.errors import ConfigError
 from pipeline.run.launch import run_recipe
@@ -64,7 +64,7 @@ class Config(RunConfig, StudyConfig):
     """Grid: learning rates."""
     hidden: tuple[int, ...] = (32, 64, 128)
     """Grid: width of the one hidden layer."""
-    episodes: tuple[int, ...] | None = None
+    episodes: tuple[int, ...] = BUDGETS["project"]
     """Grid: training budgets; project: completed episodes (default 1000 2000); coursework: vector steps, the report's
     unit (default 50000 100000, its Fig 3 "50000, 10000" read as 50,000 and 100,000: its best model's 100,000)."""
     seeds: int = 1
@@ -84,7 +84,7 @@ def resolve_grid(cfg: Config) -> dict:
         "num_envs": cfg.num_envs,
         "lr": cfg.lr,
         "hidden": cfg.hidden,
-        "episodes": BUDGETS[cfg.preset] if cfg.episodes is None else cfg.episodes,
+        "episodes": cfg.episodes,
     }
     if cfg.quick:
         grid = dict(QUICK[cfg.preset])
@@ -142,6 +142,8 @@ def main(cfg: Config) -> dict:
         stored = json.loads((Path(cfg.resume) / "config.json").read_text())["config"]
         fields = {f.name for f in dataclasses.fields(Config)}
         stored = {k: (tuple(v) if isinstance(v, list) else v) for k, v in stored.items() if k in fields}
+        if stored.get("episodes") is None:  # stored before the budgets were resolved at parsing: the preset's
+            stored["episodes"] = BUDGETS[stored.get("preset", "project")]
         cfg = Config(**{**stored, "out": Path(cfg.resume), "resume": Path(cfg.resume), "overwrite": True})
     grid = resolve_grid(cfg)
     if cfg.seeds < 1 or cfg.test_episodes < 1 or (cfg.cpus is not None and cfg.cpus < 1):
@@ -194,5 +196,19 @@ def main(cfg: Config) -> dict:
     return report(cfg, grid, rows, sweep_dir, timing)
 
 
+def config_for(preset: str = "project", **overrides) -> Config:
+    """The sweep's ``Config`` for ``preset``: its budgets in its own unit (:data:`BUDGETS`), then ``overrides``;
+    the command line starts from it, so ``--preset coursework`` alone sweeps 50,000 and 100,000 vector steps."""
+    if preset not in BUDGETS:
+        raise ConfigError(f"--preset must be one of {tuple(BUDGETS)}, got {preset!r}")
+    return Config(**{"preset": preset, "episodes": BUDGETS[preset], **overrides})
+
+
+def defaults(argv) -> Config:
+    # an unknown --preset starts from the project's and is then refused by tyro with the choices
+    preset = flag_value(argv, "--preset") or "project"
+    return config_for(preset if preset in BUDGETS else "project")
+
+
 if __name__ == "__main__":
-    run_cli(Config, main)
+    run_cli(Config, main, defaults=defaults)

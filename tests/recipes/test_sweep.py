@@ -9,7 +9,8 @@ import uuid
 
 import pytest
 
-from tests.conftest import ROOT, processes_with_token, read_json, run_recipe
+from pipeline.run.errors import ConfigError
+from tests.conftest import ROOT, load_recipe, processes_with_token, read_json, run_recipe
 
 pytest.importorskip("ray", reason='the sweep needs pip install -e ".[sweep]"')
 
@@ -230,3 +231,13 @@ def test_quick_sweep_on_a_ray_cluster_started_with_ray_start(tmp_path):
         os.kill(pid, signal.SIGKILL)
     shutil.rmtree(temp_dir, ignore_errors=True)  # the head's session logs and sockets
     assert left == set(), "Ray processes left behind by the head"
+
+
+def test_the_preset_sets_the_grid_budgets_before_parsing():
+    load_recipe("a2c_sweep")
+    sweep = sys.modules["_recipe_a2c_sweep"]
+    assert sweep.defaults(["--preset", "coursework"]).episodes == (50_000, 100_000)  # vector steps, the report's
+    assert sweep.defaults([]).episodes == sweep.defaults(["--preset=project"]).episodes == (1000, 2000)
+    assert sweep.config_for("coursework", lr=(0.002,)).lr == (0.002,)
+    with pytest.raises(ConfigError, match="--preset must be one of"):
+        sweep.config_for("atari")
