@@ -28,6 +28,7 @@ import tyro
 from pipeline.analysis import claims as judged
 from pipeline.reproduction import coursework, lecture, runs
 from pipeline.reproduction.children import run_child
+from pipeline.reproduction.facts import fact_measurements
 from pipeline.reproduction.page import machine, render
 from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, start_run
@@ -128,6 +129,7 @@ def run_coursework(cfg: Config, out: Path, commands: list[str]) -> tuple[list[di
 
     # Judge: every row of the claims on what the runs measured
     measured = {
+        **fact_measurements("coursework"),
         **coursework.maze_measurements(maze),
         **coursework.a2c_measurements(fig5, task4, adam, rmsprop, v1["table"], seeded, selected),
     }
@@ -179,6 +181,7 @@ def run_lecture(cfg: Config, out: Path, commands: list[str]) -> tuple[list[dict]
         *lecture.returns_claims(disc),
         *lecture.random_policy_claims(basics),
         *lecture.comparison_claims(comp, again, cfg.seed),
+        *lecture.fact_claims(fact_measurements("lecture")),
     ]
     for name in ("return_distributions.png", "return_vs_epsilon.png"):  # named as docs/reproduction/ keeps them
         if (out / "3_policy_comparison" / name).exists():

@@ -41,7 +41,7 @@ def sweep_models(sweep: Path, rule: str, env_id: str) -> list[Path]:
 
 def matrix_of(returns: dict, seed: int) -> list[dict]:
     """One entry per (trained on, tested on): the plays' statistics, the mean's 95% interval over training seeds,
-    each seed's own."""
+    each seed's own (with its plays' returns)."""
     matrix = []
     for (trained_on, tested_on), r in returns.items():
         means = r.mean(1)
@@ -59,7 +59,13 @@ def matrix_of(returns: dict, seed: int) -> list[dict]:
                 "ci_high": ci["ci_high"].item(),
                 "seeds": means.tolist(),
                 "per_seed": [
-                    {"min": x.min().item(), "max": x.max().item(), "std": x.std().item(), "mean": x.mean().item()}
+                    {
+                        "min": x.min().item(),
+                        "max": x.max().item(),
+                        "std": x.std().item(),
+                        "mean": x.mean().item(),
+                        "returns": x.tolist(),
+                    }
                     for x in r
                 ],
             }

@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import statistics
 
-from pipeline.reproduction.coursework.figures import FIG9
+from pipeline.reproduction.coursework.figures import FIG5, FIG9
 
 RUN_METRICS = ("mean_reward", "min_reward", "max_reward", "reward_std", "mean_overall_loss", "wall_time")
+LIMITS = {"CartPole-v0": 200, "CartPole-v1": 500}  # the step limits, so the plays that reach them
 GRID = ("num_envs", "episodes", "lr", "hidden", "mean_reward", "max_reward", "reward_variance", "mean_overall_loss")
 
 
@@ -46,7 +47,7 @@ def a2c_measurements(
     cross: dict | None = None,
     selected: dict[str, dict] | None = None,
 ) -> dict[str, dict]:
-    out: dict[str, dict] = {}
+    out: dict[str, dict] = {"fig5/budget": {"measured": FIG5[0]["episodes"]}}
     for k, runs in (fig5 or {}).items():
         out.update(_runs(f"fig5/{k}", runs))
     for env_id, runs in (task4 or {}).items():
@@ -59,6 +60,7 @@ def a2c_measurements(
         out["optim/max_reward"] = {"values": _paired(adam, rmsprop, lambda s: s["max_reward"])}
         out["optim/test_mean"] = {"values": _paired(adam, rmsprop, lambda s: s["test"]["mean"])}
     if table:
+        out["grid/configurations"] = {"measured": len(table)}
         for x in GRID:
             for y in GRID:
                 out[f"grid/{x}/{y}"] = {"x": [e[x] for e in table], "y": [e[y] for e in table]}
@@ -67,6 +69,12 @@ def a2c_measurements(
         for key, (ref, *_) in FIG9.items():
             for stat in ("min", "max", "std", "mean"):
                 out[f"fig9/{ref}/{stat}"] = {"values": [p[stat] for p in per.get(key, [])]}
+        for key, (ref, *_) in FIG9.items():  # counts of the plays, as the report's prose gives them
+            plays = [p["returns"] for p in per.get(key, []) if "returns" in p]
+            if plays:
+                out[f"fig9/{ref}/at_limit"] = {"values": [sum(x >= LIMITS[key[1]] for x in r) for r in plays]}
+                out[f"fig9/{ref}/above_300"] = {"values": [sum(x > 300 for x in r) for r in plays]}
+                out[f"fig9/{ref}/in_100_200"] = {"values": [sum(100 <= x <= 200 for x in r) / len(r) for r in plays]}
         for env_id in ("CartPole-v0", "CartPole-v1"):
             v0, v1 = per.get(("CartPole-v0", env_id), []), per.get(("CartPole-v1", env_id), [])
             out[f"cross/{env_id}"] = {"values": [a["mean"] - b["mean"] for a, b in zip(v0, v1, strict=False)]}

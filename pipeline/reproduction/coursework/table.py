@@ -8,28 +8,14 @@ Both pages (docs/reproduction/maze.md and coursework.md) render these entries, s
 
 from __future__ import annotations
 
-import statistics
-from dataclasses import dataclass
-
 from pipeline.algos.tabular import REPORT_FIGURES
-from pipeline.analysis.claims import claim, spearman
 from pipeline.reproduction.coursework.figures import FIG5, FIG6_V0, FIG9
+from pipeline.reproduction.coursework.stated import STATED_ROWS
+from pipeline.reproduction.rows import Row, judge
 
 SMOOTHED = "the report's min and max are of smoothed returns (not integers: 37.9), with a window it does not state"
 LOSS = "the report's overall loss is on its own code's scale (its loss terms and weights are not published)"
 WALL = "a wall time of another machine"
-
-
-@dataclass(frozen=True)
-class Row:
-    id: str
-    where: str
-    text: str
-    document: float | list | None
-    measure: str
-    rule: str
-    why: str = ""
-    interval: tuple | None = None
 
 
 def _maze_rows() -> list[Row]:
@@ -145,24 +131,7 @@ TEXT_ROWS = [
         "the report's own Fig 6 row says 0.003, and its rule (the highest rate after budget, width and envs) "
         "picks 0.003 from its grid: the text and its table disagree", (0.002, 0.002)),
 ]  # fmt: skip
-ROWS: list[Row] = [*_maze_rows(), *_a2c_rows(), *TEXT_ROWS]
-
-
-def judge(row: Row, m: dict | None) -> dict:
-    """One entry: the row's rule applied to its measurement ``m`` (``values``, ``x`` / ``y`` or ``measured``)."""
-    m = m or {}
-    values = m.get("values")
-    why = "; ".join(w for w in (row.why, m.get("note", "")) if w)
-    if row.rule in ("untestable", "not_comparable", "by_construction"):
-        shown = statistics.mean(values) if values else spearman(m["x"], m["y"])[0] if m.get("x") else m.get("measured")
-        return claim(row.id, row.where, row.text, row.document, shown, row.rule, why=why, n=len(values or []) or None)
-    if row.rule == "trend" and m.get("x"):
-        return claim(row.id, row.where, row.text, row.document, rule="trend", why=why, x=m["x"], y=m["y"])
-    if values:
-        return claim(row.id, row.where, row.text, row.document, rule=row.rule, why=why, values=values)
-    if "measured" in m:
-        return claim(row.id, row.where, row.text, row.document, m["measured"], row.rule, row.interval, why, n=1)
-    return claim(row.id, row.where, row.text, row.document, None, "untestable", why="no run measured it")
+ROWS: list[Row] = [*_maze_rows(), *_a2c_rows(), *TEXT_ROWS, *STATED_ROWS]
 
 
 def coursework_claims(measurements: dict[str, dict], budget: str = "full") -> list[dict]:

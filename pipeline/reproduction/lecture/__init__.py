@@ -13,6 +13,7 @@ from __future__ import annotations
 from pipeline.reproduction.lecture.basics import random_policy_claims, returns_claims, setup_claims
 from pipeline.reproduction.lecture.comparison import comparison_claims
 from pipeline.reproduction.lecture.figures import BENCHMARKS, EPS, EXP04, HEURISTIC, RANDOM, geometric_at_most
+from pipeline.reproduction.lecture.rows import fact_claims
 
 __all__ = [
     "BENCHMARKS",
@@ -21,6 +22,7 @@ __all__ = [
     "HEURISTIC",
     "RANDOM",
     "comparison_claims",
+    "fact_claims",
     "geometric_at_most",
     "random_policy_claims",
     "returns_claims",
