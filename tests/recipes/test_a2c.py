@@ -290,3 +290,15 @@ def test_a_checkpoint_of_another_layout_is_refused_and_the_run_kept(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "does not fit this version's a2c_cartpole" in lines[0] and str(out) in lines[0]
     assert read_json(out / "summary.json") == before
+
+
+def test_the_critic_learns_its_coefficient_reaches_the_update(tmp_path):
+    """A critic that gets no gradient leaves the advantage's baseline at its initial weights, whatever its
+    coefficient: two runs of one seed that differ only in it must then differ in what the actor saw."""
+    short = [*TINY[:3], "2000", *TINY[4:]]  # --frames 2000
+    actor_loss = []
+    for coef in ("1.0", "0.25"):
+        out = tmp_path / coef
+        run_recipe("a2c_cartpole", *short, "--critic-coef", coef, "--out", str(out))
+        actor_loss.append(read_json(out / "summary.json")["mean_actor_loss"])
+    assert actor_loss[0] != actor_loss[1]

@@ -96,3 +96,11 @@ def test_only_full_budget_entries_count_and_the_rest_print_apart():
     json.dumps(full + quick)
     with pytest.raises(ValueError, match="budget must be one of"):
         tagged(full, "half")
+
+
+def test_the_level_is_005_a_p_between_005_and_010_is_not_enough():
+    borderline = [1.0, 0.3, 1.1, -0.2, 0.9]  # t-test against 0: p 0.067
+    entry = claim("g", "w", "t", +1, rule="direction", values=borderline)
+    assert 0.05 < entry["p"] < 0.10 and entry["verdict"] == "inconclusive"
+    trend = claim("h", "w", "t", +1, rule="trend", x=[1, 2, 3, 4, 5, 6, 7, 8], y=[1, 3, 2, 5, 4, 3, 8, 4])
+    assert 0.05 < trend["p"] < 0.10 and trend["verdict"] == "inconclusive"  # rho 0.69, p 0.060

@@ -332,3 +332,18 @@ def test_auto_compile_is_reached_from_run_call_only_when_it_pays(monkeypatch):
         monkeypatch.setattr(engine, "compile_now", lambda calls=calls: calls.append(1) or 0.0)
         engine.run_call(10**6)
         assert bool(calls) == expect, compile_seconds
+
+
+@pytest.mark.parametrize("planning", [1, 3])
+def test_each_call_plans_planning_updates_per_step_and_agent(planning, monkeypatch):
+    engine = engine_on(room_mdp(), torch.zeros(25, 4, dtype=torch.float64), 4, planning=planning, steps_per_call=5)
+    shapes = []
+    plan = engine._plan
+
+    def counted(*args):  # (table, visits, *the model's tensors, up, live)
+        shapes.append(tuple(args[-2].shape))
+        return plan(*args)
+
+    monkeypatch.setattr(engine, "_plan", counted)
+    engine.run_call()
+    assert shapes == [(5, planning * 4)]  # T rounds of planning x B draws
