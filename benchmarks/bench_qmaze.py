@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from pipeline.algos import tabular
+from pipeline.algos import tabular_td
 from pipeline.envs.maze import MazeModel
 from pipeline.envs.maze.layout import prim_maze
 from pipeline.run.launch import run_recipe
@@ -74,7 +74,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for engine in ("fused", "collector"):
             # the coursework report's setting: plain Q-learning, alpha 0.1, gamma 0.9, decay 0.999
-            cfg = tabular.config_for(
+            cfg = tabular_td.config_for(
                 "coursework",
                 sizes=(args.size,),
                 episodes=args.episodes,
@@ -104,7 +104,7 @@ def main() -> None:
         print(
             f"{engine}: per {args.episodes} episodes {seconds / r['train_seconds']:.1f}x the plain loop, "
             f"per env step {r['steps_per_second'] / plain_sps:.1f}x; greedy success {r['greedy_success_rate']:.1%}, "
-            f"gap {r['normalised_gap']:.3f}, expected steps {tabular.steps_text(r['greedy_expected_steps'])} "
+            f"gap {r['normalised_gap']:.3f}, expected steps {tabular_td.steps_text(r['greedy_expected_steps'])} "
             f"vs fewest {r['optimal_expected_steps']:.1f}"
         )
 

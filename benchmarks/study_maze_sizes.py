@@ -22,7 +22,7 @@ from pathlib import Path
 import torch
 from study_tabular_learners import ladder  # this folder's sibling script (on sys.path when run)
 
-from pipeline.algos.tabular.presets import PRESETS
+from pipeline.algos.tabular_td.presets import PRESETS
 from pipeline.envs.maze import MazeModel
 from pipeline.envs.maze.layout import prim_maze
 from pipeline.tabular.engine import TabularEngine

@@ -10,7 +10,7 @@ optimum: env -> Collector -> TabularTDLoss -> SGD(lr=alpha) -> logger, or the sa
 
 With SGD at lr = alpha, the TD loss 0.5 (Q(s,a) - target)^2, target = r + gamma (1 - terminated) max_a' Q(s',a'),
 is exactly the Q-learning update Q <- Q + alpha (target - Q). This file is the one definition of the chain; the
-pieces are in ``pipeline.algos.tabular``, ``pipeline.modules``, ``pipeline.losses`` and ``pipeline.tabular``.
+pieces are in ``pipeline.algos.tabular_td``, ``pipeline.modules``, ``pipeline.losses`` and ``pipeline.tabular``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import time
 import torch
 from torchrl.collectors import Collector
 
-from pipeline.algos import tabular
+from pipeline.algos import tabular_td
 from pipeline.losses.dyna import DynaPlanningLoss
 from pipeline.losses.q_learning import TabularTDLoss
 from pipeline.modules.dyna import DynaModel, VisitCounts
@@ -33,10 +33,10 @@ from pipeline.run.rundir import release_lock, write_json
 from pipeline.tabular.engine import TabularEngine
 from pipeline.tabular.scoring import score_policy, solve_optimum
 
-Config = tabular.Config
+Config = tabular_td.Config
 
 
-def train_collector(cfg: Config, task: tabular.Task, qmodule, log: tabular.EpisodeLog) -> int:
+def train_collector(cfg: Config, task: tabular_td.Task, qmodule, log: tabular_td.EpisodeLog) -> int:
     """The TorchRL chain on one task until the episode budget; returns the frames."""
     # Create env: num_envs batched QMazes (RewardSum, StepCounter) or the gymnasium env
     env = task.make_env(cfg, cfg.num_envs, cfg.seed)
@@ -95,7 +95,7 @@ def train_collector(cfg: Config, task: tabular.Task, qmodule, log: tabular.Episo
     return frames
 
 
-def train_fused(cfg: Config, task: tabular.Task, table: torch.Tensor, log: tabular.EpisodeLog):
+def train_fused(cfg: Config, task: tabular_td.Task, table: torch.Tensor, log: tabular_td.EpisodeLog):
     """The same Q-learning on the fused engine (policy, step and update in one compiled scan); returns
     (frames, compile seconds, compiled?)."""
     # Create engine over the task's transition table, updating ``table`` in place
@@ -127,8 +127,8 @@ def train_fused(cfg: Config, task: tabular.Task, table: torch.Tensor, log: tabul
 
 def main(cfg: Config) -> dict:
     # Resume: the finished sizes and the stored config, checked before anything is written
-    cfg, done = tabular.prepare(cfg)
-    run = start_run(cfg, tabular.RECIPE)
+    cfg, done = tabular_td.prepare(cfg)
+    run = start_run(cfg, tabular_td.RECIPE)
     torch.set_num_threads(1)
     # one compiled engine per size: keep dynamo from falling back to eager after its default 8
     torch._dynamo.config.cache_size_limit = max(torch._dynamo.config.cache_size_limit, 4 * len(cfg.sizes) + 8)
@@ -139,14 +139,14 @@ def main(cfg: Config) -> dict:
         log_metadata(logger, run.record, config_dict(cfg))
 
     runs = list(done)
-    for size in tabular.tasks_left(cfg, done):
+    for size in tabular_td.tasks_left(cfg, done):
         # Create the task (layout, transition table) and its exact optimum (value iteration); this size's budget
-        cfg_size = tabular.at_size(cfg, size)
-        task = tabular.make_task(cfg, size)
+        cfg_size = tabular_td.at_size(cfg, size)
+        task = tabular_td.make_task(cfg, size)
         opt = solve_optimum(task.mdp, cfg.gamma)
 
         # Create the Q table as a TensorDictModule
-        init = tabular.initial_value(cfg, task)
+        init = tabular_td.initial_value(cfg, task)
         qmodule = q_value_module(
             task.mdp.num_states, task.mdp.num_actions, num_tables=2 if cfg.rule == "double_q" else 1, init=init
         )
@@ -154,8 +154,8 @@ def main(cfg: Config) -> dict:
         # Train on the collector chain or the fused engine (train_seconds leaves out the one-off compile)
         tag = cfg.env_id or f"size{size}"
         bar = progress(total=cfg_size.episodes, desc=tag, unit="ep", enabled=cfg.progress)
-        log = tabular.EpisodeLog(cfg_size, logger, tag, bar)
-        engine = tabular.engine_of(cfg)
+        log = tabular_td.EpisodeLog(cfg_size, logger, tag, bar)
+        engine = tabular_td.engine_of(cfg)
         t0 = time.perf_counter()
         if engine == "fused":
             frames, compile_seconds, compiled = train_fused(cfg_size, task, qmodule.module.tables.data[0], log)
@@ -173,7 +173,7 @@ def main(cfg: Config) -> dict:
             logger.log_scalar(f"eval/{tag}/{name}", score[name], step=len(log.returns))
         runs.append(
             {
-                **tabular.entry_of(
+                **tabular_td.entry_of(
                     cfg_size,
                     task,
                     opt,
@@ -185,29 +185,29 @@ def main(cfg: Config) -> dict:
                     train_seconds=train_seconds,
                     compile_seconds=compile_seconds,
                 ),
-                **tabular.exploration_of(cfg_size, task, opt, greedy, len(log.returns)),
+                **tabular_td.exploration_of(cfg_size, task, opt, greedy, len(log.returns)),
             }
         )
-        tabular.save_outputs(cfg, task, opt, qmodule, greedy, run.dir / tag)
-        write_json(run.dir / tabular.PROGRESS, runs)  # a killed run resumes at the next size
+        tabular_td.save_outputs(cfg, task, opt, qmodule, greedy, run.dir / tag)
+        write_json(run.dir / tabular_td.PROGRESS, runs)  # a killed run resumes at the next size
     logger.experiment.close()
 
     # Report
-    summary = tabular.summarize(cfg, runs)
+    summary = tabular_td.summarize(cfg, runs)
     write_json(run.dir / "summary.json", summary)
     release_lock(run.dir)
-    print(tabular.report({**summary, "run_dir": str(run.dir)}))
+    print(tabular_td.report({**summary, "run_dir": str(run.dir)}))
     return {**summary, "run_dir": str(run.dir)}
 
 
 def defaults(argv) -> Config:
-    # the preset's values (tabular.PRESETS; their toy-text variants with --env-id); flags given beside them win. A
+    # the preset's values (tabular_td.PRESETS; their toy-text variants with --env-id); flags given beside them win. A
     # size's budget follows the preset for the sizes asked unless --episodes is given
     sizes = flag_values(argv, "--sizes")
     given = {"sizes": tuple(int(s) for s in sizes)} if sizes and all(s.isdigit() for s in sizes) else {}
     if flag_value(argv, "--episodes") is not None:
         given["episodes"] = Config.episodes  # a flat budget: the flag's value replaces it
-    return tabular.config_for(
+    return tabular_td.config_for(
         flag_value(argv, "--preset") or Config.preset, flag_value(argv, "--env-id", "--env_id"), **given
     )
 

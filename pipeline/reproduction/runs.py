@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from pipeline.algos import a2c, tabular
+from pipeline.algos import a2c, tabular_td
 from pipeline.reproduction.children import finished, run_child, run_recipe_child
 from pipeline.run.launch import shown_command
 
@@ -38,7 +38,7 @@ def maze_runs(cfg, out: Path, seeds: list[int], commands: list[str], resume: boo
         runs[preset] = [
             run_recipe_child(
                 "qmaze_tabular",
-                tabular.config_for(
+                tabular_td.config_for(
                     preset,
                     seed=seed,
                     out=out / "maze" / f"{preset}_seed{seed}",

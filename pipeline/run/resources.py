@@ -4,7 +4,7 @@ command line) when the estimate is more than the machine has available, before a
 
 This module knows nothing of envs or learners: they estimate their own needs (an on-policy learner's envs,
 batch and evaluations: :func:`pipeline.envs.memory.rollout_needs`; the maze's tables:
-``pipeline.algos.tabular.memory``) and hand them to :func:`require`.
+``pipeline.algos.tabular_td.memory``) and hand them to :func:`require`.
 
     >>> need = Need("a table", ("size",), 10**15, "size 10000000")
     >>> try:

@@ -122,21 +122,21 @@ def test_bad_input_message_is_one_line(tmp_path):
 def test_a_run_over_sizes_resumes_at_the_size_it_had_reached(tmp_path):
     import json
 
-    from pipeline.algos import tabular
+    from pipeline.algos import tabular_td
     from tests.conftest import load_recipe
 
     train = load_recipe("qmaze_tabular")[1]
     args = dict(sizes=(7, 9), episodes=40, num_envs=5, compile="off", fused_steps=64, progress=False)
-    whole = train(tabular.config_for(**args, out=tmp_path / "whole"))
+    whole = train(tabular_td.config_for(**args, out=tmp_path / "whole"))
     cut = tmp_path / "cut"
-    train(tabular.config_for(**{**args, "sizes": (7,)}, out=cut))
+    train(tabular_td.config_for(**{**args, "sizes": (7,)}, out=cut))
     # as if killed after the first size: the stored config asks for both sizes
     stored = json.loads((cut / "config.json").read_text())
     stored["config"]["sizes"] = [7, 9]
     (cut / "config.json").write_text(json.dumps(stored))
     (cut / "summary.json").unlink()
     first = (cut / "runs_done.json").read_text()
-    resumed = train(tabular.Config(resume=cut))
+    resumed = train(tabular_td.Config(resume=cut))
     assert [r["size"] for r in resumed["runs"]] == [7, 9]
     assert json.loads(first)[0] == resumed["runs"][0]  # the finished size is kept as it was
     keys = ("greedy_value", "normalised_gap", "greedy_success_rate", "avg_steps_per_episode")

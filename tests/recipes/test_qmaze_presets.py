@@ -4,13 +4,13 @@ columns printed beside ours and the exact figures of what the exploration costs.
 import pytest
 import torch
 
-from pipeline.algos import tabular
+from pipeline.algos import tabular_td
 from pipeline.run.errors import ConfigError
 from tests.conftest import read_json, run_recipe
 
 
 def test_each_preset_resolves_to_its_setting():
-    solve = tabular.config_for()
+    solve = tabular_td.config_for()
     assert (solve.sizes, solve.episodes_per_size, solve.gamma, solve.alpha, solve.planning, solve.eps_init) == (
         (40,),
         (800,),  # max(500, 20 x size)
@@ -19,12 +19,14 @@ def test_each_preset_resolves_to_its_setting():
         8,
         0.5,
     )
-    sized = tabular.config_for("solve", sizes=(9, 100))
-    assert sized.episodes_per_size == (500, 2000) and tabular.config_for("solve", episodes=70).episodes_per_size is None
-    toy = tabular.config_for("solve", env_id="FrozenLake-v1")
+    sized = tabular_td.config_for("solve", sizes=(9, 100))
+    assert (
+        sized.episodes_per_size == (500, 2000) and tabular_td.config_for("solve", episodes=70).episodes_per_size is None
+    )
+    toy = tabular_td.config_for("solve", env_id="FrozenLake-v1")
     assert (toy.episodes, toy.episodes_per_size, toy.eps_init) == (2000, None, 1.0)
-    cw = tabular.config_for("coursework")
-    assert cw.eps_init == 1.0 and tabular.config_for("fig2.2").eps_init == 1.0
+    cw = tabular_td.config_for("coursework")
+    assert cw.eps_init == 1.0 and tabular_td.config_for("fig2.2").eps_init == 1.0
     assert (cw.sizes, cw.episodes, cw.episodes_per_size, cw.gamma, cw.alpha, cw.planning, cw.eps_decay) == (
         (15, 20, 30, 40),
         2000,
@@ -34,7 +36,7 @@ def test_each_preset_resolves_to_its_setting():
         0,
         0.999,
     )
-    f22 = tabular.config_for("fig2.2")
+    f22 = tabular_td.config_for("fig2.2")
     assert (f22.sizes, f22.episodes_per_size, f22.gamma, f22.alpha, f22.planning, f22.eps_decay) == (
         (15, 20, 30, 40),
         (2000, 2000, 500, 500),
@@ -43,24 +45,24 @@ def test_each_preset_resolves_to_its_setting():
         0,
         0.999,
     )
-    assert [tabular.at_size(f22, s).episodes for s in f22.sizes] == [2000, 2000, 500, 500]
-    tabular.validate(f22)
+    assert [tabular_td.at_size(f22, s).episodes for s in f22.sizes] == [2000, 2000, 500, 500]
+    tabular_td.validate(f22)
     # a size's budget from the preset where --episodes is not given; a flag wins over the preset
-    assert tabular.config_for("fig2.2", sizes=(30,)).episodes_per_size == (500,)
-    assert tabular.config_for("fig2.2", sizes=(15, 7)).episodes_per_size == (2000, 500)
-    flat = tabular.config_for("fig2.2", episodes=20)
-    assert flat.episodes_per_size is None and tabular.at_size(flat, 30).episodes == 20
-    own = tabular.config_for("fig2.2", sizes=(7, 9), episodes_per_size=(10, 20))
-    assert [tabular.at_size(own, s).episodes for s in (7, 9)] == [10, 20]
+    assert tabular_td.config_for("fig2.2", sizes=(30,)).episodes_per_size == (500,)
+    assert tabular_td.config_for("fig2.2", sizes=(15, 7)).episodes_per_size == (2000, 500)
+    flat = tabular_td.config_for("fig2.2", episodes=20)
+    assert flat.episodes_per_size is None and tabular_td.at_size(flat, 30).episodes == 20
+    own = tabular_td.config_for("fig2.2", sizes=(7, 9), episodes_per_size=(10, 20))
+    assert [tabular_td.at_size(own, s).episodes for s in (7, 9)] == [10, 20]
     for bad, rule in (
         (dict(sizes=(7, 9), episodes_per_size=(10,)), "^episodes_per_size needs one budget per maze size"),
         (dict(sizes=(7,), episodes_per_size=(0,)), "^episodes_per_size must be >= 1, got 0"),
         (dict(sizes=(7,), episodes_per_size=(10,), num_envs=11), "^num_envs must be at most the least of"),
     ):
         with pytest.raises(ConfigError, match=rule):
-            tabular.validate(tabular.config_for("fig2.2", **bad))
+            tabular_td.validate(tabular_td.config_for("fig2.2", **bad))
     with pytest.raises(ConfigError, match="^preset must be one of"):
-        tabular.config_for("fast")
+        tabular_td.config_for("fast")
 
 
 def test_bad_preset_is_refused_with_one_line(tmp_path):
@@ -121,7 +123,7 @@ def test_coursework_presets_print_the_reports_columns_beside_ours(tmp_path, pres
     )
     assert len(s["why_steps"]) == 2 and s["why_steps"][0] in proc.stdout and "epsilon ends at 0.99" in proc.stdout
     # the stored config resumes with its per-size budgets
-    assert tabular.resumed(out)[0].episodes_per_size == (10, 20)
+    assert tabular_td.resumed(out)[0].episodes_per_size == (10, 20)
 
 
 def test_policy_figures_are_the_exact_episode_figures():
@@ -129,19 +131,19 @@ def test_policy_figures_are_the_exact_episode_figures():
     uniform random walk, whose expected steps with no cap exceed the fewest possible."""
     from pipeline.tabular.scoring import episode_statistics, score_policy, solve_optimum
 
-    cfg = tabular.config_for("fig2.2", sizes=(7,))
-    task = tabular.make_task(cfg, 7)
+    cfg = tabular_td.config_for("fig2.2", sizes=(7,))
+    task = tabular_td.make_task(cfg, 7)
     opt = solve_optimum(task.mdp, cfg.gamma)
     A = task.mdp.num_actions
-    fewest = tabular.policy_figures(task.mdp, tabular.epsilon_greedy(opt.fewest_policy, 0.0, A))
+    fewest = tabular_td.policy_figures(task.mdp, tabular_td.epsilon_greedy(opt.fewest_policy, 0.0, A))
     assert fewest["steps"] == pytest.approx(opt.optimal_expected_steps, rel=1e-9)
     success, length = episode_statistics(task.mdp, opt.fewest_policy)
     assert (fewest["capped_success"], fewest["capped_steps"]) == pytest.approx((success, length), rel=1e-9)
     # with no cap, a deterministic policy's expected total reward is its undiscounted value
-    value = score_policy(task.mdp, opt, opt.fewest_policy, tabular.UNDISCOUNTED)["greedy_value"]
+    value = score_policy(task.mdp, opt, opt.fewest_policy, tabular_td.UNDISCOUNTED)["greedy_value"]
     assert fewest["reward"] == pytest.approx(value, rel=1e-9)
-    walk = tabular.policy_figures(task.mdp, tabular.epsilon_greedy(opt.fewest_policy, 1.0, A))
-    uniform = tabular.policy_figures(task.mdp, torch.full((task.mdp.num_states, A), 0.25, dtype=torch.float64))
+    walk = tabular_td.policy_figures(task.mdp, tabular_td.epsilon_greedy(opt.fewest_policy, 1.0, A))
+    uniform = tabular_td.policy_figures(task.mdp, torch.full((task.mdp.num_states, A), 0.25, dtype=torch.float64))
     assert walk == pytest.approx(uniform, rel=1e-9)
     assert walk["steps"] > 5 * opt.optimal_expected_steps and walk["reward"] < fewest["reward"]
 
@@ -151,10 +153,10 @@ def test_a_run_stored_without_eps_init_resumes_with_the_epsilon_of_its_version(t
 
     from pipeline.run.rundir import write_config
 
-    cfg = tabular.config_for("solve", sizes=(9,), out=tmp_path)
+    cfg = tabular_td.config_for("solve", sizes=(9,), out=tmp_path)
     write_config(tmp_path, cfg, cfg.seed, "cpu")
-    assert tabular.resumed(tmp_path)[0].eps_init == 0.5  # stored resolved: the solve preset's
+    assert tabular_td.resumed(tmp_path)[0].eps_init == 0.5  # stored resolved: the solve preset's
     stored = json.loads((tmp_path / "config.json").read_text())
     del stored["config"]["eps_init"]
     (tmp_path / "config.json").write_text(json.dumps(stored))
-    assert tabular.resumed(tmp_path)[0].eps_init == 1.0  # the field's default before presets set it
+    assert tabular_td.resumed(tmp_path)[0].eps_init == 1.0  # the field's default before presets set it

@@ -6,7 +6,7 @@ import uuid
 
 import pytest
 
-from pipeline.algos import tabular
+from pipeline.algos import tabular_td
 from pipeline.analysis.claims import counts, verdict
 from pipeline.reproduction import coursework
 from pipeline.reproduction.page import render
@@ -16,7 +16,7 @@ from tests.conftest import processes_with_token, read_json, run_recipe
 def _maze_runs(steps_scale=1.0, seeds=5):
     """Summaries as the maze recipe writes them: ``seeds`` seeds of each preset, every size, spread 0.9x-1.1x."""
     runs = {}
-    for preset, figures in tabular.REPORT_FIGURES.items():
+    for preset, figures in tabular_td.REPORT_FIGURES.items():
         runs[preset] = []
         for k in range(seeds):
             f = 0.9 + 0.2 * k / max(seeds - 1, 1)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.algos import a2c, reinforce, tabular
+from pipeline.algos import a2c, reinforce, tabular_td
 from pipeline.run.cli import run_cli
 from pipeline.run.launch import RecipeFailed, config_argv, recipe_command, run_recipe
 from tests.conftest import load_recipe
@@ -15,7 +15,7 @@ CONFIGS = [
     ("a2c_cartpole", a2c.Config(seed=3, hidden=(7, 5), episodes=40, loc_bound=None, compile=True)),
     ("a2c_cartpole", a2c.config_for("Pendulum-v1", gamma=0.95, out=Path("/tmp/x"))),  # its env's own defaults
     ("reinforce_linear", reinforce.Config(critic_hidden=(), baseline="with", normalize_advantage=False)),
-    ("qmaze_tabular", tabular.config_for("coursework", sizes=(7, 9), init=-1.5)),  # the preset's fields
+    ("qmaze_tabular", tabular_td.config_for("coursework", sizes=(7, 9), init=-1.5)),  # the preset's fields
 ]
 
 

@@ -2,8 +2,8 @@
 
 import pytest
 
-from pipeline.algos import tabular
-from pipeline.algos.tabular.memory import check_sizes, size_needs
+from pipeline.algos import tabular_td
+from pipeline.algos.tabular_td.memory import check_sizes, size_needs
 from pipeline.run.errors import ConfigError
 from tests.conftest import run_recipe
 
@@ -20,5 +20,5 @@ def test_memory_estimate_grows_with_the_entrance_variants_and_refuses_by_field()
 def test_above_the_reports_largest_size_is_refused_before_any_run_directory(tmp_path):
     proc = run_recipe("qmaze_tabular", "--sizes", "501", "--out", str(tmp_path / "x"), check=False)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
-    assert f"--sizes must be in [5, {tabular.MAX_SIZE}]" in proc.stderr and tabular.MAX_SIZE == 500
+    assert f"--sizes must be in [5, {tabular_td.MAX_SIZE}]" in proc.stderr and tabular_td.MAX_SIZE == 500
     assert not (tmp_path / "x").exists()

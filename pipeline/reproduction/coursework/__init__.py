@@ -3,7 +3,7 @@
 The claims are rows of data (:data:`ROWS`: id, where, text, the report's number, what is measured, the rule);
 the runs' summaries become measurements (:func:`maze_measurements`, :func:`a2c_measurements`) and
 :func:`coursework_claims` judges every row on them. The report's own figures live as data too (the maze's
-Fig 2.1 / 2.2 in :data:`pipeline.algos.tabular.REPORT_FIGURES`, Fig 5, Fig 6's v0 row and Fig 9 here).
+Fig 2.1 / 2.2 in :data:`pipeline.algos.tabular_td.REPORT_FIGURES`, Fig 5, Fig 6's v0 row and Fig 9 here).
 
     >>> FIG5[0]["mean_reward"], FIG5[0]["num_envs"]
     (140.426, 24)

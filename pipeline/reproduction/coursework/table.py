@@ -8,7 +8,7 @@ Both pages (docs/reproduction/maze.md and coursework.md) render these entries, s
 
 from __future__ import annotations
 
-from pipeline.algos.tabular import REPORT_FIGURES
+from pipeline.algos.tabular_td import REPORT_FIGURES
 from pipeline.reproduction.coursework.figures import FIG5, FIG6_V0, FIG9
 from pipeline.reproduction.coursework.stated import STATED_ROWS
 from pipeline.reproduction.rows import Row, judge

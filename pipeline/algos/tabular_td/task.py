@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import torch
 from torchrl.envs import RewardSum, StepCounter, TransformedEnv
 
-from pipeline.algos.tabular.config import Config, learner_of, resumed, validate
+from pipeline.algos.tabular_td.config import Config, learner_of, resumed, validate
 from pipeline.envs import make_env
 from pipeline.envs.maze import MazeModel, QMazeEnv
 from pipeline.envs.maze.layout import prim_maze

@@ -1,5 +1,5 @@
-"""The maze learner's three presets (``solve``, ``coursework``, ``fig2.2``: the values a config's None fields
-take, see :func:`~pipeline.algos.tabular.config.resolve`) and the coursework report's own figures that the
+"""The maze learner's three presets (``solve``, ``coursework``, ``fig2.2``: the values the command line starts
+from, see :func:`~pipeline.algos.tabular_td.config.config_for`) and the coursework report's own figures that the
 two coursework presets print beside ours."""
 
 from __future__ import annotations

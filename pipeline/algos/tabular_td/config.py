@@ -13,8 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, get_args
 
-from pipeline.algos.tabular.memory import check_sizes
-from pipeline.algos.tabular.presets import PRESETS
+from pipeline.algos.tabular_td.memory import check_sizes
+from pipeline.algos.tabular_td.presets import PRESETS
 from pipeline.envs import check_env_id
 from pipeline.losses.q_learning import RULES, Rule
 from pipeline.run.config import RunConfig

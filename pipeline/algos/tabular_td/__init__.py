@@ -21,7 +21,7 @@ Q-learning with its options on any finite MDP, tested equal to the chain).
     0.9
 """
 
-from pipeline.algos.tabular.config import (  # noqa: F401
+from pipeline.algos.tabular_td.config import (  # noqa: F401
     ENGINES,
     MAX_SIZE,
     PROGRESS,
@@ -34,8 +34,8 @@ from pipeline.algos.tabular.config import (  # noqa: F401
     resumed,
     validate,
 )
-from pipeline.algos.tabular.presets import PRESETS, REPORT_FIGURE_NAMES, REPORT_FIGURES  # noqa: F401
-from pipeline.algos.tabular.report import (  # noqa: F401
+from pipeline.algos.tabular_td.presets import PRESETS, REPORT_FIGURE_NAMES, REPORT_FIGURES  # noqa: F401
+from pipeline.algos.tabular_td.report import (  # noqa: F401
     UNDISCOUNTED,
     capped_text,
     epsilon_greedy,
@@ -51,7 +51,7 @@ from pipeline.algos.tabular.report import (  # noqa: F401
     why_gamma,
     why_steps,
 )
-from pipeline.algos.tabular.task import (  # noqa: F401
+from pipeline.algos.tabular_td.task import (  # noqa: F401
     EpisodeLog,
     Task,
     entry_of,

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import torch
 
-from pipeline.algos.tabular.config import Config
-from pipeline.algos.tabular.presets import REPORT_FIGURE_NAMES, REPORT_FIGURES
-from pipeline.algos.tabular.task import Task
+from pipeline.algos.tabular_td.config import Config
+from pipeline.algos.tabular_td.presets import REPORT_FIGURE_NAMES, REPORT_FIGURES
+from pipeline.algos.tabular_td.task import Task
 from pipeline.envs.maze.layout import save_layout
 from pipeline.envs.maze.render import draw_maze
 from pipeline.envs.maze.table import render_text
