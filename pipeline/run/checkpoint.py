@@ -17,7 +17,6 @@ from pipeline.run.errors import ConfigError
 from pipeline.run.rundir import save_torch
 
 CHECKPOINT = "checkpoint.pt"
-CONVERT = "python -m pipeline.run.convert_checkpoint"
 
 
 def safe_load(path: str | Path, what: str) -> Any:
@@ -37,8 +36,7 @@ def safe_load(path: str | Path, what: str) -> Any:
 
     Raises:
         ConfigError: one line naming the file, when it holds something other than tensors and plain data or is
-            unreadable (missing, truncated, not a torch file), with the command that converts a run of an
-            earlier version the user trusts (:mod:`pipeline.run.convert_checkpoint`).
+            unreadable (missing, truncated, not a torch file).
     """
     path = Path(path)
     try:
@@ -55,10 +53,7 @@ def safe_load(path: str | Path, what: str) -> Any:
     except Exception as err:  # torch raises many kinds for a truncated or foreign file
         first = (str(err).strip().splitlines() or [""])[0][:120]
         problem = f"is unreadable ({type(err).__name__}{': ' + first if first else ''}; truncated, or not torch's)"
-    raise ConfigError(
-        f"{what} {str(path)!r} {problem}; if it is a run of an earlier version that you trust, "
-        f"convert it with: {CONVERT} {str(path.parent)!r}"
-    ) from None
+    raise ConfigError(f"{what} {str(path)!r} {problem}") from None
 
 
 def _refused(err: Exception) -> str:

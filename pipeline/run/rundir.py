@@ -257,13 +257,14 @@ def write_config(run_dir: Path, cfg: Any, seed: int, device: torch.device | str)
     return record
 
 
-def read_config(run_dir: str | Path, config_cls: type, recipe: str, legacy: dict | None = None, **fixed: Any):
+def read_config(run_dir: str | Path, config_cls: type, recipe: str, **fixed: Any):
     """The config a run directory stores (``config.json``, from :func:`write_config`) as ``config_cls``: the one
     resume reader of the recipes.
 
-    Lists are read back as tuples and fields ``config_cls`` does not have are dropped; ``legacy`` gives the values
-    of fields a run of an earlier version did not store (that version's behaviour); ``out`` and ``resume`` point
-    at ``run_dir``, then ``fixed`` is applied. A directory without a readable run config is refused.
+    Lists are read back as tuples; ``out`` and ``resume`` point at ``run_dir``, then ``fixed`` is applied. A
+    directory without a readable run config is refused, and so is a config that lacks a field of ``config_cls``
+    or holds one it does not know: a run of another version, whose behaviour this one would change silently (the
+    project has had no release: such a run is run again, not converted).
     """
     path = Path(run_dir) / "config.json"
     if not path.is_file():
@@ -271,7 +272,17 @@ def read_config(run_dir: str | Path, config_cls: type, recipe: str, legacy: dict
     fields = {f.name for f in dataclasses.fields(config_cls)}
     try:
         stored = json.loads(path.read_text())["config"]
-        stored = {k: tuple(v) if isinstance(v, list) else v for k, v in stored.items() if k in fields}
-        return config_cls(**{**(legacy or {}), **stored, "out": Path(run_dir), "resume": Path(run_dir), **fixed})
+        missing, unknown = sorted(fields - set(stored)), sorted(set(stored) - fields)
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        raise ConfigError(f"resume {str(run_dir)!r}: config.json is not a {recipe} run config", "resume") from None
+    if missing or unknown:
+        names = ", ".join([*(f"no {k}" for k in missing), *(f"an unknown {k}" for k in unknown)][:4])
+        raise ConfigError(
+            f"resume {str(run_dir)!r} is a {recipe} run of another version ({names}); start it again with this one",
+            "resume",
+        )
+    try:
+        stored = {k: tuple(v) if isinstance(v, list) else v for k, v in stored.items()}
+        return config_cls(**{**stored, "out": Path(run_dir), "resume": Path(run_dir), **fixed})
     except (OSError, ValueError, KeyError, TypeError, AttributeError):
         raise ConfigError(f"resume {str(run_dir)!r}: config.json is not a {recipe} run config", "resume") from None

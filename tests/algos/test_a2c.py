@@ -192,21 +192,21 @@ def test_an_env_id_brings_its_own_defaults_and_flags_still_win():
     assert cartpole == a2c.Config(seed=4)  # CartPole: Config's own defaults
 
 
-def test_a_run_stored_before_lr_horizon_resumes_annealed_over_its_budget(tmp_path):
+def test_a_run_of_another_version_is_refused_not_resumed_with_other_behaviour(tmp_path):
     import json
 
+    from pipeline.run.errors import ConfigError
     from pipeline.run.rundir import write_config
 
     cfg = a2c.Config(frames=100_000, out=tmp_path)
     write_config(tmp_path, cfg, cfg.seed, "cpu")
+    assert a2c.resumed_config(tmp_path).lr_horizon == cfg.lr_horizon  # this version's run resumes as stored
     stored = json.loads((tmp_path / "config.json").read_text())
-    assert stored["config"]["lr_horizon"] == 500_000  # a run of this version stores its horizon
     del stored["config"]["lr_horizon"]  # as a run of the version before wrote it
+    stored["config"]["loc_scale"] = 1.0  # and a field this version does not have
     (tmp_path / "config.json").write_text(json.dumps(stored))
-    old = a2c.resumed_config(tmp_path)
-    record = TrainingRecord()
-    record.frames = 50_000
-    assert old.lr_horizon == 0 and a2c.lr_at(old, record) == pytest.approx(0.5 * cfg.lr)
+    with pytest.raises(ConfigError, match=r"run of another version \(no lr_horizon, an unknown loc_scale\)"):
+        a2c.resumed_config(tmp_path)
 
 
 def test_a_model_file_of_another_layout_is_refused_in_one_line(tmp_path):

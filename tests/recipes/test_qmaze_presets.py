@@ -148,9 +148,10 @@ def test_policy_figures_are_the_exact_episode_figures():
     assert walk["steps"] > 5 * opt.optimal_expected_steps and walk["reward"] < fewest["reward"]
 
 
-def test_a_run_stored_without_eps_init_resumes_with_the_epsilon_of_its_version(tmp_path):
+def test_a_run_stored_without_eps_init_is_refused_as_another_versions(tmp_path):
     import json
 
+    from pipeline.run.errors import ConfigError
     from pipeline.run.rundir import write_config
 
     cfg = tabular_td.config_for("solve", sizes=(9,), out=tmp_path)
@@ -159,4 +160,5 @@ def test_a_run_stored_without_eps_init_resumes_with_the_epsilon_of_its_version(t
     stored = json.loads((tmp_path / "config.json").read_text())
     del stored["config"]["eps_init"]
     (tmp_path / "config.json").write_text(json.dumps(stored))
-    assert tabular_td.resumed(tmp_path)[0].eps_init == 1.0  # the field's default before presets set it
+    with pytest.raises(ConfigError, match="run of another version"):
+        tabular_td.resumed(tmp_path)

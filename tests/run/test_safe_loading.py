@@ -1,11 +1,8 @@
 """Files read back from a run directory never run code: each loader refuses a crafted pickle in one line, leaving
-the directory as it was; the allowlist is torch's own (plus tensordict's containers); the converter turns an
-old-style checkpoint of a trusted run into one that loads safely and resumes."""
+the directory as it was; the allowlist is torch's own (plus tensordict's containers)."""
 
-import contextlib
 import dataclasses
 import fractions
-import io
 import os
 import pathlib
 import shutil
@@ -15,13 +12,12 @@ import sys
 import numpy as np
 import pytest
 import torch
-from tensordict import TensorDict
 
 from pipeline.algos.record import TrainingRecord
 from pipeline.run.checkpoint import load_checkpoint, safe_load
 from pipeline.run.errors import ConfigError
 from pipeline.run.rundir import save_torch
-from tests.conftest import ROOT, read_json, run_recipe
+from tests.conftest import ROOT, run_recipe
 
 TINY = [
     "--frames",
@@ -113,7 +109,6 @@ def test_a_crafted_checkpoint_is_refused_in_one_line_and_runs_nothing(run_copy, 
         load_checkpoint(run_copy)
     line = one_line(str(err.value))
     assert str(run_copy / "checkpoint.pt") in line and "something other than tensors and plain data" in line
-    assert f"python -m pipeline.run.convert_checkpoint {str(run_copy)!r}" in line
     assert not marker.exists() and snapshot(run_copy) == before
 
 
@@ -188,7 +183,7 @@ def test_resume_of_a_crafted_checkpoint_exits_2_with_one_line_and_changes_nothin
     assert proc.returncode == 2, proc.stderr[-2000:]
     line = one_line(proc.stderr)
     assert line.startswith("error: checkpoint ") and str(run_copy / "checkpoint.pt") in line
-    assert "something other than tensors and plain data" in line and "convert_checkpoint" in line
+    assert "something other than tensors and plain data" in line
     assert not marker.exists() and snapshot(run_copy) == before
 
 
@@ -231,86 +226,6 @@ def test_this_project_allows_no_global_of_its_own():
     """No ``add_safe_globals`` of NumPy or pipeline types: after importing the loaders and the recipes' modules,
     the extra globals are torch's and tensordict's only."""
     import pipeline.algos.a2c  # noqa: F401
-    import pipeline.run.convert_checkpoint  # noqa: F401
 
     modules = {getattr(g, "__module__", None) or str(g) for g in torch.serialization.get_safe_globals()}
     assert all(m.split(".")[0] in {"torch", "tensordict"} or "tensordict" in m for m in modules), modules
-
-
-def old_style(ckpt: dict) -> dict:
-    """The same checkpoint as an earlier writer could have stored it: NumPy arrays, scalars and generators,
-    and a TensorDict."""
-    old = dict(ckpt)
-    env = dict(ckpt["env"])
-    env["state"], env["steps"] = env["state"].numpy(), env["steps"].numpy()
-    rngs = []
-    for state in env["rngs"]:
-        g = np.random.default_rng()
-        g.bit_generator.state = state
-        rngs.append(g)
-    env["rngs"] = rngs
-    old["env"] = env
-    old["record"] = {
-        **ckpt["record"],
-        "best_mean": np.float64(ckpt["record"]["best_mean"]),
-        "evals": [{**e, "mean": np.float32(e["mean"])} for e in ckpt["record"]["evals"]],
-    }
-    old["carrier"] = TensorDict(observation=torch.zeros(4, 4), batch_size=[4])
-    return old
-
-
-def convert(*args: str, in_process: bool = True) -> subprocess.CompletedProcess:
-    """``python -m pipeline.run.convert_checkpoint ARGS``: as a command, or through its entry point in this process."""
-    if not in_process:
-        return subprocess.run(
-            [sys.executable, "-m", "pipeline.run.convert_checkpoint", *args],
-            cwd=ROOT,
-            capture_output=True,
-            text=True,
-            timeout=300,
-        )
-    from pipeline.run import convert_checkpoint
-    from pipeline.run.cli import run_cli
-
-    out, err, code = io.StringIO(), io.StringIO(), 0
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            run_cli(convert_checkpoint.Config, convert_checkpoint.main, list(args))
-        except SystemExit as exc:
-            code = exc.code
-    return subprocess.CompletedProcess(args, code, out.getvalue(), err.getvalue())
-
-
-def test_the_converter_turns_an_old_style_checkpoint_into_one_that_loads_safely_and_resumes(run_copy):
-    genuine = load_checkpoint(run_copy)
-    torch.save(old_style(genuine), run_copy / "checkpoint.pt")
-    with pytest.raises(ConfigError, match="python -m pipeline.run.convert_checkpoint"):
-        load_checkpoint(run_copy)
-    models = {name: (run_copy / name).stat().st_mtime_ns for name in ("last_model.pt", "best_model.pt")}
-    proc = convert(str(run_copy), in_process=False)
-    assert proc.returncode == 0 and proc.stdout.strip() == f"{run_copy}: converted checkpoint.pt", proc.stderr
-    assert all((run_copy / name).stat().st_mtime_ns == m for name, m in models.items())  # already safe: untouched
-    assert not list(run_copy.glob(".*.tmp"))
-    new = load_checkpoint(run_copy)
-    assert torch.equal(new["env"]["state"], genuine["env"]["state"])
-    assert torch.equal(new["env"]["steps"], genuine["env"]["steps"])
-    assert new["env"]["rngs"] == genuine["env"]["rngs"]
-    assert new["record"]["best_mean"] == genuine["record"]["best_mean"]
-    assert new["record"]["evals"] == genuine["record"]["evals"]
-    assert type(new["record"]["best_mean"]) is float and type(new["record"]["evals"][0]["mean"]) is float
-    assert torch.equal(new["carrier"]["observation"], torch.zeros(4, 4))
-    assert convert(str(run_copy)).stdout.strip() == f"{run_copy}: every .pt file already loads safely"
-    # the converted run resumes (a finished one: its last evaluation and test again), with the same test
-    first = read_json(run_copy / "summary.json")["test"]["returns"]
-    run_recipe("a2c_cartpole", "--resume", str(run_copy))
-    assert read_json(run_copy / "summary.json")["test"]["returns"] == first
-
-
-def test_the_converter_refuses_what_it_cannot_convert_in_one_line_and_leaves_it(run_copy, tmp_path):
-    torch.save({"w": torch.zeros(2), "odd": fractions.Fraction(1, 3)}, run_copy / "last_model.pt")
-    before = snapshot(run_copy)
-    proc = convert(str(run_copy))
-    assert proc.returncode == 2
-    assert "cannot convert fractions.Fraction at /odd" in one_line(proc.stderr)
-    assert snapshot(run_copy) == before
-    assert convert(str(tmp_path / "absent")).returncode == 2

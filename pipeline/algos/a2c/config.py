@@ -278,11 +278,8 @@ def check_memory(cfg: Config) -> None:
 
 
 def resumed_config(run_dir: Path) -> Config:
-    """The config stored in a run directory, for ``--resume``; fields a run of an earlier version did not store
-    keep that version's behaviour."""
-    return read_config(
-        run_dir, Config, "a2c_cartpole", legacy={"loc_bound": None, "log_every": 1, "hidden": (64, 64), "lr_horizon": 0}
-    )
+    """The config stored in a run directory, for ``--resume`` (a run of another version is refused)."""
+    return read_config(run_dir, Config, "a2c_cartpole")
 
 
 def lr_at(cfg: Config, record: TrainingRecord) -> float:

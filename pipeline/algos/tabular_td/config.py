@@ -95,26 +95,9 @@ class Config(RunConfig):
 PROGRESS = "runs_done.json"  # the finished sizes' entries, written after each size
 
 
-def _earlier_names(run_dir: Path) -> dict:
-    """Fields a run of an earlier version stored otherwise: ``slip`` is ``move_prob``; without ``optimistic`` its
-    preset's; without ``eps_init`` 1.0."""
-    try:
-        stored = json.loads((Path(run_dir) / "config.json").read_text())["config"]
-    except (OSError, ValueError, KeyError, TypeError):
-        return {}  # read_config refuses it
-    if not isinstance(stored, dict):
-        return {}
-    fixed = {"move_prob": stored["slip"]} if "slip" in stored else {}
-    if "optimistic" not in stored and stored.get("preset") in PRESETS:
-        fixed["optimistic"] = PRESETS[stored["preset"]]["optimistic"]
-    if stored.get("eps_init") is None:
-        fixed["eps_init"] = 1.0
-    return fixed
-
-
 def resumed(run_dir: Path) -> tuple[Config, list]:
     """The stored config and the finished sizes of a run directory; read before anything is written."""
-    cfg = read_config(run_dir, Config, "qmaze_tabular", overwrite=True, **_earlier_names(run_dir))
+    cfg = read_config(run_dir, Config, "qmaze_tabular", overwrite=True)
     try:
         done = json.loads((Path(run_dir) / PROGRESS).read_text()) if (Path(run_dir) / PROGRESS).exists() else []
     except (OSError, ValueError):
