@@ -68,7 +68,7 @@ def make_actor_critic(
             seeds of A2C on Pendulum that collapsed to ~-1,500 without it); ``None``: unbounded.
         return_log_prob: the actor also writes its sample's ``action_log_prob`` (PPO's ratio reads it;
             ``A2CLoss`` and ``ReinforceLoss`` recompute the log-probability with gradients, so A2C's collector skips
-            it: ~25 us of a 64-env step, docs/benchmarks.md).
+            it: its cost per step is in docs/benchmarks.md).
 
     Returns:
         ``(actor, critic)``: the actor writes ``logits`` (discrete; ``loc`` and ``scale`` continuous),
