@@ -15,10 +15,8 @@ the children end when this process ends, however it is stopped.
 
 from __future__ import annotations
 
-import atexit
 import json
 import shutil
-import time
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Literal
@@ -29,7 +27,7 @@ from pipeline.analysis import claims as judged
 from pipeline.reproduction import coursework, lecture, runs
 from pipeline.reproduction.children import run_child
 from pipeline.reproduction.facts import fact_measurements
-from pipeline.reproduction.page import machine, render
+from pipeline.reproduction.page import WallClock, machine, render
 from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, start_run
 from pipeline.run.errors import ConfigError
@@ -140,22 +138,7 @@ def run_coursework(cfg: Config, out: Path, commands: list[str]) -> tuple[list[di
                       ("coursework_cross_test_rewards.png", f"{tested}/test_rewards.png")):  # fmt: skip
         if (out / src).exists():
             shutil.copyfile(out / src, out / name)
-    notes = [
-        "## Task 4: Fig 9 beside ours",
-        "",
-        "```",
-        coursework.fig9_table(seeded["matrix"]),
-        "```",
-        "",
-        "Selected by the report's rule: "
-        + "; ".join(f"{env}: " + ", ".join(f"{h} {v}" for h, v in hy.items()) for env, hy in selected.items())
-        + ".",
-        "",
-        "![cross-test](coursework_cross_test_rewards.png)",
-        "",
-        "![sweep](coursework_sweep_metrics_vs_lr.png)",
-    ]
-    return entries, "\n".join(notes)
+    return entries, coursework.notes(seeded["matrix"], selected)
 
 
 def run_lecture(cfg: Config, out: Path, commands: list[str]) -> tuple[list[dict], str]:
@@ -186,40 +169,7 @@ def run_lecture(cfg: Config, out: Path, commands: list[str]) -> tuple[list[dict]
     for name in ("return_distributions.png", "return_vs_epsilon.png"):  # named as docs/reproduction/ keeps them
         if (out / "3_policy_comparison" / name).exists():
             shutil.copyfile(out / "3_policy_comparison" / name, out / f"lecture_{name}")
-    notes = [
-        "## The policies",
-        "",
-        f"{episodes} episodes per policy on CartPole-v1, every policy on the same starts (episode i from seed i).",
-        "",
-        "| policy | mean | std | 95% CI of the mean | success |",
-        "|---|---|---|---|---|",
-        *[
-            f"| {n} | {t['mean']:.1f} | {t['std']:.1f} | [{t['ci_low']:.1f}, {t['ci_high']:.1f}] | "
-            f"{t['success_rate']:.0%} |"
-            for n, t in comp["policies"].items()
-        ],
-        "",
-        "![returns](lecture_return_distributions.png)",
-        "",
-        "![epsilon](lecture_return_vs_epsilon.png)",
-    ]
-    return judged.tagged(entries, budget_of(cfg)), "\n".join(notes)
-
-
-class WallClock:
-    """The run's wall time over every invocation: a resumed run adds its own to what ``wall.json`` holds, and each
-    invocation writes its total there as it exits (an invocation killed with SIGKILL loses its own minutes)."""
-
-    def __init__(self, path: Path, resumed: bool) -> None:
-        self.path, self.t0 = path, time.perf_counter()
-        self.before = json.loads(path.read_text())["minutes"] if resumed and path.exists() else 0.0
-        atexit.register(self.save)
-
-    def minutes(self) -> float:
-        return self.before + (time.perf_counter() - self.t0) / 60
-
-    def save(self) -> None:
-        write_json(self.path, {"minutes": self.minutes()})
+    return judged.tagged(entries, budget_of(cfg)), lecture.notes(comp["policies"], episodes)
 
 
 def command_of(cfg: Config) -> str:

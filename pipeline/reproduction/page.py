@@ -9,10 +9,15 @@ when the run ends; every verdict is in ``entries``.
 
 from __future__ import annotations
 
+import atexit
+import json
 import os
 import platform
+import time
+from pathlib import Path
 
 from pipeline.analysis.claims import markdown
+from pipeline.run.rundir import write_json
 
 TITLES = {"coursework": "The coursework report", "lecture": "The lecture"}
 MAZE_BEGIN = "<!-- claims: rendered from coursework.claims.json (pipeline.reproduction.page.maze_block) -->"
@@ -66,3 +71,19 @@ def maze_block(payload: dict) -> str:
     """The Task 1-2 entries of a coursework ``claims.json``, between the markers maze.md holds them in."""
     entries = [e for e in payload["entries"] if e["where"].startswith(("Task 1", "Task 2"))]
     return "\n".join([MAZE_BEGIN, "", markdown(entries), "", MAZE_END])
+
+
+class WallClock:
+    """The run's wall time over every invocation: a resumed run adds its own to what ``wall.json`` holds, and each
+    invocation writes its total there as it exits (an invocation killed with SIGKILL loses its own minutes)."""
+
+    def __init__(self, path: Path, resumed: bool) -> None:
+        self.path, self.t0 = path, time.perf_counter()
+        self.before = json.loads(path.read_text())["minutes"] if resumed and path.exists() else 0.0
+        atexit.register(self.save)
+
+    def minutes(self) -> float:
+        return self.before + (time.perf_counter() - self.t0) / 60
+
+    def save(self) -> None:
+        write_json(self.path, {"minutes": self.minutes()})

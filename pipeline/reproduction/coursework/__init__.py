@@ -12,7 +12,7 @@ Fig 2.1 / 2.2 in :data:`pipeline.algos.tabular_td.REPORT_FIGURES`, Fig 5, Fig 6'
 from __future__ import annotations
 
 from pipeline.reproduction.coursework.a2c import a2c_measurements
-from pipeline.reproduction.coursework.figures import FIG5, FIG6_V0, FIG9, fig9_table
+from pipeline.reproduction.coursework.figures import FIG5, FIG6_V0, FIG9, fig9_table, notes
 from pipeline.reproduction.coursework.maze import maze_measurements
 from pipeline.reproduction.coursework.table import ROWS, Row, coursework_claims, judge
 
@@ -27,4 +27,5 @@ __all__ = [
     "fig9_table",
     "judge",
     "maze_measurements",
+    "notes",
 ]

@@ -105,3 +105,24 @@ def fig9_table(matrix: list[dict]) -> str:
         )
     lines.append("ours, with the coursework report's Fig 9 figure in parentheses")
     return "\n".join(lines)
+
+
+def notes(matrix: list[dict], selected: dict[str, dict]) -> str:
+    """The page's notes: Fig 9 beside our cross-test ``matrix``, the models the report's rule ``selected``, and
+    the figures."""
+    chosen = "; ".join(f"{env}: " + ", ".join(f"{h} {v}" for h, v in hy.items()) for env, hy in selected.items())
+    return "\n".join(
+        [
+            "## Task 4: Fig 9 beside ours",
+            "",
+            "```",
+            fig9_table(matrix),
+            "```",
+            "",
+            f"Selected by the report's rule: {chosen}.",
+            "",
+            "![cross-test](coursework_cross_test_rewards.png)",
+            "",
+            "![sweep](coursework_sweep_metrics_vs_lr.png)",
+        ]
+    )

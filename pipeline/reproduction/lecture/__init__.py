@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pipeline.reproduction.lecture.basics import random_policy_claims, returns_claims, setup_claims
 from pipeline.reproduction.lecture.comparison import comparison_claims
-from pipeline.reproduction.lecture.figures import BENCHMARKS, EPS, EXP04, HEURISTIC, RANDOM, geometric_at_most
+from pipeline.reproduction.lecture.figures import BENCHMARKS, EPS, EXP04, HEURISTIC, RANDOM, geometric_at_most, notes
 from pipeline.reproduction.lecture.rows import fact_claims
 
 __all__ = [
@@ -24,6 +24,7 @@ __all__ = [
     "comparison_claims",
     "fact_claims",
     "geometric_at_most",
+    "notes",
     "random_policy_claims",
     "returns_claims",
     "setup_claims",

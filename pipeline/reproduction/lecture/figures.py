@@ -78,3 +78,27 @@ def spread_claims(id, where, text, doc_mean, doc_pm, entry: dict, seed) -> list[
             n=n,
         ),
     ]
+
+
+def notes(policies: dict[str, dict], episodes: str) -> str:
+    """The page's notes: every policy's returns (``policy_comparison``'s ``policies``) and the figures."""
+    rows = [
+        f"| {n} | {t['mean']:.1f} | {t['std']:.1f} | [{t['ci_low']:.1f}, {t['ci_high']:.1f}] | "
+        f"{t['success_rate']:.0%} |"
+        for n, t in policies.items()
+    ]
+    return "\n".join(
+        [
+            "## The policies",
+            "",
+            f"{episodes} episodes per policy on CartPole-v1, every policy on the same starts (episode i from seed i).",
+            "",
+            "| policy | mean | std | 95% CI of the mean | success |",
+            "|---|---|---|---|---|",
+            *rows,
+            "",
+            "![returns](lecture_return_distributions.png)",
+            "",
+            "![epsilon](lecture_return_vs_epsilon.png)",
+        ]
+    )
