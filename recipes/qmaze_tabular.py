@@ -25,7 +25,7 @@ from pipeline.losses.dyna import DynaPlanningLoss
 from pipeline.losses.q_learning import TabularTDLoss
 from pipeline.modules.dyna import DynaModel, VisitCounts
 from pipeline.modules.qtable import explorative_policy, q_value_module
-from pipeline.run.cli import flag_value, flag_values, run_cli
+from pipeline.run.cli import run_cli
 from pipeline.run.config import config_dict, start_run
 from pipeline.run.logger import log_metadata, open_logger
 from pipeline.run.progress import progress
@@ -171,23 +171,9 @@ def main(cfg: Config) -> dict:
         score = score_policy(task.mdp, opt, greedy, cfg.gamma)
         for name in ("greedy_success_rate", "steps_ratio", "greedy_expected_steps", "normalised_gap"):
             logger.log_scalar(f"eval/{tag}/{name}", score[name], step=len(log.returns))
-        runs.append(
-            {
-                **tabular_td.entry_of(
-                    cfg_size,
-                    task,
-                    opt,
-                    log,
-                    score=score,
-                    init=init,
-                    engine=engine,
-                    frames=frames,
-                    train_seconds=train_seconds,
-                    compile_seconds=compile_seconds,
-                ),
-                **tabular_td.exploration_of(cfg_size, task, opt, greedy, len(log.returns)),
-            }
-        )
+        timing = dict(frames=frames, train_seconds=train_seconds, compile_seconds=compile_seconds)
+        entry = tabular_td.entry_of(cfg_size, task, opt, log, score=score, init=init, engine=engine, **timing)
+        runs.append({**entry, **tabular_td.exploration_of(cfg_size, task, opt, greedy, len(log.returns))})
         tabular_td.save_outputs(cfg, task, opt, qmodule, greedy, run.dir / tag)
         write_json(run.dir / tabular_td.PROGRESS, runs)  # a killed run resumes at the next size
     logger.experiment.close()
@@ -200,17 +186,7 @@ def main(cfg: Config) -> dict:
     return {**summary, "run_dir": str(run.dir)}
 
 
-def defaults(argv) -> Config:
-    # the preset's values (tabular_td.PRESETS; their toy-text variants with --env-id); flags given beside them win. A
-    # size's budget follows the preset for the sizes asked unless --episodes is given
-    sizes = flag_values(argv, "--sizes")
-    given = {"sizes": tuple(int(s) for s in sizes)} if sizes and all(s.isdigit() for s in sizes) else {}
-    if flag_value(argv, "--episodes") is not None:
-        given["episodes"] = Config.episodes  # a flat budget: the flag's value replaces it
-    return tabular_td.config_for(
-        flag_value(argv, "--preset") or Config.preset, flag_value(argv, "--env-id", "--env_id"), **given
-    )
-
+defaults = tabular_td.command_line_defaults  # the preset's values; flags given beside them win
 
 if __name__ == "__main__":
     run_cli(Config, main, defaults=defaults)

@@ -28,6 +28,7 @@ from pipeline.algos.tabular_td.config import (  # noqa: F401
     RECIPE,
     Config,
     at_size,
+    command_line_defaults,
     config_for,
     engine_of,
     learner_of,

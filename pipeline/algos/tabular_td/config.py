@@ -17,6 +17,7 @@ from pipeline.algos.tabular_td.memory import check_sizes
 from pipeline.algos.tabular_td.presets import PRESETS
 from pipeline.envs import check_env_id
 from pipeline.losses.q_learning import RULES, Rule
+from pipeline.run.cli import flag_value, flag_values
 from pipeline.run.config import RunConfig
 from pipeline.run.errors import ConfigError
 from pipeline.run.rundir import read_config
@@ -244,3 +245,14 @@ def learner_of(cfg: Config, init: float) -> dict:
             "eps_end": cfg.eps_end,
         },
     }
+
+
+def command_line_defaults(argv: list[str] | None) -> Config:
+    """The config ``recipes/qmaze_tabular.py``'s command line starts from: the preset's values (their toy-text
+    variants with ``--env-id``), a size's budget following the preset for the ``--sizes`` asked unless
+    ``--episodes`` is given; the flags given beside them win."""
+    sizes = flag_values(argv, "--sizes")
+    given: dict[str, Any] = {"sizes": tuple(int(s) for s in sizes)} if sizes and all(s.isdigit() for s in sizes) else {}
+    if flag_value(argv, "--episodes") is not None:
+        given["episodes"] = Config.episodes  # a flat budget: the flag's value replaces it
+    return config_for(flag_value(argv, "--preset") or Config.preset, flag_value(argv, "--env-id", "--env_id"), **given)
