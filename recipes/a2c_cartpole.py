@@ -30,15 +30,8 @@ Config = a2c.Config
 def main(cfg: Config) -> dict:
     # Resume: the stored config and the checkpoint, read (and the config checked) before anything is written
     cfg, ckpt = a2c.prepare(cfg)
-    session = TrainingSession(
-        cfg,
-        a2c.RECIPE,
-        budget=a2c.budget(cfg),
-        checkpoint=ckpt,
-        loss_terms=("actor", "critic", "entropy"),
-        log_every=cfg.log_every,
-        checkpoint_every=cfg.checkpoint_every,
-    )
+    terms = ("actor", "critic", "entropy")
+    session = TrainingSession(cfg, a2c.RECIPE, budget=a2c.budget(cfg), checkpoint=ckpt, loss_terms=terms)
     with session:  # the run directory, seeded; from here Ctrl-C ends with a checkpoint
         # Create env: num_envs batched copies for training, one copy per episode of a greedy evaluation
         env = make_env(cfg.env_id, num_envs=cfg.num_envs, seed=cfg.seed, device=session.device, backend=cfg.backend)

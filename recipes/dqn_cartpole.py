@@ -34,8 +34,6 @@ def main(cfg: Config) -> dict:
         budget=dqn.budget(cfg),
         checkpoint=ckpt,
         loss_terms=("td",),
-        log_every=cfg.log_every,
-        checkpoint_every=cfg.checkpoint_every,
         desc=dqn.algorithm(cfg),
     )
     with session:  # the run directory, seeded; from here Ctrl-C ends with a checkpoint

@@ -101,8 +101,9 @@ class TrainingSession:
         run_dir, device: work inside this directory (made by the caller) on this device, instead of starting a run.
         checkpoint: a checkpoint read before the run started (``--resume``): :meth:`attach` restores it.
         loss_terms: loss roles recorded at every update (:class:`~pipeline.algos.record.TrainingRecord`).
-        log_every: log the training scalars as means over this many updates.
-        checkpoint_every: checkpoint every this many updates (0: at the end only); ``None``: never checkpoint.
+        log_every: log the training scalars as means over this many updates (default: ``cfg.log_every``, else 1).
+        checkpoint_every: checkpoint every this many updates (0: at the end only); ``None``: never checkpoint
+            (default: ``cfg.checkpoint_every``, else never).
         desc: the progress bar's label.
     """
 
@@ -116,13 +117,15 @@ class TrainingSession:
         device: torch.device | None = None,
         checkpoint: dict | None = None,
         loss_terms: tuple = (),
-        log_every: int = 1,
-        checkpoint_every: int | None = None,
+        log_every: int | None = None,
+        checkpoint_every: int | None | str = "cfg",
         desc: str = "",
     ) -> None:
         self.cfg, self.recipe, self.budget, self.desc = cfg, recipe, budget, desc
         self._dir, self._device, self.ckpt = run_dir, device, checkpoint
-        self.log_every, self.checkpoint_every = log_every, checkpoint_every
+        self.log_every = log_every if log_every is not None else getattr(cfg, "log_every", 1)
+        every = getattr(cfg, "checkpoint_every", None) if checkpoint_every == "cfg" else checkpoint_every
+        self.checkpoint_every: int | None = every if isinstance(every, int) else None
         self.owns_run = run_dir is None
         self.record = TrainingRecord(
             threshold=reward_threshold(cfg.env_id), early_stop=cfg.early_stop, loss_terms=loss_terms
