@@ -5,11 +5,13 @@ an early stop after ``early_stop`` evaluations in a row at the env's reward thre
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import torch
 
 from pipeline.algos.record import TrainingRecord
 from pipeline.analysis.evaluation import evaluate, evaluate_env, plays_summary
+from pipeline.analysis.video import record_episodes
 from pipeline.envs import reward_threshold, time_limit
 from pipeline.envs.factory import BACKENDS, TORCH_ENVS, Backend
 from pipeline.run.config import RunConfig
@@ -36,6 +38,9 @@ class ProtocolConfig(RunConfig):
     """The final test: greedy plays of the last and the best model."""
     progress: bool = True
     """Show a progress bar (on a terminal only)."""
+    video: int = 0
+    """Greedy episodes of the last model rendered to video.gif in the run directory, from the test's first seeds
+    (gymnasium's rgb_array frames; 0: none)."""
 
 
 def validate_protocol(cfg: ProtocolConfig) -> None:
@@ -43,7 +48,7 @@ def validate_protocol(cfg: ProtocolConfig) -> None:
     for name in ("eval_episodes", "test_episodes"):
         if getattr(cfg, name) < 1:
             raise ConfigError(f"{name} must be >= 1, got {getattr(cfg, name)}", name)
-    for name in ("eval_every", "early_stop"):
+    for name in ("eval_every", "early_stop", "video"):
         if getattr(cfg, name) < 0:
             raise ConfigError(f"{name} must be >= 0, got {getattr(cfg, name)}", name)
     time_limit(cfg.env_id)  # unknown ids refused here, before any directory is made
@@ -97,3 +102,12 @@ def last_and_best_plays(
         logger.log_scalar("test/mean_return", test_last["mean"], step=record.frames)
         logger.log_scalar("test/best_model_mean_return", test_best["mean"], step=record.frames)
     return test_last, test_best, last_state
+
+
+def record_video(cfg: ProtocolConfig, actor, run_dir: Path, device) -> dict:
+    """With ``cfg.video``, that many greedy episodes of ``actor`` from the test's first seeds to
+    ``run_dir/video.gif``; returns ``{"file", "steps"}`` (empty without)."""
+    if not cfg.video:
+        return {}
+    steps = record_episodes(cfg.env_id, actor, run_dir / "video.gif", cfg.video, TEST_SEED, device)
+    return {"file": "video.gif", "steps": steps}

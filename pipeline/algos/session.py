@@ -22,7 +22,7 @@ What it owns:
   frames off the training clock, the early stop (:class:`~pipeline.algos.record.TrainingRecord`), a checkpoint
   every ``checkpoint_every`` updates, the budget, the progress bar;
 - **the end**: a last evaluation, the last checkpoint, the 100-play test of the last and the best model, the
-  models' files, and ``summary.json`` written last (a run directory holding one is a finished run).
+  models' files, ``--video``'s GIF, and ``summary.json`` last (a run directory holding one is a finished run).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from pathlib import Path
 
 import torch
 
-from pipeline.algos.protocol import ProtocolConfig, evaluate_now, last_and_best_plays
+from pipeline.algos.protocol import ProtocolConfig, evaluate_now, last_and_best_plays, record_video
 from pipeline.algos.record import TrainingRecord
 from pipeline.envs import reward_threshold
 from pipeline.run.checkpoint import (
@@ -130,8 +130,7 @@ class TrainingSession:
         self.record = TrainingRecord(
             threshold=reward_threshold(cfg.env_id), early_stop=cfg.early_stop, loss_terms=loss_terms
         )
-        self.stop = StopRequest()
-        self.finished_already = False
+        self.stop, self.finished_already, self.video = StopRequest(), False, dict[str, object]()
 
     # -- the run ------------------------------------------------------------------------------------------------
     def __enter__(self) -> TrainingSession:
@@ -163,8 +162,8 @@ class TrainingSession:
         kept as the best model), the optimiser, the collector, the training and evaluation envs, and ``state``:
         other parts with a ``state_dict`` (a replay buffer). Restores a checkpoint given to the session, opens
         TensorBoard, and writes the first checkpoint of a fresh checkpointing run (a kill at any time can resume)."""
-        self.actor, self.model, self.optim, self.collector = actor, model, optim, collector
-        self.env, self.eval_env, self.state = env, eval_env, dict(state or {})
+        self.actor, self.model, self.optim, self.collector, self.env = actor, model, optim, collector, env
+        self.eval_env, self.state = eval_env, dict(state or {})
         if self.ckpt is not None:
             self._restore(self.ckpt)
             self.logger = open_logger(self.dir, purge_step=self.record.frames + 1)
@@ -285,13 +284,16 @@ class TrainingSession:
         )
         save_torch(self.dir / "last_model.pt", last_state)
         save_torch(self.dir / "best_model.pt", record.best_state or last_state)
+        self.video = record_video(self.cfg, self.actor, self.dir, self.device)  # the last model: the actor's again
         self.logger.experiment.close()
         self.env.close(raise_if_closed=False)
         self.eval_env.close(raise_if_closed=False)
         return test_last, test_best
 
     def finish(self, summary: dict) -> None:
-        """``summary.json`` (written last: a run with one is a finished run), and the writer lock released."""
+        """``summary.json`` (written last: a run with one is a finished run; ``video``: the GIF and its steps), and
+        the writer lock released."""
+        summary.update({"video": self.video} if self.video else {})
         write_json(self.dir / "summary.json", summary)
         if self.owns_run:
             release_lock(self.dir)

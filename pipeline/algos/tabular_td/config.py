@@ -89,6 +89,8 @@ class Config(RunConfig):
     """Seed of the layout (default: --seed)."""
     progress: bool = True
     """Show a progress bar (on a terminal only)."""
+    video: bool = False
+    """Draw each size's greedy episode (the one of maze.txt) to <size>/video.gif, one frame per visited cell."""
     resume: Path | None = None
     """Continue the run in this directory: the sizes it finished are kept, the rest run (other fields read from it)."""
 

@@ -11,6 +11,7 @@ import torch
 from pipeline.algos.tabular_td.config import Config
 from pipeline.algos.tabular_td.presets import REPORT_FIGURE_NAMES, REPORT_FIGURES
 from pipeline.algos.tabular_td.task import Task
+from pipeline.analysis.video import maze_frames, write_gif
 from pipeline.envs.maze.layout import save_layout
 from pipeline.envs.maze.render import draw_maze
 from pipeline.envs.maze.table import render_text
@@ -96,6 +97,8 @@ def save_outputs(cfg: Config, task: Task, opt: Optimum, qmodule, greedy: torch.T
     cap = min(4 * size * size, int(5 * opt.optimal_expected_steps) + 50)  # the picture's episode, bounded
     path = greedy_path(task.mdp, greedy, cap, seed=cfg.seed + 1)
     write_text(out / "maze.txt", render_path(task.layout, path) + "\n")
+    if cfg.video:
+        write_gif(maze_frames(task.layout, path, cell=max(2, 300 // size)), out / "video.gif", fps=20)
     values = qmodule.module.values.max(-1).values
     save_figure(
         draw_maze(task.layout, values=values, policy=greedy, entrances=starts, title=f"learned (size {size})"),
