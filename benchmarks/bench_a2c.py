@@ -58,10 +58,10 @@ def greedy_returns(model, episodes: int, seed: int) -> np.ndarray:
     return returns
 
 
-def run_sb3(algo: str, seed: int) -> dict:
-    from stable_baselines3 import A2C, PPO
+def learn_under_protocol(model, budget: int) -> dict:
+    """Train an SB3 ``model`` for ``budget`` frames under the protocol (greedy evaluations off the clock every
+    EVERY frames, the early stop), then its greedy test; returns the benchmark's row."""
     from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.env_util import make_vec_env
 
     class Protocol(BaseCallback):
         """Evaluations off the clock every EVERY frames, and the early stop."""
@@ -82,6 +82,23 @@ def run_sb3(algo: str, seed: int) -> dict:
             self.evals.append({"frames": self.num_timesteps, "mean": float(mean)})
             self.next += EVERY
             return not (len(self.evals) >= IN_A_ROW and all(e["mean"] >= THRESHOLD for e in self.evals[-IN_A_ROW:]))
+
+    cb = Protocol()
+    t = time.perf_counter()
+    model.learn(budget, callback=cb)
+    train = time.perf_counter() - t - cb.off
+    test = greedy_returns(model, TEST_EPISODES, TEST_SEED)
+    return {
+        "frames": int(model.num_timesteps),
+        "train_seconds": train,
+        "test_mean": float(test.mean()),
+        "evals": cb.evals,
+    }
+
+
+def run_sb3(algo: str, seed: int) -> dict:
+    from stable_baselines3 import A2C, PPO
+    from stable_baselines3.common.env_util import make_vec_env
 
     def linear(start):
         return lambda remaining: remaining * start
@@ -106,17 +123,7 @@ def run_sb3(algo: str, seed: int) -> dict:
             verbose=0,
         )
         budget = 100_000
-    cb = Protocol()
-    t = time.perf_counter()
-    model.learn(budget, callback=cb)
-    train = time.perf_counter() - t - cb.off
-    test = greedy_returns(model, TEST_EPISODES, TEST_SEED)
-    return {
-        "frames": int(model.num_timesteps),
-        "train_seconds": train,
-        "test_mean": float(test.mean()),
-        "evals": cb.evals,
-    }
+    return learn_under_protocol(model, budget)
 
 
 # the fields the protocol sets for every peer (--set may not change them)
@@ -133,9 +140,9 @@ PROTOCOL = (
 )
 
 
-def run_ours(seed: int, out: Path, fields: dict | None = None) -> dict:
-    cfg = a2c.Config(
-        **(fields or {}),
+def protocol(seed: int, out: Path) -> dict:
+    """The protocol's fields of our recipes' configs, as SB3's runs are held to them."""
+    return dict(
         seed=seed,
         eval_every=EVERY,
         eval_episodes=EVAL_EPISODES,
@@ -145,14 +152,22 @@ def run_ours(seed: int, out: Path, fields: dict | None = None) -> dict:
         overwrite=True,
         progress=False,
         device="cpu",
-    )  # as SB3's
-    s = run_recipe("a2c_cartpole", cfg)  # the recipe as a command: its start-up is not in train_seconds
+    )
+
+
+def row_of(s: dict) -> dict:
+    """A benchmark row from a recipe's summary."""
     return {
         "frames": s["frames"],
         "train_seconds": s["train_seconds"],
         "test_mean": s["test"]["mean"],
         "evals": [{"frames": e["frames"], "mean": e["mean"]} for e in s["evaluations"]],
     }
+
+
+def run_ours(seed: int, out: Path, fields: dict | None = None) -> dict:
+    cfg = a2c.Config(**(fields or {}), **protocol(seed, out))
+    return row_of(run_recipe("a2c_cartpole", cfg))  # the recipe as a command: its start-up is not in train_seconds
 
 
 def collector_fps(num_envs: int, policy: str, seconds: float = 2.0, track_traj_ids: bool = True) -> float:
@@ -215,7 +230,8 @@ def collector_floor(num_envs: int = 256, seconds: float = 2.0) -> float:
     return collector_frames_per_second(collector, seconds)
 
 
-def table(rows: dict) -> None:
+def table(rows: dict, peers: tuple[str, ...] = ("sb3_a2c", "sb3_ppo")) -> None:
+    """The benchmark's table (``rows``: each peer's runs), and ours against each of ``peers`` in time and frames/s."""
     print("\n| peer | solved | median training s | slowest s | slowest / median | median frames | median frames/s |")
     print("|---|---|---|---|---|---|---|")
     med = {}
@@ -231,7 +247,7 @@ def table(rows: dict) -> None:
             f"{fps:,.0f} |"
         )
     if "ours" in med:
-        for peer in ("sb3_a2c", "sb3_ppo"):
+        for peer in peers:
             if peer in med:
                 ours = statistics.median(r["frames"] / r["train_seconds"] for r in rows["ours"])
                 theirs = statistics.median(r["frames"] / r["train_seconds"] for r in rows[peer])

@@ -19,16 +19,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import tempfile
-import time
 from pathlib import Path
 
 import torch
-from bench_a2c import EVAL_EPISODES, EVERY, IN_A_ROW, TEST_EPISODES, THRESHOLD, greedy_returns  # benchmarks/
+from bench_a2c import (  # benchmarks/
+    learn_under_protocol,
+    protocol,
+    row_of,
+    table,
+)
 
 from pipeline.algos import dqn
-from pipeline.algos.protocol import EVAL_SEED, TEST_SEED
 from pipeline.run.launch import run_recipe
 
 BUDGET = 100_000
@@ -37,25 +39,7 @@ PEERS = ("ours", "sb3_dqn")
 
 def run_sb3(seed: int) -> dict:
     from stable_baselines3 import DQN
-    from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.env_util import make_vec_env
-
-    class Protocol(BaseCallback):
-        """bench_a2c's protocol: evaluations off the clock every EVERY frames, and the early stop."""
-
-        def __init__(self):
-            super().__init__()
-            self.evals, self.off, self.next = [], 0.0, EVERY
-
-        def _on_step(self):
-            if self.num_timesteps < self.next:
-                return True
-            now = time.perf_counter()
-            mean = greedy_returns(self.model, EVAL_EPISODES, EVAL_SEED).mean()
-            self.off += time.perf_counter() - now
-            self.evals.append({"frames": self.num_timesteps, "mean": float(mean)})
-            self.next += EVERY
-            return not (len(self.evals) >= IN_A_ROW and all(e["mean"] >= THRESHOLD for e in self.evals[-IN_A_ROW:]))
 
     model = DQN(
         "MlpPolicy",
@@ -75,59 +59,12 @@ def run_sb3(seed: int) -> dict:
         device="cpu",
         verbose=0,
     )
-    cb = Protocol()
-    t = time.perf_counter()
-    model.learn(BUDGET, callback=cb)
-    train = time.perf_counter() - t - cb.off
-    test = greedy_returns(model, TEST_EPISODES, TEST_SEED)
-    return {
-        "frames": int(model.num_timesteps),
-        "train_seconds": train,
-        "test_mean": float(test.mean()),
-        "evals": cb.evals,
-    }
+    return learn_under_protocol(model, BUDGET)
 
 
 def run_ours(seed: int, out: Path, double: bool, fields: dict | None = None) -> dict:
-    cfg = dqn.Config(
-        **(fields or {}),
-        double=double,
-        frames=BUDGET,
-        seed=seed,
-        eval_every=EVERY,
-        eval_episodes=EVAL_EPISODES,
-        early_stop=IN_A_ROW,
-        test_episodes=TEST_EPISODES,
-        out=out,
-        overwrite=True,
-        progress=False,
-        device="cpu",
-    )
-    s = run_recipe(dqn.RECIPE, cfg)  # the recipe as a command: its start-up is not in train_seconds
-    return {
-        "frames": s["frames"],
-        "train_seconds": s["train_seconds"],
-        "test_mean": s["test"]["mean"],
-        "evals": [{"frames": e["frames"], "mean": e["mean"]} for e in s["evaluations"]],
-    }
-
-
-def table(rows: dict) -> None:
-    print("\n| peer | solved | median training s | slowest s | median frames | median frames/s |")
-    print("|---|---|---|---|---|---|")
-    med = {}
-    for name, rs in rows.items():
-        if not rs:
-            continue
-        secs = [r["train_seconds"] for r in rs]
-        med[name] = statistics.median(secs)
-        fps = statistics.median(r["frames"] / r["train_seconds"] for r in rs)
-        print(
-            f"| {name} | {sum(r['test_mean'] >= THRESHOLD for r in rs)}/{len(rs)} | {med[name]:.1f} | "
-            f"{max(secs):.1f} | {statistics.median(r['frames'] for r in rs):,.0f} | {fps:,.0f} |"
-        )
-    if "ours" in med and "sb3_dqn" in med:
-        print(f"ours / sb3_dqn: median training time {med['ours'] / med['sb3_dqn']:.2f}")
+    cfg = dqn.Config(**(fields or {}), double=double, frames=BUDGET, **protocol(seed, out))
+    return row_of(run_recipe(dqn.RECIPE, cfg))  # the recipe as a command: its start-up is not in train_seconds
 
 
 def main() -> None:
@@ -155,7 +92,7 @@ def main() -> None:
                     f"{r['frames'] / r['train_seconds']:,.0f} | {r['test_mean']:.1f} |",
                     flush=True,
                 )
-    table(rows)
+    table(rows, peers=("sb3_dqn",))
     if args.json:
         args.json.write_text(json.dumps({"double": args.double, "ours_with": args.set, "runs": rows}, indent=1))
 

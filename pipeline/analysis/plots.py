@@ -29,3 +29,18 @@ def band_plot(
     ax.set(xlabel=xlabel, ylabel=ylabel, title=title)
     ax.legend()
     return fig
+
+
+def learning_curve(record, title: str):
+    """A training record's episode returns and greedy evaluations against frames, with its reward threshold; returns
+    the figure (``record``: a :class:`~pipeline.algos.record.TrainingRecord`)."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    if record.episode_frames:
+        ax.plot(record.episode_frames, record.episode_returns, ".", ms=2, alpha=0.3, label="training episodes")
+    if record.evals:
+        ax.plot([e["frames"] for e in record.evals], [e["mean"] for e in record.evals], "o-", label="greedy evaluation")
+    if record.threshold is not None:
+        ax.axhline(record.threshold, color="gray", ls=":", label="reward threshold")
+    ax.set(xlabel="frames", ylabel="return", title=title)
+    ax.legend()
+    return fig

@@ -11,6 +11,7 @@ from torchrl.objectives import A2CLoss
 
 from pipeline.algos.a2c.config import Config, budget_text, resumed_config
 from pipeline.algos.record import TrainingRecord
+from pipeline.analysis.plots import learning_curve
 from pipeline.envs import make_env
 from pipeline.modules.actor_critic import make_actor_critic
 from pipeline.run.checkpoint import safe_load
@@ -43,16 +44,7 @@ def summarize(cfg: Config, record: TrainingRecord, test_last: dict, test_best: d
 def plot_curves(record: TrainingRecord, run_dir: Path) -> None:
     """``learning_curve.png`` (training episode returns and greedy evaluations against frames) and
     ``loss_curves.png`` (actor, critic, entropy and total loss per update)."""
-    fig, ax = plt.subplots(figsize=(7, 4))
-    if record.episode_frames:
-        ax.plot(record.episode_frames, record.episode_returns, ".", ms=2, alpha=0.3, label="training episodes")
-    if record.evals:
-        ax.plot([e["frames"] for e in record.evals], [e["mean"] for e in record.evals], "o-", label="greedy evaluation")
-    if record.threshold is not None:
-        ax.axhline(record.threshold, color="gray", ls=":", label="reward threshold")
-    ax.set(xlabel="frames", ylabel="return", title="A2C learning curve")
-    ax.legend()
-    save_figure(fig, run_dir / "learning_curve.png")
+    save_figure(learning_curve(record, "A2C learning curve"), run_dir / "learning_curve.png")
     fig, axes = plt.subplots(1, 4, figsize=(16, 3.5))
     for ax, name in zip(axes, ("actor", "critic", "entropy", "total"), strict=False):
         ax.plot(record.losses.get(name, []), lw=0.6)

@@ -11,6 +11,7 @@ from pipeline.algos.a2c.report import report as plays_report
 from pipeline.algos.dqn.config import Config, resumed_config
 from pipeline.algos.dqn.parts import make_loss, make_q_actor
 from pipeline.algos.record import TrainingRecord
+from pipeline.analysis.plots import learning_curve
 from pipeline.envs import make_env
 from pipeline.run.checkpoint import safe_load
 from pipeline.run.errors import ConfigError
@@ -39,16 +40,7 @@ def summarize(cfg: Config, record: TrainingRecord, test_last: dict, test_best: d
 def plot_curves(record: TrainingRecord, run_dir: Path, title: str = "DQN") -> None:
     """``learning_curve.png`` (training episode returns and greedy evaluations against frames) and
     ``loss_curves.png`` (the TD loss per batch, a mean over its gradient steps)."""
-    fig, ax = plt.subplots(figsize=(7, 4))
-    if record.episode_frames:
-        ax.plot(record.episode_frames, record.episode_returns, ".", ms=2, alpha=0.3, label="training episodes")
-    if record.evals:
-        ax.plot([e["frames"] for e in record.evals], [e["mean"] for e in record.evals], "o-", label="greedy evaluation")
-    if record.threshold is not None:
-        ax.axhline(record.threshold, color="gray", ls=":", label="reward threshold")
-    ax.set(xlabel="frames", ylabel="return", title=f"{title} learning curve")
-    ax.legend()
-    save_figure(fig, run_dir / "learning_curve.png")
+    save_figure(learning_curve(record, f"{title} learning curve"), run_dir / "learning_curve.png")
     fig, ax = plt.subplots(figsize=(7, 3.5))
     ax.plot(record.losses.get("td", []), lw=0.6)
     ax.set(xlabel="batch (after learning starts)", ylabel="TD loss", yscale="log", title=f"{title} TD loss")
