@@ -98,7 +98,7 @@ def train_job(cfg: Config, algorithm: str, seed: int, out):
 
 
 def main(cfg: Config) -> dict:
-    cfg = resumed(cfg)
+    cfg = resumed(cfg, "compare_algorithms")
     validate(cfg)
     run = start_run(cfg, "compare_algorithms")
     if run.device.type == "cpu":

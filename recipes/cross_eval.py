@@ -110,7 +110,7 @@ def train_models(cfg: Config, run_dir: Path) -> dict[str, list[Path]]:
 
 
 def main(cfg: Config) -> dict:
-    cfg = resumed(cfg)
+    cfg = resumed(cfg, "cross_eval")
     validate(cfg)
     run = start_run(cfg, "cross_eval")
     t0 = time.perf_counter()

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import shutil
 from pathlib import Path
 
 import torch
@@ -41,6 +42,10 @@ def train_one(cfg: Config, seed: int, baseline: bool, run_dir: Path, device: tor
     """One policy (seed, variant) into ``run_dir``: TensorBoard, models, its summary.json; returns the summary."""
     torch.manual_seed(seed)
     name = f"{'with' if baseline else 'without'} baseline, seed {seed}"
+    # a run is not checkpointed: TorchRL's Collector holds its episodes in flight in its iterator, not in its
+    # state_dict, so a stopped run starts again from its seed (the same numbers), its unfinished events cleared
+    if (run_dir / "tb").exists() and not (run_dir / "summary.json").exists():
+        shutil.rmtree(run_dir / "tb")
     session = TrainingSession(
         cfg, reinforce.RECIPE, budget=reinforce.budget(cfg), run_dir=run_dir, device=device, desc=name
     )
@@ -131,7 +136,7 @@ def one_run(cfg: Config, baseline: bool, seed: int, run_dir: Path):
 
 
 def main(cfg: Config) -> dict:
-    cfg = resumed(cfg)
+    cfg = resumed(cfg, reinforce.RECIPE)
     reinforce.validate(cfg)
     validate_study(cfg)
     check_memory(cfg)

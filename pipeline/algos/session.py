@@ -264,7 +264,7 @@ class TrainingSession:
         else:
             print(
                 f"{name}: stopped after {self.record.frames:,} frames; checkpoint saved. Resume with:\n"
-                f"  python recipes/{self.recipe}.py --resume {self.dir}"
+                f"  python recipes/{self.recipe}.py --resume {self.dir if self.owns_run else self.dir.parent}"
             )
         raise SystemExit(EXIT_CODES.get(self.stop.signum or 2, 130))
 

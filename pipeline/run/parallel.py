@@ -21,7 +21,6 @@ others. So a killed study loses at most the runs in flight. Ctrl-C (SIGINT to th
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import importlib
 import json
 import os
@@ -31,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.run.errors import ConfigError
-from pipeline.run.rundir import write_json
+from pipeline.run.rundir import read_config, write_json
 
 
 @dataclass(frozen=True)
@@ -54,11 +53,12 @@ def validate_study(cfg: StudyConfig) -> None:
         raise ConfigError(f"resume {str(cfg.resume)!r} is not a study directory", "resume")
 
 
-def resumed(cfg):
-    """``cfg`` sent to the directory it resumes (``out``, writing over its earlier files), or as it is."""
+def resumed(cfg, recipe: str):
+    """With ``--resume DIR``, the study that ``DIR`` stores (its ``config.json``: every flag as it ran, the other
+    flags given beside ``--resume`` ignored), sent back to ``DIR``; else ``cfg`` as it is."""
     if getattr(cfg, "resume", None) is None:
         return cfg
-    return dataclasses.replace(cfg, out=Path(cfg.resume), overwrite=True)
+    return read_config(cfg.resume, type(cfg), recipe, overwrite=True)
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,14 @@ from pipeline.algos.session import TrainingSession
 from pipeline.run.logger import read_events
 from tests.conftest import read_json, run_recipe
 
-TIMINGS = {"train_seconds", "wall_time", "seconds", "seconds_to_solve", "seconds_to_stable_solve"}
+UNCOMPARED = {  # timings, and the directory a run was written in
+    "train_seconds",
+    "wall_time",
+    "seconds",
+    "seconds_to_solve",
+    "seconds_to_stable_solve",
+    "run_dir",
+}
 A2C = (
     *("--num-envs", "8", "--frames", "4000", "--eval-every", "1000", "--eval-episodes", "3"),
     *("--test-episodes", "5", "--hidden", "16", "--checkpoint-every", "5", "--no-progress"),
@@ -24,7 +31,7 @@ A2C = (
 
 def _untimed(x):
     if isinstance(x, dict):
-        return {k: _untimed(v) for k, v in x.items() if k not in TIMINGS}
+        return {k: _untimed(v) for k, v in x.items() if k not in UNCOMPARED}
     if isinstance(x, list):
         return [_untimed(v) for v in x]
     return x
@@ -81,3 +88,32 @@ def test_a_kill_right_after_a_checkpoint_then_resume_equals_one_go(tmp_path, mon
     assert not (killed / "summary.json").exists() and (killed / "checkpoint.pt").exists()
     run_recipe("a2c_cartpole", "--resume", str(killed))
     _assert_same_as_one_go(one_go, killed)
+
+
+REINFORCE = (
+    *("--baseline", "with", "--seeds", "1", "--cpus", "1", "--frames", "6000", "--batch-episodes", "8"),
+    *("--eval-every", "2000", "--eval-episodes", "3", "--test-episodes", "5"),
+    *("--no-progress", "--seed", "2"),
+)
+JOB = "runs/with_baseline_seed2"  # reinforce.run_name(True, 2): the one run of the study
+
+
+def test_a_reinforce_study_stopped_mid_run_resumes_to_the_same_result(tmp_path, monkeypatch):
+    """REINFORCE's unit of resume is the run: the stopped one starts again from its seed (see the recipe)."""
+    whole = tmp_path / "whole"
+    run_recipe("reinforce_linear", *REINFORCE, "--out", str(whole))
+    after_update = TrainingSession.after_update
+
+    def interrupted(self, *args, **kwargs):
+        after_update(self, *args, **kwargs)
+        if self.record.updates == 7:  # after the first evaluation
+            os.kill(os.getpid(), signal.SIGINT)
+
+    monkeypatch.setattr(TrainingSession, "after_update", interrupted)
+    cut = tmp_path / "cut"
+    proc = run_recipe("reinforce_linear", *REINFORCE, "--out", str(cut), check=False)
+    assert proc.returncode == 130 and "stopped after" in proc.stdout, proc.stderr[-2000:]
+    assert (cut / JOB / "tb").exists() and not (cut / JOB / "summary.json").exists()
+    monkeypatch.setattr(TrainingSession, "after_update", after_update)
+    run_recipe("reinforce_linear", "--resume", str(cut))
+    _assert_same_as_one_go(whole / JOB, cut / JOB)  # the stored study (every flag as it ran), each step logged once
