@@ -26,12 +26,11 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Literal
 
 import torch
 
-from pipeline.algos import a2c
-from pipeline.algos.a2c.sweep import HYPERS, TRIAL_ROW, report, trial_config, trial_dir_of, trial_row
+from pipeline.algos.a2c.sweep import HYPERS, TRIAL_ROW, check_trials, report, trial_config, trial_dir_of, trial_row
 from pipeline.run.cli import flag_value, run_cli
 from pipeline.run.config import RunConfig, start_run
 from pipeline.run.errors import ConfigError
@@ -100,17 +99,8 @@ def resolve_grid(cfg: Config) -> dict:
     for key, values in grid.items():
         if not values:
             raise ConfigError(f"grid {key} is empty")
-    settings: dict[str, Any] = dict(
-        preset=cfg.preset, env_id=cfg.env_id, test_episodes=cfg.test_episodes, device=cfg.device
-    )
-    for combo in itertools.product(*grid.values()):  # refuse a bad value now, not inside a Ray worker
-        params = dict(zip(grid, combo, strict=False), seed=cfg.seed)
-        try:
-            a2c.validate(trial_config(params, **settings, trial_dir=Path(".")))
-        except ConfigError as err:  # its field named as the flag; --grid blamed only when it was given
-            raise ConfigError(f"{'--grid ' if cfg.grid else ''}trial {params}: {err.as_flags()}") from None
-        except (TypeError, ValueError) as err:
-            raise ConfigError(f"{'--grid ' if cfg.grid else ''}trial {params}: {err}") from None
+    settings = dict(preset=cfg.preset, env_id=cfg.env_id, test_episodes=cfg.test_episodes, device=cfg.device)
+    check_trials(grid, settings, cfg.seed, blame="--grid " if cfg.grid else "")  # now, not inside a Ray worker
     return grid
 
 

@@ -28,6 +28,7 @@ from pipeline.reproduction import coursework, lecture, runs
 from pipeline.reproduction.children import run_child
 from pipeline.reproduction.facts import fact_measurements
 from pipeline.reproduction.page import WallClock, machine, render
+from pipeline.reproduction.runs import budget_of, command_of
 from pipeline.run.cli import run_cli
 from pipeline.run.config import RunConfig, start_run
 from pipeline.run.errors import ConfigError
@@ -57,10 +58,6 @@ class Config(RunConfig):
     resume: Path | None = None
     """A reproduction directory to finish and judge again with its stored settings: finished child runs are
     read, not rerun (the other flags are those it stored)."""
-
-
-def budget_of(cfg: Config) -> str:
-    return "smoke" if cfg.smoke else "quick" if cfg.quick else "full"
 
 
 def validate(cfg: Config) -> Config:
@@ -170,14 +167,6 @@ def run_lecture(cfg: Config, out: Path, commands: list[str]) -> tuple[list[dict]
         if (out / "3_policy_comparison" / name).exists():
             shutil.copyfile(out / "3_policy_comparison" / name, out / f"lecture_{name}")
     return judged.tagged(entries, budget_of(cfg)), lecture.notes(comp["policies"], episodes)
-
-
-def command_of(cfg: Config) -> str:
-    """The command that makes this run again (its directory aside)."""
-    argv = [cfg.document, *([f"--{budget_of(cfg)}"] if budget_of(cfg) != "full" else []), "--seed", str(cfg.seed)]
-    if cfg.document == "coursework":
-        argv += ["--seeds", str(cfg.seeds), *(["--sweep-seeds", str(cfg.sweep_seeds)] if cfg.sweep_seeds != 1 else [])]
-    return shown_command("reproduce", argv)
 
 
 def main(cfg: Config) -> dict:

@@ -145,3 +145,16 @@ def table_runs(table: list[dict], hypers: dict) -> list[dict]:
     budgets are reduced and trains no configuration apart."""
     same = [e for e in table if all(e[h] == hypers[h] for h in ("num_envs", "lr", "hidden"))]
     return summaries(max(same, key=lambda e: e["episodes"])["trial_dirs"]) if same else []
+
+
+def budget_of(cfg) -> str:
+    """A reproduction's budget: ``smoke``, ``quick`` or ``full`` (the document's own)."""
+    return "smoke" if cfg.smoke else "quick" if cfg.quick else "full"
+
+
+def command_of(cfg) -> str:
+    """The command that makes a reproduction again (its directory aside)."""
+    argv = [cfg.document, *([f"--{budget_of(cfg)}"] if budget_of(cfg) != "full" else []), "--seed", str(cfg.seed)]
+    if cfg.document == "coursework":
+        argv += ["--seeds", str(cfg.seeds), *(["--sweep-seeds", str(cfg.sweep_seeds)] if cfg.sweep_seeds != 1 else [])]
+    return shown_command("reproduce", argv)

@@ -9,16 +9,18 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import itertools
 import os
 from pathlib import Path
 from typing import Protocol
 
 import torch
 
-from pipeline.algos.a2c.config import Config, config_for
+from pipeline.algos.a2c.config import Config, config_for, validate
 from pipeline.algos.a2c.report import read_summary
 from pipeline.analysis.plots import band_plot, scatter_panels
 from pipeline.analysis.stats import iqm, summarize
+from pipeline.run.errors import ConfigError
 from pipeline.run.rundir import save_figure, write_json, write_text
 
 METRICS = (
@@ -73,6 +75,19 @@ def trial_config(params: dict, *, preset: str, env_id: str, trial_dir: Path, tes
         frames=10**9,
         eval_every=max(1000, params["num_envs"] * 5 * 50),
     )
+
+
+def check_trials(grid: dict, settings: dict, seed: int, blame: str = "") -> None:
+    """Refuse the first trial of ``grid`` whose A2C config is bad, in one line naming the field as its flag
+    (``blame``: ``"--grid "`` when the grid was given on the command line)."""
+    for combo in itertools.product(*grid.values()):
+        params = dict(zip(grid, combo, strict=False), seed=seed)
+        try:
+            validate(trial_config(params, **settings, trial_dir=Path(".")))
+        except ConfigError as err:
+            raise ConfigError(f"{blame}trial {params}: {err.as_flags()}") from None
+        except (TypeError, ValueError) as err:
+            raise ConfigError(f"{blame}trial {params}: {err}") from None
 
 
 def trial_dir_of(sweep_dir: Path | str, params: dict) -> Path:
