@@ -27,7 +27,7 @@ from pipeline.modules.dyna import DynaModel, VisitCounts
 from pipeline.modules.qtable import explorative_policy, q_value_module
 from pipeline.run.cli import run_cli
 from pipeline.run.config import config_dict, start_run
-from pipeline.run.logger import log_metadata, open_logger
+from pipeline.run.logger import drop_events, log_metadata, open_logger
 from pipeline.run.progress import progress
 from pipeline.run.rundir import release_lock, write_json
 from pipeline.tabular.engine import TabularEngine
@@ -133,7 +133,10 @@ def main(cfg: Config) -> dict:
     # one compiled engine per size: keep dynamo from falling back to eager after its default 8
     torch._dynamo.config.cache_size_limit = max(torch._dynamo.config.cache_size_limit, 4 * len(cfg.sizes) + 8)
 
-    # Create logger
+    # Create logger; a resumed run drops the events of the size it had not finished, which runs again whole
+    if cfg.resume is not None:
+        again = [f"/{cfg.env_id or f'size{n}'}/" for n in tabular_td.tasks_left(cfg, done)]
+        drop_events(run.dir, lambda tag: any(part in tag for part in again))
     logger = open_logger(run.dir)
     if not done:
         log_metadata(logger, run.record, config_dict(cfg))
@@ -175,6 +178,7 @@ def main(cfg: Config) -> dict:
         entry = tabular_td.entry_of(cfg_size, task, opt, log, score=score, init=init, engine=engine, **timing)
         runs.append({**entry, **tabular_td.exploration_of(cfg_size, task, opt, greedy, len(log.returns))})
         tabular_td.save_outputs(cfg, task, opt, qmodule, greedy, run.dir / tag)
+        logger.experiment.flush()  # the size's events reach the disk before it counts as finished
         write_json(run.dir / tabular_td.PROGRESS, runs)  # a killed run resumes at the next size
     logger.experiment.close()
 

@@ -71,3 +71,27 @@ def read_events(run_dir: str | Path) -> dict:
         if t.endswith("text_summary"):
             texts[t] = [e.tensor_proto.string_val[0].decode() for e in acc.Tensors(t)]
     return {"scalars": scalars, "histograms": hists, "texts": texts}
+
+
+def drop_events(run_dir: str | Path, drop) -> int:
+    """Rewrite ``<run_dir>/tb``'s event files without the scalar events whose tag ``drop(tag)`` is true (a resumed
+    run that starts a part again, such as one maze size, logs that part once); returns the events dropped."""
+    from tensorboard.backend.event_processing.event_file_loader import RawEventFileLoader
+    from tensorboard.compat.proto.event_pb2 import Event
+    from tensorboard.summary.writer.event_file_writer import EventFileWriter
+
+    dropped = 0
+    for path in sorted((Path(run_dir) / TB_SUBDIR).glob("events.out.tfevents.*")):
+        # the raw records, as written (the loader that parses them would convert scalars to tensors)
+        events = [Event.FromString(record) for record in RawEventFileLoader(str(path)).Load()]
+        kept = [e for e in events if not (e.HasField("summary") and any(drop(v.tag) for v in e.summary.value))]
+        if len(kept) == len(events):
+            continue
+        dropped += len(events) - len(kept)
+        writer = EventFileWriter(str(path.parent), filename_suffix=".rewritten")
+        for e in kept:
+            if not e.HasField("file_version"):  # the new file writes its own header
+                writer.add_event(e)
+        writer.close()
+        path.unlink()
+    return dropped

@@ -142,3 +142,33 @@ def test_a_run_over_sizes_resumes_at_the_size_it_had_reached(tmp_path):
     keys = ("greedy_value", "normalised_gap", "greedy_success_rate", "avg_steps_per_episode")
     for a, b in zip(whole["runs"], resumed["runs"], strict=True):
         assert all(a[k] == b[k] for k in keys)
+
+
+def test_a_run_stopped_inside_a_size_resumes_to_one_gos_numbers_and_events(tmp_path, monkeypatch):
+    from pipeline.algos import tabular_td
+    from pipeline.run.logger import read_events
+    from tests.conftest import load_recipe
+
+    train = load_recipe("qmaze_tabular")[1]
+    args = dict(sizes=(7, 9), episodes=40, num_envs=5, compile="off", fused_steps=64, progress=False)
+    whole = train(tabular_td.config_for(**args, out=tmp_path / "whole"))
+    add = tabular_td.EpisodeLog.add
+
+    def stopped(self, returns, lengths):
+        add(self, returns, lengths)
+        if self.tag == "size9" and len(self.returns) >= 15:  # inside the second size, some episodes logged
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(tabular_td.EpisodeLog, "add", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        train(tabular_td.config_for(**args, out=tmp_path / "cut"))
+    monkeypatch.setattr(tabular_td.EpisodeLog, "add", add)
+    assert not (tmp_path / "cut" / "summary.json").exists()
+    resumed = train(tabular_td.Config(resume=tmp_path / "cut"))
+    timings = {"train_seconds", "compile_seconds", "steps_per_second", "seconds", "run_dir", "engine"}
+    untimed = [[{k: v for k, v in r.items() if k not in timings} for r in s["runs"]] for s in (whole, resumed)]
+    assert untimed[0] == untimed[1]
+    scalars = [read_events(tmp_path / name)["scalars"] for name in ("whole", "cut")]
+    assert scalars[0].keys() == scalars[1].keys()
+    for tag, events in scalars[0].items():
+        assert sorted(scalars[1][tag]) == sorted(events), tag  # each step once, with one go's value
