@@ -30,8 +30,8 @@ class TabularTDLoss(LossModule):
         gamma: discount factor in ``[0, 1]``.
         rule: ``"q_learning"`` (target ``r + gamma max_a' Q(s', a')``), ``"sarsa"`` (target
             ``r + gamma Q(s', a')`` with ``a'`` the next action taken: the batch must be
-            ``[..., T]`` in time order; the last step of every row, and a truncated step, whose ``a'`` was drawn in
-            the next episode, are left out), or
+            ``[..., T]`` in time order; the last step of every row is dropped, and a truncated step, whose ``a'``
+            was drawn in the next episode, bootstraps on ``max_a' Q(s', a')``), or
             ``"double_q"`` (two tables; a seeded coin per transition picks the one updated,
             evaluated by the other at its own argmax).
 
@@ -83,18 +83,16 @@ class TabularTDLoss(LossModule):
             flat = (s * tables.shape[-1] + a).flatten()
             r = r + exploration_bonus(self.visits.counts, flat, self.bonus).reshape(r.shape).to(r.dtype)
         keep = 1.0 - terminated.float()
-        valid = torch.ones_like(keep, dtype=torch.bool)
         if self.rule == "sarsa":
             s, a, r, s2, keep = s[..., :-1], a[..., :-1], r[..., :-1], s2[..., :-1], keep[..., :-1]
             a2 = tensordict.get("action")[..., 1:]
             q_next = tables[0][s2, a2].detach()
             # a' after an episode's end belongs to the next episode: a terminated step does not bootstrap, and a
-            # truncated one, whose a' from s' was never drawn, is left out of the update
+            # truncated one, whose a' from s' was never drawn, bootstraps on the greedy value max_a Q(s', a)
             truncated = tensordict.get(("next", "truncated"), None)
             if truncated is not None:
-                valid = ~truncated.squeeze(-1)[..., :-1]
-            else:
-                valid = torch.ones_like(keep, dtype=torch.bool)
+                cut = truncated.squeeze(-1)[..., :-1]
+                q_next = torch.where(cut, tables[0][s2].max(-1).values.detach(), q_next)
             q_sa = tables[0][s, a]
             target = r + self.gamma * keep * q_next
             err = q_sa - target.detach()
@@ -114,8 +112,8 @@ class TabularTDLoss(LossModule):
         pair = s * tables.shape[-1] + a
         if self.rule == "double_q":
             pair = pair + upd * tables.shape[-1] * tables.shape[-2]
-        pair, used = pair.flatten(), valid.flatten()
-        counts = torch.bincount(pair, weights=used.to(err.dtype)).to(err.dtype)
-        weight = torch.where(used, 1.0 / counts[pair].clamp_min(1.0), 0.0).reshape(err.shape)
+        pair = pair.flatten()
+        counts = torch.bincount(pair, minlength=0).to(err.dtype)
+        weight = (1.0 / counts[pair]).reshape(err.shape)
         loss = 0.5 * (weight * err**2).sum()
         return TensorDict(loss_td=loss, td_error=err.detach().abs().mean(), q_mean=q_sa.detach().mean())

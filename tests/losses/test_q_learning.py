@@ -179,14 +179,16 @@ def test_sarsa_ignores_the_optimistic_next_state_after_a_terminated_step():
     assert table[2, 1].item() == OPTIMISTIC  # the row's last step only supplies a'
 
 
-def test_sarsa_leaves_a_truncated_step_out_its_next_action_belongs_to_the_next_episode():
+def test_sarsa_bootstraps_a_truncated_step_on_the_greedy_value_its_next_action_is_the_next_episodes():
     """One row in time: s0 -a1-> s2 truncated (the time limit), the next episode from s1 (a0 -> s2), then a1 in s2.
-    The truncated step's a' (a0, drawn in s1 of the next episode) is no action from s2: SARSA has no target for
-    it and leaves Q(s0, a1) as it was; the second step still bootstraps on Q(s2, a1)."""
+    The truncated step's a' (a0, drawn in s1 of the next episode) is no action from s2: its target bootstraps on
+    max_a Q(s2, a) instead; the second step still bootstraps on Q(s2, a1)."""
     q = q_value_module(3, 2, init=OPTIMISTIC)
+    q.module.tables.data[0, 2] = torch.tensor([30.0, 70.0])  # Q(s2, .): the greedy value 70, a0's 30
+    q.module.tables.data[0, 1, 0] = 10.0  # Q(s1, a0), the next episode's first pair
     data = batch([0, 1, 2], [1, 0, 1], [-1.0, -1.0, 0.0], [2, 2, 0], [False, False, False]).reshape(1, 3)
     data["next", "truncated"] = torch.tensor([[[True], [False], [False]]])
     sgd_step(q, TabularTDLoss(q, gamma=0.9, rule="sarsa"), data, alpha=0.5)
     table = q.module.values
-    assert table[0, 1].item() == OPTIMISTIC
-    assert table[1, 0].item() == pytest.approx(OPTIMISTIC + 0.5 * (-1.0 + 0.9 * OPTIMISTIC - OPTIMISTIC))
+    assert table[0, 1].item() == pytest.approx(OPTIMISTIC + 0.5 * (-1.0 + 0.9 * 70.0 - OPTIMISTIC))
+    assert table[1, 0].item() == pytest.approx(10.0 + 0.5 * (-1.0 + 0.9 * 70.0 - 10.0))  # a' = a1 in s2
