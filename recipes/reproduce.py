@@ -108,11 +108,10 @@ def run_coursework(cfg: Config, out: Path, commands: list[str]) -> tuple[list[di
 
     # Full runs: Fig 5's rows and the selected configurations on every seed, and their cross-test
     if budget_of(cfg) == "full":
-        fig5 = {
-            k: runs.summaries(runs.config_runs(cfg, out / "configs", "CartPole-v1", row, seeds, resume))
-            for k, row in enumerate(coursework.FIG5, 1)
-        }
-        dirs = {env: runs.config_runs(cfg, out / "configs", env, h, seeds, resume) for env, h in selected.items()}
+        rows = [("CartPole-v1", row) for row in coursework.FIG5] + list(selected.items())
+        groups = runs.config_runs(cfg, out / "configs", rows, seeds, resume)  # all of them, cores at a time
+        fig5 = {k: runs.summaries(d) for k, d in enumerate(groups[: len(coursework.FIG5)], 1)}
+        dirs = dict(zip(selected, groups[len(coursework.FIG5) :], strict=True))
         argv = ["--v0-runs", *map(str, dirs["CartPole-v0"]), "--v1-runs", *map(str, dirs["CartPole-v1"])]
         seeded = runs.cross_test(cfg, out / "cross_seeds", argv, resume)
         task4 = {env: runs.summaries(d) for env, d in dirs.items()}

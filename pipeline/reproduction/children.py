@@ -16,6 +16,7 @@ import shlex
 import signal
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from pipeline.run.launch import RecipeFailed, config_argv, recipe_path, shown_command
@@ -97,3 +98,14 @@ def run_child(name: str, argv: list[str], out: Path, summary: str = "summary.jso
 def run_recipe_child(name: str, cfg, resume: bool = False) -> dict:
     """:func:`run_child` with every field of ``cfg`` as a flag (``cfg.out`` is the run directory)."""
     return run_child(name, config_argv(cfg), Path(cfg.out), resume=resume)
+
+
+def run_recipe_children(name: str, cfgs: list, resume: bool = False, workers: int = 1) -> list[dict]:
+    """:func:`run_recipe_child` for each of ``cfgs``, ``workers`` at a time (threads that each wait on one guarded
+    child), in order; a run directory given twice runs once."""
+    install_handlers()  # from the main thread, before any worker starts a child
+    unique = {str(Path(c.out)): c for c in cfgs}
+    with ThreadPoolExecutor(max(1, min(workers, len(unique)))) as pool:
+        results = pool.map(lambda c: run_recipe_child(name, c, resume), unique.values())
+        done = dict(zip(unique, results, strict=True))
+    return [done[str(Path(c.out))] for c in cfgs]

@@ -10,10 +10,11 @@ Layout of a reproduction directory: ``maze/<preset>_seed<k>/``, ``sweep_v1/``, `
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 from pipeline.algos import a2c, tabular_td
-from pipeline.reproduction.children import finished, run_child, run_recipe_child
+from pipeline.reproduction.children import finished, run_child, run_recipe_child, run_recipe_children
 from pipeline.run.launch import shown_command
 
 LIFTED_CAP = 1000  # Fig 2.2's maze runs: episodes capped at 1,000 x size^2 steps, in effect none
@@ -89,45 +90,41 @@ def _a2c(cfg, env_id: str, out: Path, seed: int, **fields) -> a2c.Config:
     )
 
 
+def workers(cfg) -> int:
+    """Child runs at a time: ``--cpus``, else every core (each A2C run trains on one thread)."""
+    return cfg.cpus or os.cpu_count() or 1
+
+
 def optimizer_pair(cfg, out: Path, seeds: list[int], commands: list[str], resume: bool) -> tuple[list, list]:
     """Task 3's "RMSProp clearly stabilised the reward variance": the report's A2C with Adam and with RMSprop."""
-    runs = {}
     quick = {"vector_steps": QUICK_OPTIM_STEPS} if cfg.quick else {}
+    pairs = [(optimizer, seed) for optimizer in ("adam", "rmsprop") for seed in seeds]
+    cfgs = [
+        _a2c(cfg, "CartPole-v1", out / f"{optimizer}_seed{seed}", seed, optimizer=optimizer, **quick)
+        for optimizer, seed in pairs
+    ]
+    done = run_recipe_children("a2c_cartpole", cfgs, resume, workers(cfg))
+    steps = SMOKE["optim_steps"] if cfg.smoke else QUICK_OPTIM_STEPS if cfg.quick else None
+    flags = ["--vector-steps", str(steps)] if steps else []
     for optimizer in ("adam", "rmsprop"):
-        runs[optimizer] = [
-            run_recipe_child(
-                "a2c_cartpole",
-                _a2c(cfg, "CartPole-v1", out / f"{optimizer}_seed{seed}", seed, optimizer=optimizer, **quick),
-                resume,
-            )
-            for seed in seeds
-        ]
-        steps = SMOKE["optim_steps"] if cfg.smoke else QUICK_OPTIM_STEPS if cfg.quick else None
-        flags = ["--vector-steps", str(steps)] if steps else []
         commands.append(shown_command("a2c_cartpole", ["--preset", "coursework", "--optimizer", optimizer, *flags]))
-    return runs["adam"], runs["rmsprop"]
+    return done[: len(seeds)], done[len(seeds) :]
 
 
-def config_runs(cfg, out: Path, env_id: str, hypers: dict, seeds: list[int], resume: bool) -> list[Path]:
-    """One grid configuration (``hypers``: num_envs, lr, hidden, episodes as vector steps) trained on every seed,
-    as the sweep's trials are (no early stop); returns the run directories."""
-    name = f"{env_id}_e{hypers['num_envs']}_lr{hypers['lr']}_h{hypers['hidden']}_s{hypers['episodes']}"
-    dirs = []
-    for seed in seeds:
-        run_dir = out / f"{name}_seed{seed}"
-        run = _a2c(
-            cfg,
-            env_id,
-            run_dir,
-            seed,
-            num_envs=hypers["num_envs"],
-            lr=hypers["lr"],
-            hidden=(hypers["hidden"],),
-            early_stop=0,
-            vector_steps=hypers["episodes"],
-        )
-        run_recipe_child("a2c_cartpole", run, resume)
-        dirs.append(run_dir)
+def config_runs(cfg, out: Path, configs: list[tuple[str, dict]], seeds: list[int], resume: bool) -> list[list[Path]]:
+    """Grid configurations (each ``(env_id, hypers)``: num_envs, lr, hidden, episodes as vector steps) trained on
+    every seed, as the sweep's trials are (no early stop), ``workers(cfg)`` runs at a time; returns each
+    configuration's run directories."""
+    dirs, cfgs = [], []
+    for env_id, hypers in configs:
+        name = f"{env_id}_e{hypers['num_envs']}_lr{hypers['lr']}_h{hypers['hidden']}_s{hypers['episodes']}"
+        dirs.append([out / f"{name}_seed{seed}" for seed in seeds])
+        fields = dict(num_envs=hypers["num_envs"], lr=hypers["lr"], hidden=(hypers["hidden"],), early_stop=0)
+        cfgs += [
+            _a2c(cfg, env_id, run_dir, seed, **fields, vector_steps=hypers["episodes"])
+            for run_dir, seed in zip(dirs[-1], seeds, strict=True)
+        ]
+    run_recipe_children("a2c_cartpole", cfgs, resume, workers(cfg))
     return dirs
 
 
