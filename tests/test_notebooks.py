@@ -48,3 +48,33 @@ def test_notebook_executes_with_its_figures(path, tmp_path):
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.output_type == "error"]
     assert not errors
     assert figures(nb) >= figures(committed)  # every figure of the committed notebook renders inline again
+
+
+def _regenerate():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("_notebooks_regenerate", NOTEBOOKS[0].parent / "regenerate.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_committed_outputs_are_of_the_code_as_it_is(path):
+    """A notebook's outputs were made by the code it imports as it is now: run python notebooks/regenerate.py
+    after changing pipeline/ or recipes/ (its digest of them is stored in the notebook); no warning is in them."""
+    committed = nbformat.read(path, as_version=4)
+    stored = committed.metadata.get("pipeline", {}).get("sources_sha256")
+    assert stored == _regenerate().sources_digest(), f"{path.name} predates the code: python notebooks/regenerate.py"
+    stderr = [
+        o for c in committed.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.get("name") == "stderr"
+    ]
+    assert not stderr, f"{path.name} has warnings in its outputs: {stderr[0]['text'][:200]}"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])
+def test_a_notebook_opens_with_objectives_and_ends_with_a_recap(path):
+    cells = nbformat.read(path, as_version=4).cells
+    assert "**What you will learn**" in cells[0].source and "**Roadmap**" in cells[0].source
+    assert cells[-1].cell_type == "markdown" and cells[-1].source.startswith("## Recap")
+    assert "pytorch.org/rl" in cells[-1].source  # links to TorchRL's documentation
