@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import torch
 
-from pipeline.algos import a2c, reinforce
+from pipeline.algos import a2c, dqn, reinforce
 from pipeline.algos.comparison import across_seeds, best_heuristic, print_done, report, run_of
 from pipeline.algos.protocol import success_level
 from pipeline.run.cli import run_cli
@@ -32,18 +32,19 @@ from pipeline.run.errors import ConfigError
 from pipeline.run.logger import log_metadata, open_logger
 from pipeline.run.parallel import StudyConfig, recipe_job_of, resumed, run_jobs, validate_study
 
-ALGORITHMS = ("a2c", "reinforce", "reinforce_baseline", "heuristic")
+ALGORITHMS = ("a2c", "reinforce", "reinforce_baseline", "heuristic", "dqn", "double_dqn")
+DEFAULT = ("a2c", "reinforce", "reinforce_baseline", "heuristic")  # DQN on request: its runs take the longest
 ENVS = ("CartPole-v1", "CartPole-v0", "Acrobot-v1")
 
 
 @dataclass(frozen=True)
 class Config(RunConfig, StudyConfig):
-    """A2C, REINFORCE (with and without a baseline) and the best heuristic across seeds."""
+    """A2C, REINFORCE (with and without a baseline), DQN (on request) and the best heuristic across seeds."""
 
     env_id: str = "CartPole-v1"
     """CartPole-v1, CartPole-v0 or Acrobot-v1 (the envs with heuristics)."""
-    algorithms: tuple[str, ...] = ALGORITHMS
-    """Which of a2c, reinforce, reinforce_baseline, heuristic to compare."""
+    algorithms: tuple[str, ...] = DEFAULT
+    """Which of a2c, reinforce, reinforce_baseline, heuristic, dqn, double_dqn to compare."""
     seeds: int = 10
     """Training seeds per algorithm: seed, seed + 1, ..."""
     frames: int = 200_000
@@ -92,6 +93,9 @@ def train_job(cfg: Config, algorithm: str, seed: int, out):
     key = f"{algorithm}_seed{seed}"
     if algorithm == "a2c":
         return recipe_job_of(key, "a2c_cartpole", a2c.Config(**common, out=out, overwrite=True))
+    if algorithm in ("dqn", "double_dqn"):
+        dcfg = dqn.Config(**common, double=algorithm == "double_dqn", out=out, overwrite=True)
+        return recipe_job_of(key, dqn.RECIPE, dcfg)
     baseline = algorithm.endswith("baseline")
     rcfg = reinforce.Config(**common, seeds=1, baseline="with" if baseline else "without", out=out, overwrite=True)
     return recipe_job_of(key, "reinforce_linear", rcfg, summary=f"{reinforce.run_name(baseline, seed)}/summary.json")

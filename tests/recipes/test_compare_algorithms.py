@@ -70,3 +70,23 @@ def test_probability_of_improvement_and_profiles_by_hand():
     assert iq["iqm"] == pytest.approx(10.0)
     with pytest.raises(ValueError, match="non-finite"):
         aggregate.iqm_interval([1.0, np.nan])
+
+
+def test_dqn_and_double_dqn_are_jobs_of_the_dqn_recipe_under_the_same_protocol(tmp_path):
+    import sys
+
+    from tests.conftest import load_recipe
+
+    load_recipe("compare_algorithms")
+    compare = sys.modules["_recipe_compare_algorithms"]
+    cfg = compare.Config(algorithms=("a2c", "dqn", "double_dqn"), seeds=2, frames=3000, eval_every=1000)
+    compare.validate(cfg)
+    jobs = {a: compare.train_job(cfg, a, 5, tmp_path / a) for a in ("a2c", "dqn", "double_dqn")}
+    assert jobs["dqn"].kwargs["recipe"] == jobs["double_dqn"].kwargs["recipe"] == "dqn_cartpole"
+    argv = {a: jobs[a].kwargs["argv"] for a in jobs}
+    assert "--double" in argv["double_dqn"] and "--no-double" in argv["dqn"]
+    for a in jobs:  # one protocol: the budget, the cadence, no early stop, the seed
+        flags = dict(zip(argv[a][::2], argv[a][1::2], strict=False))
+        assert argv[a][argv[a].index("--frames") + 1] == "3000" and argv[a][argv[a].index("--seed") + 1] == "5"
+        assert argv[a][argv[a].index("--eval-every") + 1] == "1000"
+        assert argv[a][argv[a].index("--early-stop") + 1] == "0", flags
