@@ -20,6 +20,8 @@ def draw_maze(
     path: list[int] | None = None,
     entrances: torch.Tensor | None = None,
     title: str = "",
+    value_range: tuple[float, float] | None = None,
+    value_label: str = "value",
 ):
     """Draw a maze on ``ax`` (a new figure if None) and return the figure.
 
@@ -28,6 +30,8 @@ def draw_maze(
         policy: ``[S]`` greedy actions drawn as arrows.
         path: visited state indices, drawn as a line.
         entrances: state indices of the possible entrances, marked.
+        value_range: ``(vmin, vmax)`` of the heatmap's colours (two maps drawn on one scale compare).
+        value_label: the colour bar's label.
     """
     grid = layout.numpy()
     n = grid.shape[0]
@@ -40,8 +44,9 @@ def draw_maze(
     if values is not None:
         v = values.reshape(n, n).numpy().astype(float)
         shown = np.ma.masked_where(~free, v)
-        im = ax.imshow(shown, cmap="viridis", interpolation="nearest")
-        plt.colorbar(im, ax=ax, fraction=0.046, pad=0.04)
+        vmin, vmax = value_range if value_range is not None else (None, None)
+        im = ax.imshow(shown, cmap="viridis", interpolation="nearest", vmin=vmin, vmax=vmax)
+        plt.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label=value_label)
     if policy is not None and n <= 60:
         act = policy.reshape(n, n).numpy()
         ys, xs = np.nonzero(free & (grid != EXIT))
@@ -59,6 +64,9 @@ def draw_maze(
     if entrances is not None:
         e = entrances.numpy()
         ax.scatter(e % n, e // n, marker="v", s=25, color="tab:green", zorder=3, label="entrances")
+    if path:
+        ax.lines[-1].set_label("greedy episode")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=4, fontsize=8, frameon=False)
     ax.set_xticks([]), ax.set_yticks([])
     ax.set_title(title)
     return fig if fig is not None else ax.figure
