@@ -36,7 +36,7 @@ from pipeline.run.config import RunConfig, start_run
 from pipeline.run.errors import ConfigError
 from pipeline.run.launch import run_recipe
 from pipeline.run.parallel import StudyConfig, ray_session
-from pipeline.run.rundir import write_json
+from pipeline.run.rundir import read_config, write_json
 
 # "episodes" is the grid's budget in the preset's unit: completed episodes for the project preset, vector steps
 # (the coursework report's "No. of episodes": docs/reproduction/coursework.md) for the coursework preset
@@ -65,7 +65,8 @@ class Config(RunConfig, StudyConfig):
     """Grid: width of the one hidden layer."""
     episodes: tuple[int, ...] = BUDGETS["project"]
     """Grid: training budgets; project: completed episodes (default 1000 2000); coursework: vector steps, the report's
-    unit (default 50000 100000, its Fig 3 "50000, 10000" read as 50,000 and 100,000: its best model's 100,000)."""
+    unit (default 50000 100000, its Fig 3 "50000, 10000" read as 50,000 and 100,000: its best model's 100,000). In
+    code, build the config with ``config_for(preset)``, which sets them."""
     seeds: int = 1
     """Repeats (training seeds) per configuration."""
     grid: str | None = None
@@ -129,12 +130,9 @@ def main(cfg: Config) -> dict:
     if resuming:
         if not (Path(cfg.resume) / "config.json").exists():
             raise ConfigError(f"--resume {str(cfg.resume)!r} is not a sweep directory (no config.json)")
-        stored = json.loads((Path(cfg.resume) / "config.json").read_text())["config"]
-        fields = {f.name for f in dataclasses.fields(Config)}
-        stored = {k: (tuple(v) if isinstance(v, list) else v) for k, v in stored.items() if k in fields}
-        if stored.get("episodes") is None:  # stored before the budgets were resolved at parsing: the preset's
-            stored["episodes"] = BUDGETS[stored.get("preset", "project")]
-        cfg = Config(**{**stored, "out": Path(cfg.resume), "resume": Path(cfg.resume), "overwrite": True})
+        cfg = read_config(cfg.resume, Config, "a2c_sweep", overwrite=True)  # a sweep of another version is refused
+        if cfg.episodes is None:  # stored before the budgets were resolved at parsing: the preset's
+            cfg = dataclasses.replace(cfg, episodes=BUDGETS[cfg.preset])
     grid = resolve_grid(cfg)
     if cfg.seeds < 1 or cfg.test_episodes < 1 or (cfg.cpus is not None and cfg.cpus < 1):
         raise ConfigError(

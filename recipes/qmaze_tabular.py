@@ -136,7 +136,8 @@ def main(cfg: Config) -> dict:
     # Create logger; a resumed run drops the events of the size it had not finished, which runs again whole
     if cfg.resume is not None:
         again = [f"/{cfg.env_id or f'size{n}'}/" for n in tabular_td.tasks_left(cfg, done)]
-        drop_events(run.dir, lambda tag: any(part in tag for part in again))
+        first = () if done else ("metadata", "_hparams_")  # logged again below when nothing had finished
+        drop_events(run.dir, lambda tag: any(part in tag for part in again) or tag.startswith(first))
     logger = open_logger(run.dir)
     if not done:
         log_metadata(logger, run.record, config_dict(cfg))

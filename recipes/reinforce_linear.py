@@ -43,8 +43,8 @@ def train_one(cfg: Config, seed: int, baseline: bool, run_dir: Path, device: tor
     torch.manual_seed(seed)
     name = f"{'with' if baseline else 'without'} baseline, seed {seed}"
     # a run is not checkpointed: TorchRL's Collector holds its episodes in flight in its iterator, not in its
-    # state_dict, so a stopped run starts again from its seed (the same numbers), its unfinished events cleared
-    if (run_dir / "tb").exists() and not (run_dir / "summary.json").exists():
+    # state_dict, so a run trained again (stopped, or its result lost) starts from its seed, its old events cleared
+    if (run_dir / "tb").exists():
         shutil.rmtree(run_dir / "tb")
     session = TrainingSession(
         cfg, reinforce.RECIPE, budget=reinforce.budget(cfg), run_dir=run_dir, device=device, desc=name

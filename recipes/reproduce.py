@@ -54,7 +54,7 @@ class Config(RunConfig):
     address: str | None = None
     """coursework: a Ray cluster for the sweeps (default: Ray on this machine)."""
     cpus: int | None = None
-    """coursework: CPUs the local Ray may use for the sweeps (default: all)."""
+    """coursework: CPUs to use: the local Ray's for the sweeps, and the A2C runs trained at a time (default: all)."""
     resume: Path | None = None
     """A reproduction directory to finish and judge again with its stored settings: finished child runs are
     read, not rerun (the other flags are those it stored)."""

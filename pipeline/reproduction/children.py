@@ -4,7 +4,8 @@
 (``python -m pipeline.reproduction.guard``) in a session of its own: on a normal exit, an exception or SIGTERM /
 SIGINT this process kills each running child's process group; on SIGKILL of this process the guard, which the
 kernel signals when its parent dies (``PR_SET_PDEATHSIG``), kills the group itself. With ``resume``, a child
-whose run directory already holds its summary is read, not rerun.
+whose run directory already holds its summary is read, not rerun, and an A2C or maze child stopped midway goes
+on with its own ``--resume``.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from pathlib import Path
 
 from pipeline.run.launch import RecipeFailed, config_argv, recipe_path, shown_command
 
+RESUMABLE = ("a2c_cartpole", "qmaze_tabular")  # children whose --resume goes on from where they stopped
 _RUNNING: set[subprocess.Popen] = set()
 _FINISHED: set[Path] = set()  # run directories a child finished in this process (one config, one training)
 _HANDLED = False
@@ -69,6 +71,8 @@ def run_child(name: str, argv: list[str], out: Path, summary: str = "summary.jso
     anything."""
     if (resume or Path(out).resolve() in _FINISHED) and (done := finished(out, summary)) is not None:
         return done
+    if resume and (Path(out) / "config.json").is_file() and name in RESUMABLE:
+        argv = ["--resume", str(out)]  # a child stopped midway goes on from its own checkpoint or finished part
     install_handlers()
     cmd = [sys.executable, str(recipe_path(name)), *argv]
     env = dict(os.environ, PYTHONWARNINGS=os.environ.get("PYTHONWARNINGS", "ignore"))

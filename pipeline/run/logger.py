@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 from pathlib import Path
 
 from torchrl.record.loggers import TensorboardLogger
@@ -88,10 +90,12 @@ def drop_events(run_dir: str | Path, drop) -> int:
         if len(kept) == len(events):
             continue
         dropped += len(events) - len(kept)
-        writer = EventFileWriter(str(path.parent), filename_suffix=".rewritten")
-        for e in kept:
-            if not e.HasField("file_version"):  # the new file writes its own header
-                writer.add_event(e)
-        writer.close()
-        path.unlink()
+        with tempfile.TemporaryDirectory(dir=path.parent.parent) as tmp:  # written aside, then put in its place
+            writer = EventFileWriter(tmp)
+            for e in kept:
+                if not e.HasField("file_version"):  # the new file writes its own header
+                    writer.add_event(e)
+            writer.close()
+            (new,) = Path(tmp).glob("events.out.tfevents.*")
+            os.replace(new, path)  # atomic: the old events or the new, never both
     return dropped

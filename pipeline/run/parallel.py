@@ -21,6 +21,7 @@ others. So a killed study loses at most the runs in flight. Ctrl-C (SIGINT to th
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import importlib
 import json
 import os
@@ -54,11 +55,13 @@ def validate_study(cfg: StudyConfig) -> None:
 
 
 def resumed(cfg, recipe: str):
-    """With ``--resume DIR``, the study that ``DIR`` stores (its ``config.json``: every flag as it ran, the other
-    flags given beside ``--resume`` ignored), sent back to ``DIR``; else ``cfg`` as it is."""
+    """With ``--resume DIR``, the study that ``DIR`` stores (its ``config.json``: every flag as it ran), sent back to
+    ``DIR``, except where to run it: ``--cpus`` and ``--address`` given beside ``--resume`` win; else ``cfg``."""
     if getattr(cfg, "resume", None) is None:
         return cfg
-    return read_config(cfg.resume, type(cfg), recipe, overwrite=True)
+    stored = read_config(cfg.resume, type(cfg), recipe, overwrite=True)
+    where = {k: getattr(cfg, k) for k in ("cpus", "address") if getattr(cfg, k, None) is not None}
+    return dataclasses.replace(stored, **where)
 
 
 @dataclass(frozen=True)

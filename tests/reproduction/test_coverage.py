@@ -76,7 +76,7 @@ def test_the_documents_own_numbers_against_gymnasium_and_our_modules():
     assert course["T3-env-force"]["verdict"] == course["T3-env-terminations"]["verdict"] == "not reproduced"
     assert course["T3-env-threshold"]["verdict"] == course["T4-env-limit"]["verdict"] == "reproduced"
     assert course["T2-third"]["verdict"] == "check failed" and course["T3-8000"]["verdict"] == "check passed"
-    assert course["T1-size500-fast"]["verdict"] == "reproduced"
+    assert course["T1-size500-fast"]["verdict"] == "check passed"
     assert course["T3-range"]["verdict"] == "not testable"  # no run measured it here
 
 

@@ -67,3 +67,16 @@ def test_a_bad_cpu_count_or_resume_directory_is_one_line(tmp_path):
         from pipeline.run.parallel import StudyConfig, validate_study
 
         validate_study(StudyConfig(cpus=-1))
+
+
+def test_a_resumed_study_is_the_stored_one_run_where_the_command_line_says(tmp_path):
+    from pipeline.algos import reinforce
+    from pipeline.run.parallel import resumed
+    from pipeline.run.rundir import write_config
+
+    stored = reinforce.Config(seeds=2, frames=1500, baseline="with", cpus=2, out=tmp_path)
+    write_config(tmp_path, stored, stored.seed, "cpu")
+    cut = resumed(reinforce.Config(resume=tmp_path), reinforce.RECIPE)  # the defaults beside --resume: ignored
+    assert (cut.seeds, cut.frames, cut.baseline, cut.cpus, cut.out) == (2, 1500, "with", 2, tmp_path)
+    here = resumed(reinforce.Config(resume=tmp_path, cpus=1, seeds=9), reinforce.RECIPE)
+    assert (here.cpus, here.seeds) == (1, 2)  # where to run it from the command line, the study as it was

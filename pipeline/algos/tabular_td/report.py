@@ -88,6 +88,9 @@ def exploration_of(cfg: Config, task: Task, opt: Optimum, greedy: torch.Tensor, 
     }
 
 
+MAX_FRAMES = 600  # of a maze's video
+
+
 def save_outputs(cfg: Config, task: Task, opt: Optimum, qmodule, greedy: torch.Tensor, out: Path) -> None:
     save_torch(out / "q_table.pt", qmodule.module.tables.detach())
     size, starts = task.size, task.mdp.starts
@@ -98,7 +101,8 @@ def save_outputs(cfg: Config, task: Task, opt: Optimum, qmodule, greedy: torch.T
     path = greedy_path(task.mdp, greedy, cap, seed=cfg.seed + 1)
     write_text(out / "maze.txt", render_path(task.layout, path) + "\n")
     if cfg.video:
-        write_gif(maze_frames(task.layout, path, cell=max(2, 300 // size)), out / "video.gif", fps=20)
+        every = -(-len(path) // MAX_FRAMES)  # a long episode shown every k-th cell: at most MAX_FRAMES frames
+        write_gif(maze_frames(task.layout, path[::every], cell=max(1, 300 // size)), out / "video.gif", fps=20)
     values = qmodule.module.values.max(-1).values
     save_figure(
         draw_maze(task.layout, values=values, policy=greedy, entrances=starts, title=f"learned (size {size})"),

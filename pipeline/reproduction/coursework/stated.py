@@ -31,9 +31,10 @@ def _select(env: str, where: str, values: dict) -> list[Row]:
 
 STATED_ROWS = [
     # Task 1: the maze
-    Row("T1-size500-fast", "Task 1", "generated fairly quickly up till size 500", 16.68, "maze/500/seconds", "exact",
+    Row("T1-size500-fast", "Task 1", "generated fairly quickly up till size 500", 16.68, "maze/500/seconds", "check",
         "'fairly quickly' read as faster than the report's quickest training run (16.68 s, Fig 2.1, size 15); "
-        "ours: one Prim's layout of size 500 generated and validated, seconds on this machine", (0.0, 16.68)),
+        "ours: one Prim's layout of size 500 generated and validated, seconds on this machine (a timing of this "
+        "machine against a reading of the prose: a check, not counted)", (0.0, 16.68)),
     Row("T1-cells", "Task 1", "size 500 (250000 cells)", 250_000, "maze/500/cells", "check", "500 x 500",
         _is(250_000)),
     Row("T1-actions", "Task 1, Fig 1", "four discrete one-step actions", 4, "", "by_construction",
@@ -73,7 +74,8 @@ STATED_ROWS = [
         f"{V0}/reward_threshold", "exact", GYM, _is(195.0)),
     # Task 3: its grid, its selection, its curves
     Row("T3-grid-54", "Task 3", "our final hyperparameters resulted in 54 models", 54, "grid/configurations",
-        "exact", "the configurations of Fig 3's grid as our CartPole-v1 sweep ran them, counted", _is(54)),
+        "check", "the configurations of Fig 3's grid as our CartPole-v1 sweep ran them, counted (the preset's grid: "
+        "a check of our sweep, not counted)", _is(54)),
     Row("T3-fig3-budget", "Task 3, Fig 3", "No. of episodes: 50000, 10000", 10_000, "fig5/budget", "check",
         "its text and every Fig 5 row train 100,000: the table and the text disagree (the sweep reads Fig 3's "
         "10000 as 100,000)", _is(10_000)),
