@@ -19,7 +19,7 @@ def test_the_five_notebooks_are_there():
 
 # the coursework notebook trains through five recipe commands (~45 s of CPU): executed by the slow run; its
 # committed outputs, figures and prose are checked in the default run
-SLOW = {"coursework.ipynb"}
+SLOW = {"coursework.ipynb", "from_q_table_to_dqn.ipynb"}  # DQN trains ~10 s
 PARAMS = [
     pytest.param(p, id=p.name, marks=pytest.mark.slow) if p.name in SLOW else pytest.param(p, id=p.name)
     for p in NOTEBOOKS
