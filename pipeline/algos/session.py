@@ -101,9 +101,6 @@ class TrainingSession:
         run_dir, device: work inside this directory (made by the caller) on this device, instead of starting a run.
         checkpoint: a checkpoint read before the run started (``--resume``): :meth:`attach` restores it.
         loss_terms: loss roles recorded at every update (:class:`~pipeline.algos.record.TrainingRecord`).
-        log_every: log the training scalars as means over this many updates (default: ``cfg.log_every``, else 1).
-        checkpoint_every: checkpoint every this many updates (0: at the end only); ``None``: never checkpoint
-            (default: ``cfg.checkpoint_every``, else never).
         desc: the progress bar's label.
     """
 
@@ -117,15 +114,14 @@ class TrainingSession:
         device: torch.device | None = None,
         checkpoint: dict | None = None,
         loss_terms: tuple = (),
-        log_every: int | None = None,
-        checkpoint_every: int | None | str = "cfg",
         desc: str = "",
     ) -> None:
         self.cfg, self.recipe, self.budget, self.desc = cfg, recipe, budget, desc
         self._dir, self._device, self.ckpt = run_dir, device, checkpoint
-        self.log_every = log_every if log_every is not None else getattr(cfg, "log_every", 1)
-        every = getattr(cfg, "checkpoint_every", None) if checkpoint_every == "cfg" else checkpoint_every
-        self.checkpoint_every: int | None = every if isinstance(every, int) else None
+        # the cadence is the config's: the log window of log_every updates (else 1), a checkpoint every
+        # checkpoint_every updates (0: at the end only; a config without the field: never)
+        self.log_every: int = getattr(cfg, "log_every", 1)
+        self.checkpoint_every: int | None = getattr(cfg, "checkpoint_every", None)
         self.owns_run = run_dir is None
         self.record = TrainingRecord(
             threshold=reward_threshold(cfg.env_id), early_stop=cfg.early_stop, loss_terms=loss_terms
@@ -264,7 +260,7 @@ class TrainingSession:
         else:
             print(
                 f"{name}: stopped after {self.record.frames:,} frames; checkpoint saved. Resume with:\n"
-                f"  python recipes/{self.recipe}.py --resume {self.dir if self.owns_run else self.dir.parent}"
+                f"  python recipes/{self.recipe}.py --resume {self.dir}"
             )
         raise SystemExit(EXIT_CODES.get(self.stop.signum or 2, 130))
 
