@@ -174,7 +174,8 @@ def main(cfg: Config) -> dict:
         greedy = qmodule.module.values.argmax(-1)
         score = score_policy(task.mdp, opt, greedy, cfg.gamma)
         for name in ("greedy_success_rate", "steps_ratio", "greedy_expected_steps", "normalised_gap"):
-            logger.log_scalar(f"eval/{tag}/{name}", score[name], step=len(log.returns))
+            if score[name] is not None:  # None: inf steps, or a value beyond the solver's precision
+                logger.log_scalar(f"eval/{tag}/{name}", score[name], step=len(log.returns))
         timing = dict(frames=frames, train_seconds=train_seconds, compile_seconds=compile_seconds)
         entry = tabular_td.entry_of(cfg_size, task, opt, log, score=score, init=init, engine=engine, **timing)
         runs.append({**entry, **tabular_td.exploration_of(cfg_size, task, opt, greedy, len(log.returns))})

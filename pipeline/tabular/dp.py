@@ -158,23 +158,33 @@ def policy_evaluation(model: TabularModel, policy: torch.Tensor, gamma: float) -
     Args:
         policy: ``[S]`` actions (deterministic) or ``[S, A]`` action probabilities.
     """
+    return policy_solver(model, policy, gamma)(_double(model))
+
+
+def policy_solver(model: TabularModel, policy: torch.Tensor, gamma: float):
+    """:func:`policy_evaluation` factored once: a function of a model with the same dynamics as ``model`` (a chunk
+    of its reward variants, :mod:`pipeline.tabular.variants`) that returns its ``V^pi [..., S]``."""
     if not 0.0 <= gamma <= 1.0:
         raise ValueError(f"policy evaluation needs gamma in [0, 1], got {gamma}")
     m = _double(model)
     S, A, K = m.next.shape
     pi = _as_probs(policy, A)
-    r_pi = (pi * _reward_sa(m)).sum(-1)  # [..., S]
-    batch = r_pi.shape[:-1]
-    rhs = r_pi.reshape(-1, S).T.numpy()
     if gamma == 1.0:
-        V = ssp.ssp_evaluation(m, pi.numpy(), rhs.T).T
+        evaluate = ssp.ssp_solver(m, pi.numpy())
+        solve = lambda rhs: evaluate(rhs.T).T  # noqa: E731 (rhs [S, n] -> V [S, n])
     else:
         cont = (pi[:, :, None] * m.prob * (~m.done)).numpy()
         rows = np.repeat(np.arange(S), A * K)
         P = sp.csr_matrix((cont.reshape(-1), (rows, m.next.numpy().reshape(-1))), shape=(S, S))
-        lu = spla.splu((sp.identity(S, format="csc") - gamma * P).tocsc())
-        V = lu.solve(np.ascontiguousarray(rhs))
-    return torch.from_numpy(np.ascontiguousarray(V.T)).reshape(*batch, S)
+        solve = spla.splu((sp.identity(S, format="csc") - gamma * P).tocsc()).solve
+
+    def values(variants) -> torch.Tensor:
+        r_pi = (pi * _reward_sa(variants)).sum(-1)  # [..., S]
+        batch = r_pi.shape[:-1]
+        V = solve(np.ascontiguousarray(r_pi.reshape(-1, S).T.numpy()))
+        return torch.from_numpy(np.ascontiguousarray(V.T)).reshape(*batch, S)
+
+    return values
 
 
 def _reward_sa(m) -> torch.Tensor:
@@ -227,7 +237,7 @@ def min_expected_steps(model) -> tuple[torch.Tensor, torch.Tensor]:
 
 
 def _double(model):
-    if isinstance(model, MovesModel):
+    if not isinstance(model, TabularModel):  # a MovesModel, or the maze's entrance variants: float64 already
         return model
     return TabularModel(model.next, model.prob.double(), model.reward.double(), model.done)
 

@@ -18,7 +18,7 @@ import gymnasium as gym
 import torch
 
 from pipeline.run.errors import ConfigError
-from pipeline.tabular.dp import TabularModel, gym_model, maze_model
+from pipeline.tabular.dp import TabularModel, gym_model
 
 TOY_TEXT = ("FrozenLake-v1", "FrozenLake8x8-v1", "CliffWalking-v1", "Taxi-v4")
 
@@ -71,6 +71,7 @@ class FiniteMDP:
         done = m.terminal[:, None, :].expand(S, 4, 4).contiguous()
         prob = moves[None].expand(S, 4, 4).contiguous()
         from pipeline.envs.maze import ENTRANCE_REWARD
+        from pipeline.tabular.variants import maze_variants
 
         starts = m.entrances.long()
         return cls(
@@ -84,7 +85,7 @@ class FiniteMDP:
             int(max_steps),
             start_reward=ENTRANCE_REWARD,
             name=f"QMaze-{m.size}",
-            dp_model=maze_model(m, move_prob),
+            dp_model=maze_variants(m, move_prob),
         )
 
     @classmethod

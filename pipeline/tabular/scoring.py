@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -17,23 +18,26 @@ import torch
 
 from pipeline.run.errors import ConfigError
 from pipeline.tabular.dp import (
-    _reward_sa,
     expected_steps,
     min_expected_steps,
-    policy_evaluation,
+    policy_solver,
     uniform_policy,
     value_iteration,
 )
 from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.ssp import policy_iteration
+from pipeline.tabular.variants import at_starts, chunks, mean_reward_sa, over_variants
 
 
-def start_values(V: torch.Tensor, mdp: FiniteMDP) -> float:
-    """Expected value over starts ``e`` of the value from ``e`` (in the MDP variant where ``e`` is the start)."""
-    w = mdp.start_prob.double()
-    if V.ndim == 2:
-        return float((V[torch.arange(len(mdp.starts)), mdp.starts] * w).sum())
-    return float((V[mdp.starts] * w).sum())
+def start_mean(at_start: torch.Tensor, mdp: FiniteMDP) -> float:
+    """Expected value over starts ``e`` of ``at_start[e]``, the value from ``e`` (in the variant where ``e`` is the
+    start)."""
+    return float((at_start * mdp.start_prob.double()).sum())
+
+
+def policy_value(mdp: FiniteMDP, policy: torch.Tensor, gamma: float) -> float:
+    """The exact value of ``policy`` from the start distribution, one sparse LU for every variant's solve."""
+    return start_mean(over_variants(mdp.dp_model, mdp.starts, policy_solver(mdp.dp_model, policy, gamma))[0], mdp)
 
 
 def normalised_gap(optimal: float, value: float, random: float) -> float:
@@ -76,10 +80,10 @@ def episode_statistics(
 
 @dataclass
 class Optimum:
-    """What the exact solvers say of an MDP, computed once: ``V*`` (per start variant), the uniform
-    random policy's value, and the fewest-expected-steps policy."""
+    """What the exact solvers say of an MDP, computed once: ``V*`` (its mean over the start variants, for the maps),
+    the uniform random policy's value, and the fewest-expected-steps policy."""
 
-    V_star: torch.Tensor
+    V_star: torch.Tensor  # [S]
     optimal_value: float
     random_value: float
     fewest_policy: torch.Tensor
@@ -91,39 +95,60 @@ class Optimum:
     def summary(self) -> dict:
         return {
             "optimal_value": self.optimal_value,
-            "random_value": self.random_value,
+            "random_value": finite_or_none(self.random_value),
             "optimal_expected_steps": self.optimal_expected_steps,
             "vstar_greedy_expected_steps": finite_or_none(self.vstar_greedy_expected_steps),
-            "fewest_steps_policy_gap": self.fewest_steps_policy_gap,
+            "fewest_steps_policy_gap": finite_or_none(self.fewest_steps_policy_gap),
             "optimal_success": self.optimal_success,
         }
 
 
-def solve_optimum(mdp: FiniteMDP, gamma: float) -> Optimum:
+def solve_optimum(mdp: FiniteMDP, gamma: float, elements: int | None = None) -> Optimum:
     """``V*`` by value iteration, warm-started from the value of the fewest-steps policy (exact, one LU),
-    which at a high gamma is the optimum or close to it, so few sweeps remain."""
-    model = mdp.dp_model
+    which at a high gamma is the optimum or close to it, so few sweeps remain. The maze's entrance variants are
+    solved ``elements`` (variants x states) at a time (:mod:`pipeline.tabular.variants`)."""
+    model, size = mdp.dp_model, {} if elements is None else {"elements": elements}
+    S, A = mdp.num_states, mdp.num_actions
     steps_min, fewest = min_expected_steps(model)
-    fewest_V = policy_evaluation(model, fewest, gamma)
+    fewest_values = policy_solver(model, fewest, gamma)
+    random_v = random_value(mdp, gamma, **size)
+    horizon, init_values = None, fewest_values
     if gamma == 1.0:  # the stochastic shortest path (pipeline.tabular.ssp): warm start at a proper near-optimum
         check_ssp(mdp)
-        V_star, Q_star = ssp_optimum(model, fewest)
-    else:
-        V_star, Q_star, _ = value_iteration(model, gamma, init=fewest_V)
-    S, A = Q_star.shape[-2:]
-    optimal = start_values(V_star, mdp)
-    random_v = start_values(policy_evaluation(model, uniform_policy(S, A), gamma), mdp)
-    vstar_greedy = (Q_star.mean(0) if Q_star.ndim == 3 else Q_star).argmax(-1)  # one policy for all starts
+        horizon, init_values = ssp_start(model, fewest, mean_reward_sa(model, **size))
+    optimal, fewest_at, count = [], [], 0
+    V_sum: Any = 0.0
+    Q_sum: Any = 0.0
+    for variants, part in chunks(model, **size):
+        fewest_V = fewest_values(part)
+        V, Q, _ = value_iteration(part, gamma, init=fewest_V if gamma < 1.0 else init_values(part), horizon=horizon)
+        optimal.append(at_starts(V, mdp.starts[variants]))
+        fewest_at.append(at_starts(fewest_V, mdp.starts[variants]))
+        V_sum, Q_sum = V_sum + V.reshape(-1, S).sum(0), Q_sum + Q.reshape(-1, S, A).sum(0)
+        count += V.reshape(-1, S).shape[0]
+    optimal_v = start_mean(torch.cat(optimal), mdp)
+    vstar_greedy = (Q_sum / count).argmax(-1)  # one policy for all starts
     return Optimum(
-        V_star,
-        optimal,
+        V_sum / count,
+        optimal_v,
         random_v,
         fewest,
         _start_mean(steps_min, mdp),
         _start_mean(expected_steps(model, vstar_greedy), mdp),
-        normalised_gap(optimal, start_values(fewest_V, mdp), random_v),
+        normalised_gap(optimal_v, start_mean(torch.cat(fewest_at), mdp), random_v),
         episode_statistics(mdp, vstar_greedy)[0],
     )
+
+
+def random_value(mdp: FiniteMDP, gamma: float, **size) -> float:
+    """The uniform random walk's exact value from the start; NaN at gamma 1 where its episodes are beyond the
+    solver's precision (over 1e9 expected steps, :func:`~pipeline.tabular.dp.expected_steps`: from size ~250 on),
+    where the sparse LU's answer is round-off (at size 300 it came out positive, above ``V*``)."""
+    uniform = uniform_policy(mdp.num_states, mdp.num_actions)
+    if gamma == 1.0 and not math.isfinite(_start_mean(expected_steps(mdp.dp_model, uniform), mdp)):
+        return math.nan
+    solve = policy_solver(mdp.dp_model, uniform, gamma)
+    return start_mean(over_variants(mdp.dp_model, mdp.starts, solve, **size)[0], mdp)
 
 
 def check_ssp(mdp: FiniteMDP) -> None:
@@ -138,18 +163,13 @@ def check_ssp(mdp: FiniteMDP) -> None:
         )
 
 
-def ssp_optimum(model, fewest: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Undiscounted ``V*, Q*`` (per reward variant): exact policy iteration on the variants' mean reward from
-    the fewest-steps policy, that policy's exact values per variant, then value iteration with the SSP
-    stopping rule (its horizon: the policy's longest expected episode)."""
-    reward_sa = _reward_sa(model)
-    mean_sa = reward_sa.reshape(-1, *reward_sa.shape[-2:]).mean(0)
+def ssp_start(model, fewest: torch.Tensor, mean_sa: torch.Tensor):
+    """Where undiscounted value iteration starts, and its horizon: exact policy iteration on the variants' mean
+    reward ``mean_sa`` from the fewest-steps policy, whose exact values (per variant) are the start, and whose
+    longest expected episode is the SSP stopping rule's horizon."""
     _, policy, _ = policy_iteration(model, mean_sa, fewest)
-    init = policy_evaluation(model, policy, 1.0)
     steps = expected_steps(model, policy)
-    horizon = float(steps[torch.isfinite(steps)].max())
-    V_star, Q_star, _ = value_iteration(model, 1.0, init=init, horizon=horizon)
-    return V_star, Q_star
+    return float(steps[torch.isfinite(steps)].max()), policy_solver(model, policy, 1.0)
 
 
 def _start_mean(x: torch.Tensor, mdp: FiniteMDP) -> float:
@@ -160,9 +180,10 @@ def score_policy(mdp: FiniteMDP, opt: Optimum, policy: torch.Tensor, gamma: floa
     """Exact figures of a deterministic policy: value from the start and its normalised gap, success and
     expected episode length within the env's cap (and the length without a cap, inf where some
     reachable state takes over 1e9 steps), the length's ratio to the fewest possible."""
-    value = start_values(policy_evaluation(mdp.dp_model, policy, gamma), mdp)
     success, length = episode_statistics(mdp, policy)
     uncapped = _start_mean(expected_steps(mdp.dp_model, policy), mdp)
+    # undiscounted, a policy whose episodes may never end (or take over 1e9 steps: round-off) has no value to show
+    value = math.nan if gamma == 1.0 and not math.isfinite(uncapped) else policy_value(mdp, policy, gamma)
     return {
         "greedy_success_rate": success,
         "steps_ratio": length / opt.optimal_expected_steps if opt.optimal_expected_steps else None,
@@ -170,7 +191,7 @@ def score_policy(mdp: FiniteMDP, opt: Optimum, policy: torch.Tensor, gamma: floa
         "greedy_expected_steps_uncapped": finite_or_none(uncapped),
         "greedy_value": finite_or_none(value),
         "value_gap": finite_or_none(opt.optimal_value - value),
-        "normalised_gap": normalised_gap(opt.optimal_value, value, opt.random_value),
+        "normalised_gap": finite_or_none(normalised_gap(opt.optimal_value, value, opt.random_value)),
     }
 
 

@@ -63,24 +63,46 @@ def sure_states(P, p_end: np.ndarray) -> np.ndarray:
     return ~reach(reverse, ~can_end)
 
 
+def factor_on(P, sure: np.ndarray):
+    """A solver of ``x = (I - P)^-1 rhs`` on the ``sure`` states (``rhs [S, n]``, NaN elsewhere), factored once (one
+    sparse LU) for as many right-hand sides as are asked of it."""
+    idx = np.flatnonzero(sure)
+    lu = spla.splu((sp.identity(idx.size, format="csc") - P[idx][:, idx]).tocsc()) if idx.size else None
+
+    def solve(rhs: np.ndarray) -> np.ndarray:
+        out = np.full(rhs.shape, np.nan)
+        if lu is not None:
+            out[idx] = lu.solve(np.ascontiguousarray(rhs[idx]))
+        return out
+
+    return solve
+
+
 def solve_on(P, sure: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """``x = (I - P)^-1 rhs`` on the ``sure`` states (``rhs [S, n]``), NaN elsewhere."""
-    idx = np.flatnonzero(sure)
-    out = np.full(rhs.shape, np.nan)
-    if idx.size:
-        M = (sp.identity(idx.size, format="csc") - P[idx][:, idx]).tocsc()
-        out[idx] = spla.splu(M).solve(np.ascontiguousarray(rhs[idx]))
-    return out
+    return factor_on(P, sure)(rhs)
+
+
+def ssp_solver(model, pi: np.ndarray):
+    """The undiscounted evaluation of the policy ``pi [S, A]`` as a function of the expected rewards ``r_pi [n, S]``
+    (returning ``V [n, S]``): exact where the episode surely ends, ``-inf`` where it may not (every step costs);
+    the chain is built and factored once."""
+    P, p_end = chain(model, pi)
+    sure = sure_states(P, p_end)
+    solve = factor_on(P, sure)
+
+    def evaluate(r_pi: np.ndarray) -> np.ndarray:
+        V = solve(r_pi.T).T
+        V[:, ~sure] = -np.inf
+        return V
+
+    return evaluate
 
 
 def ssp_evaluation(model, pi: np.ndarray, r_pi: np.ndarray) -> np.ndarray:
     """Undiscounted value ``[n, S]`` of the policy ``pi [S, A]`` for the expected rewards ``r_pi [n, S]``:
     exact where the episode surely ends, ``-inf`` where it may not (every step costs)."""
-    P, p_end = chain(model, pi)
-    sure = sure_states(P, p_end)
-    V = solve_on(P, sure, r_pi.T).T
-    V[:, ~sure] = -np.inf
-    return V
+    return ssp_solver(model, pi)(r_pi)
 
 
 def proper_policy(model) -> torch.Tensor:

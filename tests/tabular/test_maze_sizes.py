@@ -8,9 +8,12 @@ from pipeline.run.errors import ConfigError
 from tests.conftest import run_recipe
 
 
-def test_memory_estimate_grows_with_the_entrance_variants_and_refuses_by_field():
+def test_memory_estimate_grows_with_the_states_not_the_entrance_variants_and_refuses_by_field():
     small, big = (sum(n.bytes for n in size_needs(s, 8, 8)) for s in (40, 500))
-    assert small < 50e6 and big > 20e9  # the exact solvers' [entrances, states, 4] float64 copies dominate
+    # the entrance variants are solved a chunk at a time: size 500 fits this machine (all at once: ~24 GB)
+    assert small < 50e6 and 2e9 < big < 6e9
+    solver = [n.bytes for n in size_needs(500, 8, 8) if "exact solvers" in n.what]
+    assert solver and solver[0] < 0.2 * 6 * 498 * 500**2 * 4 * 8
     check_sizes([40, 100], 8, 8, available=10**9)
     with pytest.raises(ConfigError, match=r"size 500 needs ~.* of memory \(the exact solvers") as err:
         check_sizes([40, 500], 8, 8, available=10**9)

@@ -18,9 +18,9 @@ from pipeline.envs.maze.table import render_text
 from pipeline.modules.exploration import epsilon_at
 from pipeline.run.config import config_dict
 from pipeline.run.rundir import save_figure, save_torch, write_text
-from pipeline.tabular.dp import expected_steps, policy_evaluation
+from pipeline.tabular.dp import expected_steps
 from pipeline.tabular.mdp import FiniteMDP
-from pipeline.tabular.scoring import Optimum, episode_statistics, greedy_path, start_values
+from pipeline.tabular.scoring import Optimum, episode_statistics, greedy_path, policy_value
 
 UNDISCOUNTED = 1.0 - 1e-9  # the gamma (policy evaluation needs one below 1) of an episode's expected total reward
 
@@ -60,7 +60,7 @@ def policy_figures(mdp: FiniteMDP, pi: torch.Tensor) -> dict:
     steps = expected_steps(mdp.dp_model, pi)
     mean_steps = float((steps[mdp.starts] * mdp.start_prob).sum())
     finite = math.isfinite(mean_steps)
-    total = start_values(policy_evaluation(mdp.dp_model, pi, UNDISCOUNTED), mdp) if finite else None
+    total = policy_value(mdp, pi, UNDISCOUNTED) if finite else None
     success, length = episode_statistics(one_action_mdp(mdp, pi), torch.zeros(mdp.num_states, dtype=torch.long))
     return {"steps": mean_steps if finite else None, "reward": total, "capped_success": success, "capped_steps": length}
 
@@ -108,11 +108,10 @@ def save_outputs(cfg: Config, task: Task, opt: Optimum, qmodule, greedy: torch.T
         draw_maze(task.layout, values=values, policy=greedy, entrances=starts, title=f"learned (size {size})"),
         out / "learned_policy.png",
     )
-    opt_values = opt.V_star.mean(0) if opt.V_star.ndim == 2 else opt.V_star
     save_figure(
         draw_maze(
             task.layout,
-            values=opt_values,
+            values=opt.V_star,
             policy=opt.fewest_policy,
             entrances=starts,
             title=f"optimum: V* and fewest-steps policy (size {size})",
@@ -209,6 +208,10 @@ def judge_of(gamma: float, runs: list[dict]) -> list[dict]:
     ]
 
 
+def gap_text(x) -> str:
+    return "-" if x is None else f"{x:.3f}"
+
+
 def ratio_text(x) -> str:
     return "-" if x is None else f"{x:.3f}x"
 
@@ -227,7 +230,7 @@ def report(summary: dict) -> str:
         lines.append(
             f"{r['size'] or r['env_id']:>14} {r['greedy_success_rate']:>8.1%} {ratio_text(r['steps_ratio']):>11} "
             f"{steps_text(r['greedy_expected_steps']):>9} {r['optimal_expected_steps']:>8.1f} | "
-            f"{steps_text(r['value_gap']):>9} {r['normalised_gap']:>8.3f} | {r['episodes']:>8} "
+            f"{steps_text(r['value_gap']):>9} {gap_text(r['normalised_gap']):>8} | {r['episodes']:>8} "
             f"{r['avg_steps_per_episode']:>10.1f} {r['train_seconds']:>8.1f} {r['compile_seconds']:>9.1f}"
         )
     lines.append(
