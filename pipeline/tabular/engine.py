@@ -16,7 +16,9 @@ It is the Collector chain's learner, step for step (``tests/tabular/test_engine.
   (Q-learning) on the B transitions of the step (:func:`~pipeline.tabular.updates.td_update`);
 - Dyna-Q (``planning = n > 0``): after every call of ``T`` steps its ``T * B`` transitions are counted
   into :class:`~pipeline.modules.dyna.DynaModel`, then ``T`` rounds of ``n * B`` planning updates
-  (:func:`~pipeline.tabular.updates.plan_rounds`), ``n`` per real step and agent, as the chain's batches.
+  (:func:`~pipeline.tabular.updates.plan_rounds`), ``n`` per real step and agent, as the chain's batches;
+  or (``sweeps = m > 0``) ``m`` synchronous sweeps of the same expected update over every tried pair
+  (:func:`~pipeline.tabular.updates.sweep_updates`: value iteration on the learned model, a few sweeps a call).
 
 Optimistic initial values are the table's initial value (``QTable(init=...)``). The random numbers are drawn
 outside the loop from the engine's own generator, so the compiled and the eager engine follow the same trajectory
@@ -38,7 +40,7 @@ from pipeline.modules.exploration import epsilon_tensor
 from pipeline.run.errors import ConfigError
 from pipeline.tabular.compiling import CompiledLoops
 from pipeline.tabular.mdp import FiniteMDP
-from pipeline.tabular.updates import plan_rounds, td_update
+from pipeline.tabular.updates import plan_rounds, sweep_updates, td_update
 
 # uniforms per agent and step: explore? (below epsilon; rescaled, the random action), outcome, next start
 _U_EXPLORE, _U_OUTCOME, _U_START = range(3)
@@ -56,6 +58,7 @@ class TabularEngine(CompiledLoops):
         eps_init, eps_end, decay: epsilon ``max(eps_end, eps_init * decay**k)``.
         bonus: ``beta`` of the count-based exploration bonus (0: none).
         planning: Dyna-Q planning updates per real step and agent (0: plain Q-learning).
+        sweeps: after each call, synchronous sweeps of expected updates over every tried pair (0: none).
         model_slots: outcomes the Dyna model keeps per pair.
         seed: seed of the engine's generator.
         steps_per_call: steps run by one call.
@@ -84,6 +87,7 @@ class TabularEngine(CompiledLoops):
         decay: float = 0.999,
         bonus: float = 0.0,
         planning: int = 0,
+        sweeps: int = 0,
         model_slots: int = 8,
         seed: int = 0,
         steps_per_call: int = 16,
@@ -92,26 +96,20 @@ class TabularEngine(CompiledLoops):
         S, A, K = mdp.next.shape
         if table.shape != (S, A):
             raise ConfigError(f"table must have shape ({S}, {A}), got {tuple(table.shape)}")
-        if num_envs < 1 or steps_per_call < 1 or planning < 0 or model_slots < 1:
+        if min(num_envs, steps_per_call, model_slots) < 1 or min(planning, sweeps) < 0 or not 0 <= bonus < math.inf:
             raise ConfigError(
-                f"need num_envs, steps_per_call, model_slots >= 1 and planning >= 0, got {num_envs}, "
-                f"{steps_per_call}, {model_slots}, {planning}"
+                f"need num_envs, steps_per_call, model_slots >= 1, planning, sweeps >= 0 and a finite bonus >= 0, got "
+                f"{num_envs}, {steps_per_call}, {model_slots}, {planning}, {sweeps}, {bonus}"
             )
-        if not (
-            0 <= alpha <= 1
-            and 0 <= gamma <= 1
-            and 0 < decay <= 1
-            and 0 <= eps_end <= eps_init <= 1
-            and 0 <= bonus < math.inf
-        ):
+        if not (0 <= alpha <= 1 and 0 <= gamma <= 1 and 0 < decay <= 1 and 0 <= eps_end <= eps_init <= 1):
             raise ConfigError(
-                f"need 0 <= alpha <= 1, 0 <= gamma <= 1, 0 < decay <= 1, 0 <= eps_end <= eps_init <= 1 "
-                f"and a finite bonus >= 0, got alpha {alpha}, gamma {gamma}, decay {decay}, "
-                f"eps_end {eps_end}, eps_init {eps_init}, bonus {bonus}"
+                f"need 0 <= alpha <= 1, 0 <= gamma <= 1, 0 < decay <= 1, 0 <= eps_end <= eps_init <= 1, got alpha "
+                f"{alpha}, gamma {gamma}, decay {decay}, eps_end {eps_end}, eps_init {eps_init}"
             )
         self.mdp, self.table, self.num_envs, self.steps_per_call = mdp, table, num_envs, steps_per_call
         self.num_actions, self.K = A, K
-        self.alpha, self.gamma, self.bonus, self.planning = float(alpha), float(gamma), float(bonus), int(planning)
+        self.alpha, self.gamma, self.bonus = float(alpha), float(gamma), float(bonus)
+        self.planning, self.sweeps = int(planning), int(sweeps)
         self.eps_init, self.eps_end, self.log_decay = float(eps_init), float(eps_end), math.log(decay)
         dev, dt = table.device, table.dtype
         self._next = mdp.next.reshape(-1).to(dev)
@@ -136,7 +134,7 @@ class TabularEngine(CompiledLoops):
             "finished": torch.zeros((), dtype=torch.long, device=dev),
             "visits": torch.zeros(P, dtype=torch.float64, device=dev),
         }
-        self.model = DynaModel(S, A, model_slots).to(dev) if planning else None
+        self.model = DynaModel(S, A, model_slots).to(dev) if planning or sweeps else None
         if compile not in ("auto", "on", "off"):
             raise ValueError(f"compile must be auto, on or off, got {compile!r}")
         self.auto, self.compiled, self.compile_seconds, self.eager_seconds = compile == "auto", False, 0.0, 0.0
@@ -193,7 +191,7 @@ class TabularEngine(CompiledLoops):
                 [torch.where(done & live, ret, float("nan")), length.to(Q.dtype), (success & done).to(Q.dtype)]
             )
             outputs = (row,)
-            if self.planning:  # the call's transitions, for the model (reward bits carried in an int64)
+            if self.model is not None:  # the call's transitions, for the model (reward bits carried in an int64)
                 outputs += (
                     torch.stack(
                         [torch.where(live, sa, -1), nxt, reward.to(torch.float64).view(torch.long), terminated.long()]
@@ -278,17 +276,18 @@ class TabularEngine(CompiledLoops):
         )
         self.table.copy_(Q)
         self.state = dict(zip(self.state, state, strict=False))
-        if self.planning:
-            assert self.model is not None  # built with planning > 0
+        model, live = self.model, torch.tensor(live_before, device=dev)
+        if model is not None:  # Dyna: count the call's transitions, then plan (sweeps, or rounds of random pairs)
             sa, nxt, reward, term = transitions.transpose(0, 1).reshape(4, -1)
             keep = sa >= 0
-            self.model.update_from(sa[keep], nxt[keep], reward[keep].view(torch.float64), term[keep].bool())
-            up = torch.rand(T, self.planning * B, generator=self.rng, device=dev)
-            self.table.copy_(
-                self._plan(
-                    self.table, self.state["visits"], *self.model.tensors(), up, torch.tensor(live_before, device=dev)
-                )
-            )
+            model.update_from(sa[keep], nxt[keep], reward[keep].view(torch.float64), term[keep].bool())
+            visits, A = self.state["visits"], self.num_actions
+            if self.sweeps and live_before:
+                args = (self.sweeps, A, model.slots, self.gamma, self.bonus)
+                self.table.copy_(sweep_updates(self.table, visits, model.tensors(), *args))
+            if self.planning:
+                up = torch.rand(T, self.planning * B, generator=self.rng, device=dev)
+                self.table.copy_(self._plan(self.table, visits, *model.tensors(), up, live))
         done = ~log[:, 0].isnan()  # [T, B], time-major
         frames = int(live_steps) * B
         return TensorDict(

@@ -1,5 +1,6 @@
-"""The tabular engine's two updates, as plain tensor functions that ``torch.compile`` traces: the TD step
-of Q-learning on a batch of transitions and Dyna-Q's rounds of expected planning updates."""
+"""The tabular engine's updates, as plain tensor functions that ``torch.compile`` traces: the TD step of
+Q-learning on a batch of transitions, Dyna-Q's rounds of expected planning updates, and the same expected update
+swept over every tried pair."""
 
 from __future__ import annotations
 
@@ -48,3 +49,17 @@ def plan_rounds(
 
     Q_new, _ = scan(round_, Q.clone().reshape(-1), u)
     return Q_new.view_as(Q)
+
+
+def sweep_updates(Q, visits, model: tuple, sweeps, num_actions, slots, gamma, bonus):
+    """``sweeps`` synchronous sweeps of the expected update (step size 1) over every tried pair of the learned model
+    (``model``: :meth:`~pipeline.modules.dyna.DynaModel.tensors`): value iteration on the model learned so far, the
+    untried pairs keeping their (optimistic) initial values."""
+    next_state, count, reward_sum, terminated, visited, num_visited = model
+    pair, shape = visited[: int(num_visited)], Q.shape
+    Q = Q.clone().reshape(-1)
+    extra = exploration_bonus(visits, pair, bonus).to(Q.dtype) if bonus > 0 else 0.0
+    for _ in range(sweeps):
+        target = expected_targets(Q, pair, num_actions, gamma, next_state, count, reward_sum, terminated, slots)
+        Q = Q.index_put((pair,), target + extra)
+    return Q.view(shape)

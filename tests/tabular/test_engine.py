@@ -257,6 +257,8 @@ def test_engine_refuses_bad_arguments():
         engine_on(mdp, torch.zeros(25, 4), 0)
     with pytest.raises(ConfigError, match="planning"):
         engine_on(mdp, torch.zeros(25, 4), 2, planning=-1)
+    with pytest.raises(ConfigError, match="sweeps"):
+        engine_on(mdp, torch.zeros(25, 4), 2, sweeps=-1)
     for bad in (
         {"decay": 0.0},
         {"gamma": 1.5},
@@ -347,3 +349,27 @@ def test_each_call_plans_planning_updates_per_step_and_agent(planning, monkeypat
     monkeypatch.setattr(engine, "_plan", counted)
     engine.run_call()
     assert shapes == [(5, planning * 4)]  # T rounds of planning x B draws
+
+
+def test_sweeps_are_value_iteration_on_the_learned_model():
+    """On the deterministic room, once every pair has been tried the learned model is the true one, so enough
+    sweeps leave every tried pair at Q* (the exact solver's), the untried at their initial value."""
+    from pipeline.tabular.dp import maze_model, value_iteration
+
+    mdp = room_mdp(slip=1.0, max_steps=200)
+    table = torch.full((25, 4), 7.0)  # optimistic, above every Q*
+    engine = engine_on(mdp, table, 8, eps_init=1.0, decay=1.0, sweeps=200, steps_per_call=64)
+    for _ in range(20):
+        engine.run_call()
+    tried = engine.model.used.view(25, 4) > 0
+    free = torch.tensor([6, 7, 8, 11, 12, 13, 16, 17])  # the room's cells but the exit
+    assert tried[free].all()
+    _, Q_star, _ = value_iteration(maze_model(MazeModel(ROOM), 1.0), 0.9, tol=1e-12)
+    # the variants differ only in stepping back onto their own entrance (row 1): the engine's model saw a mix of
+    # them, so compare the pairs that enter no entrance (rows 2-3 of the room, but row 2's UP)
+    keep = torch.zeros(25, 4, dtype=torch.bool)
+    keep[[11, 12, 13, 16, 17]] = True
+    keep[[11, 12, 13], 0] = False
+    assert torch.allclose(table[keep].double(), Q_star[0][keep], atol=1e-4)
+    assert not torch.allclose(table[11, 0].double(), Q_star[0][11, 0], atol=1e-4)  # the mixed entrance reward
+    assert (table[~tried] == 7.0).all()
