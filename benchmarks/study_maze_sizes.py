@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import time
 from pathlib import Path
 
@@ -30,20 +31,22 @@ from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.scoring import solve_optimum
 
 SOLVE = PRESETS["solve"]
-LEARNERS = {  # name: (gamma, initial value: "max" = the largest reward, planning, initial epsilon)
-    "Dyna-Q n=8, optimistic, gamma 1 (solve preset)": (1.0, "max", SOLVE["planning"], SOLVE["eps_init"]),
-    "Dyna-Q n=8, optimistic, gamma 1, epsilon 1.0 (solve preset before)": (1.0, "max", 8, 1.0),
-    "Dyna-Q n=8, optimistic, gamma 0.99 (the old preset)": (0.99, "max", 8, 1.0),
+LEARNERS = {  # name: (gamma, initial value: "max" = the largest reward, planning, initial epsilon, sweeps)
+    "Dyna-Q n=8, optimistic, gamma 1 (solve preset)": (1.0, "max", SOLVE["planning"], SOLVE["eps_init"], 0),
+    "Dyna-Q n=8, optimistic, gamma 1, epsilon 1.0 (solve preset before)": (1.0, "max", 8, 1.0, 0),
+    "Dyna-Q n=8, optimistic, gamma 0.99 (the old preset)": (0.99, "max", 8, 1.0, 0),
+    "Dyna sweeps m=32, optimistic, gamma 1": (1.0, "max", 0, SOLVE["eps_init"], 32),
+    "Dyna sweeps m=8, optimistic, gamma 1": (1.0, "max", 0, SOLVE["eps_init"], 8),
 }
 LAYOUTS = (1000, 1001, 1002, 1003, 1004)  # no test, doc or study uses these seeds
-LADDER = (500, 1000, 2000, 4000)
+LADDER = (50, 100, 200, 300, 500, 700, 1000, 1500, 2000, 3000, 4000)
 AIMS = (0.99, 1.05)  # success within the cap, expected steps over the fewest
 
 
 def run(size: int, learner: str, layout: int, max_seconds: float) -> dict:
     t = time.perf_counter()
     mdp = FiniteMDP.from_maze(MazeModel(prim_maze(size, seed=layout)), 0.6, 10 * size * size)
-    gamma, init, planning, eps_init = LEARNERS[learner]
+    gamma, init, planning, eps_init, sweeps = LEARNERS[learner]
     opt = solve_optimum(mdp, gamma)
     solve_s = time.perf_counter() - t
     init = float(mdp.reward.max()) if init == "max" else init
@@ -55,6 +58,7 @@ def run(size: int, learner: str, layout: int, max_seconds: float) -> dict:
         alpha=0.1,
         gamma=gamma,
         planning=planning,
+        sweeps=sweeps,
         eps_init=eps_init,
         seed=layout,
         steps_per_call=256,
@@ -76,6 +80,8 @@ def run(size: int, learner: str, layout: int, max_seconds: float) -> dict:
             "vstar_greedy_steps": opt.vstar_greedy_expected_steps,
             "compile_seconds": compile_s,
             "solver_seconds": solve_s,
+            # the process's peak so far: run one size per invocation for a size's own peak
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         }
         row["met"] = bool(row["success"] >= AIMS[0] and row["steps_ratio"] <= AIMS[1])
         if row["met"]:

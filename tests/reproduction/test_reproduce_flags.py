@@ -84,11 +84,15 @@ def test_a_committed_page_is_what_its_claims_render(document):
         assert text[start:end] == maze_block(payload)
 
 
-def test_readmes_lecture_counts_are_the_committed_claims():
-    """README's headline of the lecture is the committed claims' own (no hand-copied count)."""
+@pytest.mark.parametrize("document", ["coursework", "lecture"])
+def test_readmes_counts_are_the_committed_claims(document):
+    """README's headline of each document is the committed claims' own (no hand-copied count)."""
     from pipeline.analysis.claims import headline
 
-    payload = json.loads((DOCS / "lecture.claims.json").read_text())
+    claims = DOCS / f"{document}.claims.json"
+    if not claims.exists():
+        pytest.skip(f"{claims.name} is not committed yet (the full run has not finished)")
+    payload = json.loads(claims.read_text())
     line = headline(payload["entries"]).split("; ")[0]  # "40 claims at the document's budget: 20 reproduced, ..."
     readme = " ".join((DOCS.parents[1] / "README.md").read_text().split())
     assert line in readme, line
