@@ -146,21 +146,21 @@ def run_table(mdp, opt, size: int, seed: int, args, solve: bool) -> dict:
     same frame marks."""
     if solve:
         preset = PRESETS["solve"]
-        table = torch.full((mdp.num_states, 4), float(mdp.reward.max()))
+        q = torch.full((mdp.num_states, 4), float(mdp.reward.max()))
         kw = dict(num_envs=100, planning=preset["planning"], eps_init=preset["eps_init"], gamma=1.0)
         name = "tabular: solve preset (Dyna-Q n=8, optimistic)"
     else:
-        table = torch.zeros(mdp.num_states, 4)
+        q = torch.zeros(mdp.num_states, 4)
         kw = dict(num_envs=8, planning=0, eps_init=1.0, eps_end=0.04, gamma=0.99)
         name = "tabular Q-learning (8 agents, zero init)"
-    engine = TabularEngine(mdp, table, alpha=0.1, seed=seed, steps_per_call=256, compile="auto", **kw)
+    engine = TabularEngine(mdp, q, alpha=0.1, seed=seed, steps_per_call=256, compile="auto", **kw)
     frames, train, row = 0, 0.0, {}
     while frames < args.frames:
-        t = time.perf_counter()
-        while frames < min(args.frames, (frames // args.judge_every + 1) * args.judge_every):
+        t, mark = time.perf_counter(), min(args.frames, (frames // args.judge_every + 1) * args.judge_every)
+        while frames < mark:
             frames += int(engine.run_call()["frames"])
         train += time.perf_counter() - t
-        score = score_policy(mdp, opt, table.argmax(-1), 1.0)
+        score = score_policy(mdp, opt, q.argmax(-1), 1.0)
         row = row_of(name, size, args.current_layout, seed, frames, train, score, opt)
         if row["met"]:
             break

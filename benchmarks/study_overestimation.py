@@ -6,8 +6,9 @@ actually gets from them, over training, for the max-based target and its double 
   ``max_a Q(s_0, a)`` at each first state against the discounted return the greedy policy then obtained from it
   (``(1 - gamma**L) / (1 - gamma)`` for an episode of length L).
 - ``--part maze``: tabular Q-learning and Double Q-learning (``TabularTDLoss``, TorchRL's Collector, the maze's
-  QMaze at size 15, gamma 0.9, epsilon 1 x 0.99 per episode, alpha 0.1, 8 envs). The "obtained" side is exact: the
-  greedy policy's value from each entrance, by the exact solver (its variant's LU), not a sample.
+  QMaze at size 15, gamma 0.9, epsilon 1 x 0.99 per episode, alpha 0.1, 8 envs, ``--maze-episodes`` episodes).
+  The "obtained" side is exact: the greedy policy's value from each entrance, by the exact solver (its variant's
+  LU), not a sample.
 
 Overestimation = predicted - obtained (positive: the values promise more than the policy gets). Prints one
 JSON line per judgement and, with ``--out``, appends them to a JSON-lines file; ``--plot`` draws a file's lines.
@@ -105,8 +106,7 @@ def maze(double: bool, seed: int, args):
     policy = explorative_policy(qmodule, eps_init=1.0, decay=0.99)
     loss_module = TabularTDLoss(qmodule, gamma=gamma, rule="double_q" if double else "q_learning", seed=seed)
     optim = torch.optim.SGD(qmodule.parameters(), lr=0.1)
-    frames = args.maze_frames
-    collector = Collector(qenv, policy, frames_per_batch=64, total_frames=frames, auto_register_policy_transforms=False)
+    collector = Collector(qenv, policy, frames_per_batch=64, total_frames=-1, auto_register_policy_transforms=False)
     episodes, next_judge = 0, 0
     for data in collector:
         loss = loss_module(data)["loss_td"]
@@ -122,6 +122,8 @@ def maze(double: bool, seed: int, args):
             greedy = values.argmax(-1)
             at_start, _ = over_variants(mdp.dp_model, mdp.starts, policy_solver(mdp.dp_model, greedy, gamma))
             yield episodes, float(values.max(-1).values[mdp.starts].mean()), float(at_start.mean())
+        if episodes >= args.maze_episodes:
+            break
     collector.shutdown()
 
 
@@ -132,6 +134,7 @@ def plot(path: Path, out: Path) -> None:
     import matplotlib.pyplot as plt
 
     rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    rows = [r for r in rows if r["step"] > 0]  # the untrained values (0: the maze's zero table) set no scale
     parts = sorted({r["part"] for r in rows})
     fig, axes = plt.subplots(1, len(parts), figsize=(6 * len(parts), 4), squeeze=False)
     for ax, part in zip(axes[0], parts, strict=True):
@@ -160,8 +163,8 @@ def main() -> None:
     p.add_argument("--frames", type=int, default=100_000, help="CartPole's budget (the recipe's default)")
     p.add_argument("--judge-every", type=int, default=5_000)
     p.add_argument("--episodes", type=int, default=20, help="CartPole's greedy episodes per judgement")
-    p.add_argument("--maze-frames", type=int, default=64_000)
-    p.add_argument("--maze-judge-every", type=int, default=10, help="episodes between two maze judgements")
+    p.add_argument("--maze-episodes", type=int, default=1_000, help="the maze's budget, in finished episodes")
+    p.add_argument("--maze-judge-every", type=int, default=100, help="episodes between two maze judgements")
     p.add_argument("--out", type=Path)
     p.add_argument("--plot", type=Path, help="draw a JSON-lines file to PNG (next to it) and exit")
     args = p.parse_args()
