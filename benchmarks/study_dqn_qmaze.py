@@ -153,7 +153,8 @@ def run_table(mdp, opt, size: int, seed: int, args, solve: bool) -> dict:
         q = torch.zeros(mdp.num_states, 4)
         kw = dict(num_envs=8, planning=0, eps_init=1.0, eps_end=0.04, gamma=0.99)
         name = "tabular Q-learning (8 agents, zero init)"
-    engine = TabularEngine(mdp, q, alpha=0.1, seed=seed, steps_per_call=256, compile="auto", **kw)
+    steps = max(1, min(256, args.judge_every // kw["num_envs"]))  # a call's frames within a judgement's
+    engine = TabularEngine(mdp, q, alpha=0.1, seed=seed, steps_per_call=steps, compile="auto", **kw)
     frames, train, row = 0, 0.0, {}
     while frames < args.frames:
         t, mark = time.perf_counter(), min(args.frames, (frames // args.judge_every + 1) * args.judge_every)

@@ -4,11 +4,12 @@ actually gets from them, over training, for the max-based target and its double 
 - ``--part cartpole``: DQN and Double DQN (``dqn_cartpole.py``'s pieces at its defaults, ``pipeline.algos.dqn``) on
   CartPole-v1. Every ``--judge-every`` frames, ``--episodes`` greedy episodes from fixed seeds: the network's
   ``max_a Q(s_0, a)`` at each first state against the discounted return the greedy policy then obtained from it
-  (``(1 - gamma**L) / (1 - gamma)`` for an episode of length L).
+  (``(1 - gamma**L) / (1 - gamma)`` for an episode of length L; DQN's target bootstraps through the time limit, so
+  a policy that reaches 500 shows ~0.66 of "overestimation" at gamma 0.99 by construction: 100 against 99.34).
 - ``--part maze``: tabular Q-learning and Double Q-learning (``TabularTDLoss``, TorchRL's Collector, the maze's
   QMaze at size 15, gamma 0.9, epsilon 1 x 0.99 per episode, alpha 0.1, 8 envs, ``--maze-episodes`` episodes).
-  The "obtained" side is exact: the greedy policy's value from each entrance, by the exact solver (its variant's
-  LU), not a sample.
+  The "obtained" side is exact: the greedy policy's value from each entrance, by the exact solver (one LU,
+  solved for every entrance's variant), not a sample.
 
 Overestimation = predicted - obtained (positive: the values promise more than the policy gets). Prints one
 JSON line per judgement and, with ``--out``, appends them to a JSON-lines file; ``--plot`` draws a file's lines.

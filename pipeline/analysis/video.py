@@ -29,15 +29,17 @@ COLOURS = {"wall": (40, 40, 40), "free": (250, 250, 250), "exit": (240, 190, 0),
 AGENT = (200, 30, 30)
 
 
-def play_frames(env_id: str, policy, seed: int, device=None) -> np.ndarray:
-    """One greedy episode of ``policy`` on ``env_id`` from ``seed``: its frames ``[T + 1, H, W, 3]`` (uint8)."""
+def play_frames(env_id: str, policy, seed: int, device=None, max_steps: int | None = None) -> np.ndarray:
+    """One greedy episode of ``policy`` on ``env_id`` from ``seed``: its frames ``[T + 1, H, W, 3]`` (uint8); with
+    ``max_steps``, its first ``max_steps`` steps at most (default: the env's time limit)."""
     os.environ.setdefault("SDL_VIDEODRIVER", "dummy")  # pygame draws off-screen: no display is needed or opened
     base = GymEnv(env_id, from_pixels=True, pixels_only=False, categorical_action_encoding=True, device=device)
     env = TransformedEnv(base, DoubleToFloat())
     try:
         env.set_seed(seed)
         with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
-            td = env.rollout(time_limit(env_id) or 1000, policy, break_when_any_done=True)
+            limit = max_steps if max_steps is not None else time_limit(env_id) or 1000
+            td = env.rollout(limit, policy, break_when_any_done=True)
         frames = torch.cat([td["pixels"][:1], td["next", "pixels"]])
     finally:
         env.close()

@@ -133,6 +133,14 @@ def value_iteration(
         raise ValueError(f"value iteration needs gamma in [0, 1], got {gamma}")
     if gamma == 1.0 and not (horizon is not None and 0 < horizon < float("inf")):
         raise ValueError(f"value iteration at gamma 1 needs a finite horizon > 0, got {horizon}")
+    if hasattr(model, "chunk"):  # the maze's entrance variants, a chunk at a time (``init``: every variant's)
+        from pipeline.tabular.variants import chunks
+
+        parts = [
+            value_iteration(part, gamma, tol, max_iter, None if init is None else init[sl], horizon)
+            for sl, part in chunks(model)
+        ]
+        return torch.cat([V for V, _, _ in parts]), torch.cat([Q for _, Q, _ in parts]), max(i for *_, i in parts)
     m = _double(model)
     V = torch.zeros(*_batch(m), m.num_states, dtype=torch.float64)
     if init is not None:
@@ -158,7 +166,12 @@ def policy_evaluation(model: TabularModel, policy: torch.Tensor, gamma: float) -
     Args:
         policy: ``[S]`` actions (deterministic) or ``[S, A]`` action probabilities.
     """
-    return policy_solver(model, policy, gamma)(_double(model))
+    solve = policy_solver(model, policy, gamma)
+    if hasattr(model, "chunk"):  # the maze's entrance variants: every variant's values, a chunk at a time
+        from pipeline.tabular.variants import chunks
+
+        return torch.cat([solve(part) for _, part in chunks(model)])
+    return solve(_double(model))
 
 
 def policy_solver(model: TabularModel, policy: torch.Tensor, gamma: float):

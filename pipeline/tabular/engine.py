@@ -17,7 +17,7 @@ It is the Collector chain's learner, step for step (``tests/tabular/test_engine.
 - Dyna-Q (``planning = n > 0``): after every call of ``T`` steps its ``T * B`` transitions are counted
   into :class:`~pipeline.modules.dyna.DynaModel`, then ``T`` rounds of ``n * B`` planning updates
   (:func:`~pipeline.tabular.updates.plan_rounds`), ``n`` per real step and agent, as the chain's batches;
-  or (``sweeps = m > 0``) ``m`` synchronous sweeps of the same expected update over every tried pair
+  and/or (``sweeps = m > 0``, first, eagerly) ``m`` synchronous sweeps of the same expected update over every tried pair
   (:func:`~pipeline.tabular.updates.sweep_updates`: value iteration on the learned model, a few sweeps a call).
 
 Optimistic initial values are the table's initial value (``QTable(init=...)``). The random numbers are drawn

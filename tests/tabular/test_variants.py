@@ -7,7 +7,7 @@ import torch
 
 from pipeline.envs.maze import MazeModel
 from pipeline.envs.maze.layout import prim_maze
-from pipeline.tabular.dp import maze_model, policy_evaluation
+from pipeline.tabular.dp import maze_model, policy_evaluation, value_iteration
 from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.scoring import score_policy, solve_optimum
 from pipeline.tabular.variants import chunks, mean_reward_sa, over_variants
@@ -55,3 +55,13 @@ def test_the_optimum_one_variant_at_a_time_equals_all_at_once(mdp, gamma):
     a, b = (score_policy(mdp, o, o.fewest_policy, gamma) for o in (one, many))
     assert a["greedy_success_rate"] == b["greedy_success_rate"] and a["steps_ratio"] == b["steps_ratio"]
     assert math.isclose(a["greedy_value"], b["greedy_value"], rel_tol=1e-12)
+
+
+def test_the_dp_functions_take_the_variants_and_give_every_variants_values(mdp):
+    """``policy_evaluation`` and ``value_iteration`` on the chunked model equal them on every variant at once."""
+    whole = maze_model(mdp.dp_model.env_model, 0.6)
+    policy = torch.randint(0, 4, (mdp.num_states,), generator=torch.Generator().manual_seed(1))
+    assert torch.allclose(policy_evaluation(mdp.dp_model, policy, 0.9), policy_evaluation(whole, policy, 0.9))
+    V, Q, _ = value_iteration(mdp.dp_model, 0.9, tol=1e-12)
+    V_all, Q_all, _ = value_iteration(whole, 0.9, tol=1e-12)
+    assert V.shape == V_all.shape and torch.allclose(V, V_all, atol=1e-8) and torch.allclose(Q, Q_all, atol=1e-8)
