@@ -39,7 +39,7 @@ from pipeline.run.parallel import StudyConfig, ray_session
 from pipeline.run.rundir import read_config, write_json
 
 # "episodes" is the grid's budget in the preset's unit: completed episodes for the project preset, vector steps
-# (the coursework report's "No. of episodes": docs/reproduction/coursework.md) for the coursework preset
+# (the coursework report's "No. of episodes": docs/coursework_preset.md) for the coursework preset
 BUDGETS = {"project": (1000, 2000), "coursework": (50_000, 100_000)}
 QUICK = {
     "project": {"num_envs": (4,), "lr": (0.002, 0.003, 0.004), "hidden": (16,), "episodes": (30,)},

@@ -8,7 +8,11 @@ Statistical rules (each needs ``n >= MIN_RUNS`` independent runs behind it, else
 
 - ``predict``: a single-run number of the document against our runs. ``values`` are our per-seed numbers; the
   normal-theory 95% prediction interval for one new run, ``mean +- t(0.975, n-1) * s * sqrt(1 + 1/n)``, must hold
-  the document's number. A true claim fails it about 5% of the time (if the runs are roughly normal).
+  the document's number. A true claim fails it about 5% of the time (if the runs are roughly normal). With a
+  ``support`` (the values the statistic can take: ``[0, 500]`` for a CartPole-v1 return), an interval that leaves
+  it says the runs are too far from normal for it to mean what it says: clipped to the support, a document's number
+  inside it is ``inconclusive`` (an interval of episode lengths reaching below 0 would "reproduce" almost any
+  number), outside it ``not reproduced`` (even that spread does not reach it).
 - ``within``: the document's number inside ``interval``, a 95% confidence interval of our statistic (``why`` says
   which: a bootstrap over episodes, a Wilson interval of a share).
 - ``in_range``: ``document`` is a range ``[lo, hi]`` the document states; reproduced when our 95% interval lies
@@ -127,9 +131,24 @@ def _runs(entry: dict) -> int:
     return int(entry.get("n") or 0)
 
 
+def outside_support(interval, support) -> bool:
+    """Whether ``interval`` reaches beyond ``support`` (``[lo, hi]``, either end ``None``: unbounded)."""
+    if interval is None or support is None:
+        return False
+    lo, hi = support
+    return (lo is not None and interval[0] < lo) or (hi is not None and interval[1] > hi)
+
+
 def _statistical(entry: dict, rule: str, doc, got) -> str:
     if rule == "predict":
-        return "reproduced" if _inside(doc, prediction_interval(entry["values"])) else "not reproduced"
+        interval, support = prediction_interval(entry["values"]), entry.get("support")
+        if outside_support(interval, support):  # clipped to what is possible: inside it proves nothing
+            clipped = [
+                interval[0] if support[0] is None else max(interval[0], support[0]),
+                interval[1] if support[1] is None else min(interval[1], support[1]),
+            ]
+            return "inconclusive" if _inside(doc, clipped) else "not reproduced"
+        return "reproduced" if _inside(doc, interval) else "not reproduced"
     if rule == "within":
         return "reproduced" if _inside(doc, entry["interval"]) else "not reproduced"
     if rule == "trend":
@@ -183,10 +202,12 @@ def claim(
     x: Sequence[float] | None = None,
     y: Sequence[float] | None = None,
     budget: str = "full",
+    support: Sequence | None = None,
 ) -> dict:
     """One entry, its verdict computed by :func:`verdict`. ``values`` (``predict``, ``direction``) or ``x`` and
-    ``y`` (``trend``) fill ``measured``, ``interval`` and ``n`` from themselves."""
-    extra: dict = {}
+    ``y`` (``trend``) fill ``measured``, ``interval`` and ``n`` from themselves; ``support``: the values the
+    statistic can take (``predict``)."""
+    extra: dict = {} if support is None else {"support": [_number(support[0]), _number(support[1])]}
     if values is not None:
         values = [float(v) for v in values if _number(v) is not None]
         extra["values"] = values
@@ -219,6 +240,19 @@ def claim(
         **extra,
     }
     entry["verdict"] = verdict(entry)
+    if rule == "predict" and outside_support(entry["interval"], support):
+        lo, hi = (
+            ("-inf" if extra["support"][0] is None else f"{extra['support'][0]:,g}"),
+            ("inf" if extra["support"][1] is None else f"{extra['support'][1]:,g}"),
+        )
+        entry["why"] = "; ".join(
+            w
+            for w in (
+                why,
+                f"our runs' interval leaves the possible range [{lo}, {hi}]: judged on the interval clipped to it",
+            )
+            if w
+        )
     return entry
 
 

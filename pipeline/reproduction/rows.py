@@ -19,6 +19,7 @@ class Row:
     rule: str
     why: str = ""
     interval: tuple | None = None
+    support: tuple | None = None  # the values the statistic can take (predict: an interval beyond it judges nothing)
 
 
 def judge(row: Row, m: dict | None) -> dict:
@@ -32,7 +33,9 @@ def judge(row: Row, m: dict | None) -> dict:
     if row.rule == "trend" and m.get("x"):
         return claim(row.id, row.where, row.text, row.document, rule="trend", why=why, x=m["x"], y=m["y"])
     if values:
-        return claim(row.id, row.where, row.text, row.document, rule=row.rule, why=why, values=values)
+        return claim(
+            row.id, row.where, row.text, row.document, rule=row.rule, why=why, values=values, support=row.support
+        )
     if "measured" in m:
         interval, n = m.get("interval", row.interval), m.get("n", 1)
         return claim(row.id, row.where, row.text, row.document, m["measured"], row.rule, interval, why, n=n)

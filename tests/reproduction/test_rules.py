@@ -104,3 +104,25 @@ def test_the_level_is_005_a_p_between_005_and_010_is_not_enough():
     assert 0.05 < entry["p"] < 0.10 and entry["verdict"] == "inconclusive"
     trend = claim("h", "w", "t", +1, rule="trend", x=[1, 2, 3, 4, 5, 6, 7, 8], y=[1, 3, 2, 5, 4, 3, 8, 4])
     assert 0.05 < trend["p"] < 0.10 and trend["verdict"] == "inconclusive"  # rho 0.69, p 0.060
+
+
+def test_a_prediction_interval_beyond_what_the_statistic_can_take_judges_nothing():
+    """Five runs whose returns scatter so widely that the interval reaches below 0 (a CartPole return cannot) would
+    "reproduce" nearly any number: with the statistic's support the entry is inconclusive instead, and says why; a
+    number beyond even the clipped interval is still not reproduced."""
+    from pipeline.analysis.claims import claim, verdict
+
+    wide = [10.0, 480.0, 15.0, 470.0, 20.0]
+    free = claim("r", "Fig", "a mean return", 120.0, rule="predict", values=wide)
+    bounded = claim("r", "Fig", "a mean return", 120.0, rule="predict", values=wide, support=(0, 500))
+    assert free["interval"][0] < 0 and free["verdict"] == "reproduced"
+    assert bounded["verdict"] == "inconclusive" and "possible range" in bounded["why"]
+    assert verdict(bounded) == "inconclusive"  # the entry alone decides it
+    far = claim(
+        "r", "Fig", "a mean return", 120.0, rule="predict", values=[500.0, 500.0, 400.0, 500.0, 480.0], support=(0, 500)
+    )
+    assert far["interval"][1] > 500 and far["verdict"] == "not reproduced"  # beyond even the clipped spread
+    tight = claim("r", "Fig", "a mean return", 120.0, rule="predict", values=[110.0, 118.0, 121.0, 125.0, 131.0])
+    assert claim("r", "Fig", "x", 120.0, rule="predict", values=tight["values"], support=(0, 500))["verdict"] == (
+        "reproduced"
+    )

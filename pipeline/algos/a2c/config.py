@@ -46,7 +46,7 @@ class Config(ProtocolConfig):
     """Budget in completed training episodes instead of frames."""
     vector_steps: int | None = None
     """Budget in steps of the vector env instead of frames: each steps all num_envs copies, so it is num_envs
-    frames. The unit of the coursework report's "No. of episodes" (docs/reproduction/coursework.md)."""
+    frames. The unit of the coursework report's "No. of episodes" (docs/coursework_preset.md)."""
     gamma: float = 0.99
     """Discount factor."""
     gae_lambda: float = 1.0
@@ -124,7 +124,7 @@ ENV_DEFAULTS = {
 }
 
 
-# The coursework report's Task 3 A2C, as its text and Fig 3 / Fig 5 read (docs/reproduction/coursework.md says
+# The coursework report's Task 3 A2C, as its text and Fig 3 / Fig 5 read (docs/coursework_preset.md says
 # where each value comes from): Adam (eps 1e-8, "the default"), a constant 0.003, one hidden layer of 128 with the
 # actor and critic as two heads on it (PyTorch's actor-critic example, which the report says its code followed:
 # relu), clip 0.1, 24 envs, 5 steps, gamma 0.99, the n-step advantage, its best budget of 100,000 "episodes"

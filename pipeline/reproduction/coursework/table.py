@@ -16,6 +16,7 @@ from pipeline.reproduction.rows import Row, judge
 SMOOTHED = "the report's min and max are of smoothed returns (not integers: 37.9), with a window it does not state"
 LOSS = "the report's overall loss is on its own code's scale (its loss terms and weights are not published)"
 WALL = "a wall time of another machine"
+LIMITS = {"CartPole-v0": 200, "CartPole-v1": 500}  # time limits: a return lies in [0, limit], its std in [0, limit/2]
 
 
 def _maze_rows() -> list[Row]:
@@ -25,21 +26,22 @@ def _maze_rows() -> list[Row]:
             m, w = f"maze/{preset}/{size}", f"Task 2, {fig}"
             rows += [
                 Row(f"{fig}-{size}-steps", w, f"average time steps per episode, size {size}", steps,
-                    f"{m}/avg_steps_per_episode", "predict"),
+                    f"{m}/avg_steps_per_episode", "predict", support=(1, None)),
                 Row(f"{fig}-{size}-reward", w, f"average reward per episode, size {size}", reward,
-                    f"{m}/avg_reward_per_episode", "predict"),
+                    f"{m}/avg_reward_per_episode", "predict", support=(None, size * size)),
                 Row(f"{fig}-{size}-time", w, f"training time (s), size {size}", seconds, f"{m}/train_seconds",
                     "untestable", f"{WALL} and one agent"),
             ]  # fmt: skip
     return rows
 
 
-def _run_rows(prefix: str, where: str, label: str, row: dict, id: str) -> list[Row]:
+def _run_rows(prefix: str, where: str, label: str, row: dict, id: str, limit: int) -> list[Row]:
     return [
         Row(f"{id}-mean_reward", where, f"mean reward of training ({label})", row["mean_reward"],
-            f"{prefix}/mean_reward", "predict"),
+            f"{prefix}/mean_reward", "predict", support=(0, limit)),
         Row(f"{id}-reward_std", where, f"reward variance, read as a standard deviation ({label})", row["reward_std"],
-            f"{prefix}/reward_std", "predict", "ours: the standard deviation of every training episode's return"),
+            f"{prefix}/reward_std", "predict", "ours: the standard deviation of every training episode's return",
+            support=(0, limit / 2)),
         Row(f"{id}-min_reward", where, f"min reward of training ({label})", row["min_reward"],
             f"{prefix}/min_reward", "not_comparable", SMOOTHED),
         Row(f"{id}-max_reward", where, f"max reward of training ({label})", row["max_reward"],
@@ -55,14 +57,25 @@ def _a2c_rows() -> list[Row]:
     rows = []
     for k, row in enumerate(FIG5, 1):
         label = f"{row['num_envs']} envs, lr {row['lr']}, 128 wide, 100,000"
-        rows += _run_rows(f"fig5/{k}", "Task 3, Fig 5", label, row, f"Fig5-{k}")
-    rows += _run_rows("task4/CartPole-v0", "Task 4, Fig 6 (v0)", "the CartPole-v0 model", FIG6_V0, "Fig6v0")
+        rows += _run_rows(f"fig5/{k}", "Task 3, Fig 5", label, row, f"Fig5-{k}", LIMITS["CartPole-v1"])
+    rows += _run_rows("task4/CartPole-v0", "Task 4, Fig 6 (v0)", "the CartPole-v0 model", FIG6_V0, "Fig6v0", 200)
     for (trained, tested), (ref, *numbers) in FIG9.items():
         where = "Task 3 (100 plays), Fig 9 row 1" if ref == 1 else f"Task 4, Fig 9 row {ref}"
         label = f"A2C-{trained[-2:]} on {tested}"
         for stat, doc in zip(("min", "max", "std", "mean"), numbers, strict=True):
             name = "reward variance (a standard deviation)" if stat == "std" else f"{stat} reward"
-            rows.append(Row(f"Fig9-{ref}-{stat}", where, f"{name}, {label}", doc, f"fig9/{ref}/{stat}", "predict"))
+            support = (0, LIMITS[tested] / 2 if stat == "std" else LIMITS[tested])  # a return in [0, the limit]
+            rows.append(
+                Row(
+                    f"Fig9-{ref}-{stat}",
+                    where,
+                    f"{name}, {label}",
+                    doc,
+                    f"fig9/{ref}/{stat}",
+                    "predict",
+                    support=support,
+                )
+            )
     return rows
 
 
