@@ -17,9 +17,10 @@ def test_the_five_notebooks_are_there():
     assert {p.stem for p in NOTEBOOKS} >= {"agent_environment_loop", "a2c_by_hand", "qmaze", "lecture", "coursework"}
 
 
-# the coursework notebook trains A2C on six seeds and the maze on three (~80 s of CPU), the DQN one ~10 s: executed by
-# the slow run; their committed outputs, figures and prose are checked in the default run
-SLOW = {"coursework.ipynb", "from_q_table_to_dqn.ipynb"}
+# the coursework notebook trains A2C on six seeds and the maze on three (~80 s of CPU), the DQN one ~10 s, the maze one
+# compiles the engine and runs the recipe (~34 s): executed by the slow run; their committed outputs, figures and
+# prose are checked in the default run, and that they are the outputs of the code as it is (the digest test below)
+SLOW = {"coursework.ipynb", "from_q_table_to_dqn.ipynb", "qmaze.ipynb"}
 PARAMS = [
     pytest.param(p, id=p.name, marks=pytest.mark.slow) if p.name in SLOW else pytest.param(p, id=p.name)
     for p in NOTEBOOKS

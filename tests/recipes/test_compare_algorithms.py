@@ -5,11 +5,18 @@ from pipeline.analysis import aggregate
 from pipeline.run.logger import read_events
 from tests.conftest import read_json, run_recipe
 
+# the default run compares two learners and the heuristic (one pair); the slow run the default four (three pairs,
+# Holm over them: stats.adjust itself is tested by hand in tests/analysis/test_stats.py)
+SHORT = ("a2c", "reinforce", "heuristic")
+FULL = ("a2c", "reinforce", "reinforce_baseline", "heuristic")
 
-def test_quick_comparison_writes_curves_intervals_pairs_and_profiles(tmp_path):
+
+@pytest.mark.parametrize("algorithms", [SHORT, pytest.param(FULL, marks=pytest.mark.slow)], ids=["short", "full"])
+def test_quick_comparison_writes_curves_intervals_pairs_and_profiles(tmp_path, algorithms):
     out = tmp_path / "cmp"
     proc = run_recipe(
         "compare_algorithms",
+        *(["--algorithms", *algorithms] if algorithms != FULL else []),  # FULL: the recipe's default list
         "--seeds",
         "2",
         "--frames",
@@ -26,7 +33,7 @@ def test_quick_comparison_writes_curves_intervals_pairs_and_profiles(tmp_path):
         str(out),
     )
     s = read_json(out / "summary.json")
-    algorithms = ["a2c", "reinforce", "reinforce_baseline", "heuristic"]
+    algorithms = list(algorithms)
     assert list(s["scores"]) == algorithms and all(len(v) == 2 for v in s["scores"].values())
     assert s["heuristic"] == "angle_velocity" and s["scores"]["heuristic"] == [500.0] * 2
     for a in algorithms:
@@ -37,16 +44,14 @@ def test_quick_comparison_writes_curves_intervals_pairs_and_profiles(tmp_path):
         # the profile is the fraction of runs at tau or above
         for tau, frac in zip(prof["tau"], prof["fraction"], strict=True):
             assert frac == pytest.approx((x >= tau).mean())
-    # tests between the three learners only (the heuristic is one measurement), Holm over those 3 pairs
-    assert [(p["a"], p["b"]) for p in s["pairs"]] == [
-        ("a2c", "reinforce"),
-        ("a2c", "reinforce_baseline"),
-        ("reinforce", "reinforce_baseline"),
-    ]
+    # tests between the learners only (the heuristic is one measurement), Holm over those pairs
+    learners = algorithms[:-1]
+    pairs = [(a, b) for i, a in enumerate(learners) for b in learners[i + 1 :]]
+    assert [(p["a"], p["b"]) for p in s["pairs"]] == pairs
     ranked = sorted(p["welch_p"] for p in s["pairs"])
     smallest = min(s["pairs"], key=lambda p: p["welch_p"])
-    assert smallest["p_holm"] == pytest.approx(min(1.0, 3 * ranked[0]))
-    assert set(s["versus_heuristic"]) == {"a2c", "reinforce", "reinforce_baseline"}
+    assert smallest["p_holm"] == pytest.approx(min(1.0, len(pairs) * ranked[0]))
+    assert set(s["versus_heuristic"]) == set(learners)
     assert "P(a > b)" in proc.stdout and "IQM" in proc.stdout
     tags = read_events(out)["scalars"]
     assert [v for _, v in tags["eval/a2c/iqm_return"]] == pytest.approx(s["curves"]["a2c"]["estimate"])

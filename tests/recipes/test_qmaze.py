@@ -86,7 +86,7 @@ def test_coursework_preset_explains_its_gamma(tmp_path):
         "--sizes",
         "30",
         "--episodes",
-        "300",
+        "15",  # what it explains is the exact optimum's, not the training's: one episode per env
         "--num-envs",
         "15",
         "--out",
