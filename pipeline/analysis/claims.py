@@ -142,7 +142,7 @@ def outside_support(interval, support) -> bool:
 def _statistical(entry: dict, rule: str, doc, got) -> str:
     if rule == "predict":
         interval, support = prediction_interval(entry["values"]), entry.get("support")
-        if outside_support(interval, support):  # clipped to what is possible: inside it proves nothing
+        if support is not None and outside_support(interval, support):  # clipped to what is possible
             clipped = [
                 interval[0] if support[0] is None else max(interval[0], support[0]),
                 interval[1] if support[1] is None else min(interval[1], support[1]),
