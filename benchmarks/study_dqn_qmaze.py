@@ -84,6 +84,22 @@ def row_of(method, size, layout, seed, frames, seconds, score, opt) -> dict:
     }
 
 
+def learn(data, frames, cfg, egreedy, replay_buffer, loss_module, optim, target_updater) -> None:
+    """The DQN recipe's update on one collected batch: epsilon, the buffer, then (past ``learning_starts``)
+    ``gradient_steps`` of (sample, Huber TD loss, clipped Adam step, target update)."""
+    egreedy.step(data.numel())
+    replay_buffer.extend(data.reshape(-1))
+    if frames < cfg.learning_starts:
+        return
+    for _ in range(cfg.gradient_steps):
+        loss = loss_module(replay_buffer.sample())["loss"]
+        optim.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.max_grad_norm)
+        optim.step()
+        target_updater.step()
+
+
 def run_dqn(mdp, opt, layout, size: int, seed: int, args) -> dict:
     """DQN until the judge's aims are met or the frame budget is spent; the row of the last judgement."""
     seed_everything(seed)
@@ -116,16 +132,7 @@ def run_dqn(mdp, opt, layout, size: int, seed: int, args) -> dict:
     t = time.perf_counter()
     for data in collector:
         frames += data.numel()
-        egreedy.step(data.numel())
-        replay_buffer.extend(data.reshape(-1))
-        if frames >= cfg.learning_starts:
-            for _ in range(cfg.gradient_steps):
-                loss = loss_module(replay_buffer.sample())["loss"]
-                optim.zero_grad(set_to_none=True)
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.max_grad_norm)
-                optim.step()
-                target_updater.step()
+        learn(data, frames, cfg, egreedy, replay_buffer, loss_module, optim, target_updater)
         if frames >= next_judge or frames >= cfg.frames:
             train += time.perf_counter() - t
             next_judge += args.judge_every

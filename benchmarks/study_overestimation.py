@@ -27,6 +27,7 @@ import json
 from pathlib import Path
 
 import torch
+from study_dqn_qmaze import learn  # this folder's sibling script (on sys.path when run)
 from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -66,16 +67,7 @@ def cartpole(double: bool, seed: int, args):
     frames, next_judge = 0, 0
     for data in collector:
         frames += data.numel()
-        egreedy.step(data.numel())
-        replay_buffer.extend(data.reshape(-1))
-        if frames >= cfg.learning_starts:
-            for _ in range(cfg.gradient_steps):
-                loss = loss_module(replay_buffer.sample())["loss"]
-                optim.zero_grad(set_to_none=True)
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(loss_module.parameters(), cfg.max_grad_norm)
-                optim.step()
-                target_updater.step()
+        learn(data, frames, cfg, egreedy, replay_buffer, loss_module, optim, target_updater)
         if frames >= next_judge:
             next_judge += args.judge_every
             yield frames, *greedy_episodes(eval_env, actor, cfg.gamma)
