@@ -35,7 +35,7 @@ Rules without a statistical verdict (never counted as reproduced or not):
 - ``untestable``: the claim cannot be measured here (``why`` says why); ``measured`` may still be reported.
 
 An entry's ``budget`` is ``full`` (the document's settings), ``quick`` or ``smoke``: only ``full`` entries count
-(:func:`counts`), and :func:`markdown` prints the others apart as provisional.
+(:func:`counts`), and :func:`pipeline.reproduction.page.markdown` prints the others apart as provisional.
 
     >>> e = claim("t1", "Fig 1", "ten steps", 10.0, rule="predict", values=[8.0, 8.2, 8.4, 8.6, 8.8])
     >>> e["verdict"], e["n"]
@@ -131,23 +131,18 @@ def _runs(entry: dict) -> int:
     return int(entry.get("n") or 0)
 
 
-def outside_support(interval, support) -> bool:
-    """Whether ``interval`` reaches beyond ``support`` (``[lo, hi]``, either end ``None``: unbounded)."""
-    if interval is None or support is None:
-        return False
-    lo, hi = support
-    return (lo is not None and interval[0] < lo) or (hi is not None and interval[1] > hi)
+def clipped(interval, support) -> tuple[list[float], bool]:
+    """``interval`` cut to ``support`` (``[lo, hi]``, an end ``None``: unbounded), and whether it reached beyond it."""
+    lo, hi = -math.inf if support[0] is None else support[0], math.inf if support[1] is None else support[1]
+    return [max(interval[0], lo), min(interval[1], hi)], interval[0] < lo or interval[1] > hi
 
 
 def _statistical(entry: dict, rule: str, doc, got) -> str:
     if rule == "predict":
         interval, support = prediction_interval(entry["values"]), entry.get("support")
-        if support is not None and outside_support(interval, support):  # clipped to what is possible
-            clipped = [
-                interval[0] if support[0] is None else max(interval[0], support[0]),
-                interval[1] if support[1] is None else min(interval[1], support[1]),
-            ]
-            return "inconclusive" if _inside(doc, clipped) else "not reproduced"
+        cut, beyond = clipped(interval, support) if support is not None else (interval, False)
+        if beyond:  # the runs are too far from normal: inside the interval cut to what is possible proves nothing
+            return "inconclusive" if _inside(doc, cut) else "not reproduced"
         return "reproduced" if _inside(doc, interval) else "not reproduced"
     if rule == "within":
         return "reproduced" if _inside(doc, entry["interval"]) else "not reproduced"
@@ -240,19 +235,10 @@ def claim(
         **extra,
     }
     entry["verdict"] = verdict(entry)
-    if rule == "predict" and outside_support(entry["interval"], support):
-        lo, hi = (
-            ("-inf" if extra["support"][0] is None else f"{extra['support'][0]:,g}"),
-            ("inf" if extra["support"][1] is None else f"{extra['support'][1]:,g}"),
-        )
-        entry["why"] = "; ".join(
-            w
-            for w in (
-                why,
-                f"our runs' interval leaves the possible range [{lo}, {hi}]: judged on the interval clipped to it",
-            )
-            if w
-        )
+    if rule == "predict" and support is not None and entry["interval"] and clipped(entry["interval"], support)[1]:
+        lo, hi = (f"{x:,g}" for x in clipped([-math.inf, math.inf], extra["support"])[0])
+        note = f"our runs' interval leaves the possible range [{lo}, {hi}]: judged on the interval clipped to it"
+        entry["why"] = f"{why}; {note}" if why else note
     return entry
 
 
@@ -274,45 +260,3 @@ def headline(entries: list[dict]) -> str:
     c, full = counts(entries), sum(e.get("budget", "full") == "full" for e in entries)
     said = ", ".join(f"{c[v]} {v}" for v in VERDICTS if c[v] or v in COUNTED)
     return f"{full} claims at the document's budget: {said}; {len(entries) - full} provisional (not counted)."
-
-
-def _fmt(x) -> str:
-    if x is None:
-        return "-"
-    if isinstance(x, list):
-        return "[" + ", ".join(_fmt(v) for v in x) + "]"
-    if isinstance(x, float):
-        return f"{x:,.4g}" if abs(x) < 1e5 else f"{x:,.0f}"
-    return str(x)
-
-
-def _table(entries: list[dict]) -> list[str]:
-    lines = [
-        "| id | where | claim | document | measured | interval | n | rule | verdict | why |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
-    for e in entries:
-        lines.append(
-            f"| {e['id']} | {e['where']} | {e['claim']} | {_fmt(e['document'])} | {_fmt(e['measured'])} | "
-            f"{_fmt(e['interval'])} | {_fmt(e.get('n'))} | {e['rule']} | **{e['verdict']}** | {e['why']} |"
-        )
-    return lines
-
-
-def markdown(entries: list[dict]) -> str:
-    """The claims as tables: the full-budget ones with the headline, then the provisional ones apart."""
-    full = [e for e in entries if e.get("budget", "full") == "full"]
-    rest = [e for e in entries if e.get("budget", "full") != "full"]
-    lines = _table(full) if full else ["No claim was measured at the document's budget."]
-    lines.append(f"\n{headline(entries)}")
-    if rest:
-        budgets = sorted({e["budget"] for e in rest})
-        lines += [
-            "",
-            f"### Provisional ({' and '.join(budgets)} budget): not counted",
-            "",
-            "Measured below the document's budget: these verdicts say where a full run may land, and judge nothing.",
-            "",
-            *_table(rest),
-        ]
-    return "\n".join(lines)

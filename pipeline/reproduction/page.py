@@ -16,7 +16,7 @@ import platform
 import time
 from pathlib import Path
 
-from pipeline.analysis.claims import markdown
+from pipeline.analysis.claims import headline
 from pipeline.run.rundir import write_json
 
 TITLES = {"coursework": "The coursework report", "lecture": "The lecture"}
@@ -36,6 +36,48 @@ BUDGETS = {
     "quick": "**Reduced budgets (--quick)**: every verdict below is provisional and none is counted.",
     "smoke": "**A smoke run (--smoke)**: the smallest budgets through every step; its verdicts judge nothing.",
 }
+
+
+def _fmt(x) -> str:
+    if x is None:
+        return "-"
+    if isinstance(x, list):
+        return "[" + ", ".join(_fmt(v) for v in x) + "]"
+    if isinstance(x, float):
+        return f"{x:,.4g}" if abs(x) < 1e5 else f"{x:,.0f}"
+    return str(x)
+
+
+def _table(entries: list[dict]) -> list[str]:
+    lines = [
+        "| id | where | claim | document | measured | interval | n | rule | verdict | why |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for e in entries:
+        lines.append(
+            f"| {e['id']} | {e['where']} | {e['claim']} | {_fmt(e['document'])} | {_fmt(e['measured'])} | "
+            f"{_fmt(e['interval'])} | {_fmt(e.get('n'))} | {e['rule']} | **{e['verdict']}** | {e['why']} |"
+        )
+    return lines
+
+
+def markdown(entries: list[dict]) -> str:
+    """The claims as tables: the full-budget ones with the headline, then the provisional ones apart."""
+    full = [e for e in entries if e.get("budget", "full") == "full"]
+    rest = [e for e in entries if e.get("budget", "full") != "full"]
+    lines = _table(full) if full else ["No claim was measured at the document's budget."]
+    lines.append(f"\n{headline(entries)}")
+    if rest:
+        budgets = sorted({e["budget"] for e in rest})
+        lines += [
+            "",
+            f"### Provisional ({' and '.join(budgets)} budget): not counted",
+            "",
+            "Measured below the document's budget: these verdicts say where a full run may land, and judge nothing.",
+            "",
+            *_table(rest),
+        ]
+    return "\n".join(lines)
 
 
 def machine() -> str:

@@ -9,11 +9,11 @@ from pipeline.analysis.claims import (
     claim,
     counts,
     headline,
-    markdown,
     prediction_interval,
     tagged,
     verdict,
 )
+from pipeline.reproduction.page import markdown
 
 FIVE = [9.0, 9.5, 10.0, 10.5, 11.0]
 

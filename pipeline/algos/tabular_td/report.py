@@ -208,12 +208,8 @@ def judge_of(gamma: float, runs: list[dict]) -> list[dict]:
     ]
 
 
-def gap_text(x) -> str:
-    return "-" if x is None else f"{x:.3f}"
-
-
-def ratio_text(x) -> str:
-    return "-" if x is None else f"{x:.3f}x"
+def ratio_text(x, unit: str = "x") -> str:
+    return "-" if x is None else f"{x:.3f}{unit}"
 
 
 def report(summary: dict) -> str:
@@ -230,7 +226,7 @@ def report(summary: dict) -> str:
         lines.append(
             f"{r['size'] or r['env_id']:>14} {r['greedy_success_rate']:>8.1%} {ratio_text(r['steps_ratio']):>11} "
             f"{steps_text(r['greedy_expected_steps']):>9} {r['optimal_expected_steps']:>8.1f} | "
-            f"{steps_text(r['value_gap']):>9} {gap_text(r['normalised_gap']):>8} | {r['episodes']:>8} "
+            f"{steps_text(r['value_gap']):>9} {ratio_text(r['normalised_gap'], ''):>8} | {r['episodes']:>8} "
             f"{r['avg_steps_per_episode']:>10.1f} {r['train_seconds']:>8.1f} {r['compile_seconds']:>9.1f}"
         )
     lines.append(
