@@ -91,6 +91,8 @@ def learn(data, frames, cfg, egreedy, replay_buffer, loss_module, optim, target_
     replay_buffer.extend(data.reshape(-1))
     if frames < cfg.learning_starts:
         return
+    for group in optim.param_groups:
+        group["lr"] = dqn.lr_at(cfg, frames - data.numel())  # as the recipe: the frames before this batch
     for _ in range(cfg.gradient_steps):
         loss = loss_module(replay_buffer.sample())["loss"]
         optim.zero_grad(set_to_none=True)
@@ -110,6 +112,7 @@ def run_dqn(mdp, opt, layout, size: int, seed: int, args) -> dict:
         hidden=tuple(args.hidden),
         gamma=0.99,
         lr=args.lr,
+        lr_schedule="constant",  # as the committed rows ran
         learning_starts=1_000,
     )
     base = QMazeEnv(layout, batch_size=cfg.num_envs, move_prob=MOVE_PROB, max_steps=mdp.max_steps, seed=seed)

@@ -87,9 +87,12 @@ def main(cfg: Config) -> dict:
         for data in session.batches():
             egreedy.step(data.numel())
             replay_buffer.extend(data.reshape(-1))
-            epsilon = {"train/epsilon": egreedy.eps.item()}
+            lr = dqn.lr_at(cfg, session.record.frames)
+            for group in optim.param_groups:
+                group["lr"] = lr
+            extra = {"train/epsilon": egreedy.eps.item(), "train/lr": lr}
             if session.record.frames + data.numel() < cfg.learning_starts:
-                session.after_update(data, None, None, None, None, extra=epsilon)  # warm-up: frames only
+                session.after_update(data, None, None, None, None, extra=extra)  # warm-up: frames only
                 continue
             td_sum, norm_sum = torch.zeros((), device=session.device), torch.zeros((), device=session.device)
             for _ in range(cfg.gradient_steps):
@@ -101,7 +104,7 @@ def main(cfg: Config) -> dict:
                 target_updater.step()
                 td_sum += loss.detach()
             td = td_sum / cfg.gradient_steps
-            session.after_update(data, {"loss_td": td}, td, None, norm_sum / cfg.gradient_steps, extra=epsilon)
+            session.after_update(data, {"loss_td": td}, td, None, norm_sum / cfg.gradient_steps, extra=extra)
 
     # Test: a last evaluation, the final checkpoint, the 100-play test of the last and the best model
     test_last, test_best = session.test()

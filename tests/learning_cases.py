@@ -108,6 +108,7 @@ CASES["dqn_learns"] = Case(
         *("--frames", "8192", "--hidden", "64", "64", "--eval-every", "0", "--num-envs", "8"),
         *("--frames-per-batch", "256", "--gradient-steps", "32", "--batch-size", "256"),
         *("--target-update-interval", "32", "--exploration-frames", "16000", "--learning-starts", "1000"),
+        *("--lr-schedule", "constant"),
     ),
     ("--test-episodes", "20", "--no-progress"),
     lambda s: s["test"]["mean"],

@@ -17,6 +17,7 @@ from pipeline.algos.dqn.config import (  # noqa: F401
     budget,
     check_memory,
     config_for,
+    lr_at,
     replay_bytes,
     resumed_config,
     validate,

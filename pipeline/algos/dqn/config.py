@@ -21,6 +21,7 @@ from pipeline.run.rundir import read_config
 
 RECIPE = "dqn_cartpole"
 TdLoss = Literal["l2", "l1", "smooth_l1"]
+LrSchedule = Literal["constant", "linear"]
 Activation = Literal["tanh", "relu", "elu"]  # the keys of pipeline.modules.actor_critic.ACTIVATIONS
 
 
@@ -48,6 +49,9 @@ class Config(ProtocolConfig):
     """Discount factor."""
     lr: float = 2.3e-3
     """Adam's learning rate (rl-zoo's CartPole-v1 DQN)."""
+    lr_schedule: LrSchedule = "linear"
+    """constant, or linear: annealed to 0 at the end of the frame budget (with epsilon over 8,000 frames the last
+    model held on 4 of 5 study seeds, 2 of 5 at a constant rate: docs/benchmarks.md, "DQN on CartPole-v1")."""
     max_grad_norm: float = 10.0
     """Gradient clipping by global norm (SB3's DQN default)."""
     td_loss: TdLoss = "smooth_l1"
@@ -62,8 +66,8 @@ class Config(ProtocolConfig):
     """Exploration: epsilon at the start (TorchRL's EGreedyModule)."""
     eps_end: float = 0.04
     """Exploration: epsilon after the annealing."""
-    exploration_frames: int = 16_000
-    """Exploration: frames over which epsilon falls linearly from eps_init to eps_end."""
+    exploration_frames: int = 8_000
+    """Exploration: frames over which epsilon falls linearly from eps_init to eps_end (rl-zoo's 8,000)."""
     hidden: tuple[int, ...] = (256, 256)
     """Hidden layer widths of the Q network."""
     activation: Activation = "relu"
@@ -93,6 +97,19 @@ def config_for(env_id: str, **overrides) -> Config:
 
 def budget(cfg: Config) -> Budget:
     return Budget(frames=cfg.frames)
+
+
+def lr_at(cfg: Config, frames: int) -> float:
+    """Adam's learning rate after ``frames`` frames: ``cfg.lr``, or with the linear schedule ``cfg.lr`` times the
+    budget's fraction left.
+
+    Examples:
+        >>> lr_at(Config(lr=1e-3, lr_schedule="linear", frames=1_000), 250)
+        0.00075
+    """
+    if cfg.lr_schedule == "constant":
+        return cfg.lr
+    return cfg.lr * max(0.0, 1.0 - frames / cfg.frames)
 
 
 def _finite(name: str, value: float, low: float, high: float, low_open: bool = False) -> None:
@@ -128,6 +145,7 @@ def validate(cfg: Config) -> None:
     _finite("eps_end", cfg.eps_end, 0, cfg.eps_init if math.isfinite(cfg.eps_init) else 1)
     for name, choice, allowed in (
         ("td_loss", cfg.td_loss, get_args(TdLoss)),
+        ("lr_schedule", cfg.lr_schedule, get_args(LrSchedule)),
         ("activation", cfg.activation, get_args(Activation)),
     ):
         if choice not in allowed:
