@@ -37,13 +37,15 @@ LEARNERS = {  # name: (gamma, initial value: "max" = the largest reward, plannin
     "Dyna-Q n=8, optimistic, gamma 0.99 (the old preset)": (0.99, "max", 8, 1.0, 0),
     "Dyna sweeps m=32, optimistic, gamma 1": (1.0, "max", 0, SOLVE["eps_init"], 32),
     "Dyna sweeps m=8, optimistic, gamma 1": (1.0, "max", 0, SOLVE["eps_init"], 8),
+    "Dyna-Q n=2, optimistic, gamma 1": (1.0, "max", 2, SOLVE["eps_init"], 0),
+    "Dyna-Q n=4, optimistic, gamma 1": (1.0, "max", 4, SOLVE["eps_init"], 0),
 }
 LAYOUTS = (1000, 1001, 1002, 1003, 1004)  # no test, doc or study uses these seeds
-LADDER = (50, 100, 200, 300, 500, 700, 1000, 1500, 2000, 3000, 4000)
+LADDER = (50, 100, 200, 300, 500, 700, 1000, 1500, 2000, 3000, 4000, 6000, 8000, 10000, 15000, 20000)
 AIMS = (0.99, 1.05)  # success within the cap, expected steps over the fewest
 
 
-def run(size: int, learner: str, layout: int, max_seconds: float) -> dict:
+def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: int = 0) -> dict:
     t = time.perf_counter()
     mdp = FiniteMDP.from_maze(MazeModel(prim_maze(size, seed=layout)), 0.6, 10 * size * size)
     gamma, init, planning, eps_init, sweeps = LEARNERS[learner]
@@ -65,7 +67,7 @@ def run(size: int, learner: str, layout: int, max_seconds: float) -> dict:
     )
     compile_s = engine.compile_now()
     row: dict = {}
-    for train, frames, s in ladder(engine, mdp, opt, gamma, LADDER, max_seconds):
+    for train, frames, s in ladder(engine, mdp, opt, gamma, [r for r in LADDER if r >= first_rung], max_seconds):
         row = {
             "size": size,
             "learner": learner,
@@ -137,6 +139,12 @@ def main() -> None:
     parser.add_argument("--learners", nargs="+", default=list(LEARNERS)[:1], help=f"of {list(LEARNERS)}")
     parser.add_argument("--max-seconds", type=float, default=300.0)
     parser.add_argument("--out", type=Path, default=Path("study_maze_sizes.jsonl"))
+    parser.add_argument(
+        "--first-rung",
+        type=int,
+        default=0,
+        help="score from this many episodes on (scoring: ~25 s at 500)",
+    )
     parser.add_argument("--plot", type=Path, default=None, help="draw this JSON-lines file and exit")
     args = parser.parse_args()
     if args.plot is not None:
@@ -149,7 +157,7 @@ def main() -> None:
     for size in args.sizes:
         for learner in args.learners:
             for layout in args.layouts:
-                r = run(size, learner, layout, args.max_seconds)
+                r = run(size, learner, layout, args.max_seconds, args.first_rung)
                 with args.out.open("a") as f:
                     f.write(json.dumps(r) + "\n")
                 print(

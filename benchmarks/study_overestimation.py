@@ -131,7 +131,8 @@ def plot(path: Path, out: Path) -> None:
     parts = sorted({r["part"] for r in rows})
     fig, axes = plt.subplots(1, len(parts), figsize=(6 * len(parts), 4), squeeze=False)
     for ax, part in zip(axes[0], parts, strict=True):
-        for i, learner in enumerate(sorted({r["learner"] for r in rows if r["part"] == part})):
+        for learner in sorted({r["learner"] for r in rows if r["part"] == part}):
+            i = int(learner.startswith("Double"))  # the same colour for the max-based target in both panels
             for seed in sorted({r["seed"] for r in rows if r["part"] == part and r["learner"] == learner}):
                 rs = [r for r in rows if r["part"] == part and r["learner"] == learner and r["seed"] == seed]
                 x = [r["step"] for r in rs]

@@ -24,6 +24,7 @@ FIGURES = [
         "learning_curve.png",
         "a2c_pendulum_learning_curve.png",
     ),
+    ("dqn_cartpole", ["--no-progress"], "learning_curve.png", "dqn_learning_curve.png"),
     ("policy_comparison", [], "return_distributions.png", "policy_return_distributions.png"),
     ("returns_discounting", [], "returns_by_gamma.png", "returns_by_gamma.png"),
     ("epsilon_decay", [], "returns_and_epsilon.png", "epsilon_decay.png"),
