@@ -16,19 +16,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import resource
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
-from study_tabular_learners import ladder  # this folder's sibling script (on sys.path when run)
 
 from pipeline.algos.tabular_td.presets import PRESETS
 from pipeline.envs.maze import MazeModel
 from pipeline.envs.maze.layout import prim_maze
+from pipeline.envs.maze.table import EXIT
 from pipeline.tabular.engine import TabularEngine
 from pipeline.tabular.mdp import FiniteMDP
-from pipeline.tabular.scoring import solve_optimum
+from pipeline.tabular.scoring import episode_statistics, score_policy, solve_optimum
 
 SOLVE = PRESETS["solve"]
 LEARNERS = {  # name: (gamma, initial value: "max" = the largest reward, planning, initial epsilon, sweeps)
@@ -37,6 +39,9 @@ LEARNERS = {  # name: (gamma, initial value: "max" = the largest reward, plannin
     "Dyna-Q n=8, optimistic, gamma 0.99 (the old preset)": (0.99, "max", 8, 1.0, 0),
     "Dyna sweeps m=32, optimistic, gamma 1": (1.0, "max", 0, SOLVE["eps_init"], 32),
     "Dyna sweeps m=8, optimistic, gamma 1": (1.0, "max", 0, SOLVE["eps_init"], 8),
+    # optimistic to an admissible bound, as A*'s heuristic: no path from s is shorter than its Manhattan distance d
+    # to the exit, so Q*(s, a) <= size^2 - (d - 1); the learner knows the exit's cell and the grid, not the walls
+    "Dyna-Q n=8, optimistic to the Manhattan bound, gamma 1": (1.0, "manhattan", 8, SOLVE["eps_init"], 0),
     "Dyna-Q n=2, optimistic, gamma 1": (1.0, "max", 2, SOLVE["eps_init"], 0),
     "Dyna-Q n=4, optimistic, gamma 1": (1.0, "max", 4, SOLVE["eps_init"], 0),
 }
@@ -45,14 +50,43 @@ LADDER = (50, 100, 200, 300, 500, 700, 1000, 1500, 2000, 3000, 4000, 6000, 8000,
 AIMS = (0.99, 1.05)  # success within the cap, expected steps over the fewest
 
 
+def gated_ladder(engine, mdp, opt, gamma: float, rungs, max_seconds: float):
+    """Train ``engine`` rung by rung (episodes), yielding ``(training seconds, frames, exact scores or None, a lower
+    bound on the capped steps ratio)`` at each rung reached. The capped judge iterates the chain up to the cap
+    (10 x size^2 steps: an hour at 500 for a policy that still loops), so each rung first iterates it for twice the
+    aim's steps only: ``E[min(T, c)] <= E[min(T, cap)]`` for ``c <= cap``, so if that already exceeds the aim
+    (1.05x the fewest), the aims are certainly not met and the full judge is skipped (``None``); otherwise the
+    policy is judged exactly. Stops at the first judged rung that meets the aims, or after the last."""
+    train, frames = 0.0, 0
+    aim_steps = AIMS[1] * opt.optimal_expected_steps
+    for rung in rungs:
+        t = time.perf_counter()
+        while engine.finished < rung and train + time.perf_counter() - t < max_seconds:
+            frames += int(engine.run_call(rung)["frames"])
+        train += time.perf_counter() - t
+        policy = engine.table.argmax(-1)
+        _, short = episode_statistics(mdp, policy, steps=2 * math.ceil(aim_steps))
+        bound = short / opt.optimal_expected_steps
+        print(f"  {engine.finished:,} episodes, {train:.1f} s: steps ratio >= {bound:.3f}", flush=True)
+        yield train, frames, score_policy(mdp, opt, policy, gamma) if short <= aim_steps else None, bound
+        if train >= max_seconds:
+            return
+
+
 def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: int = 0) -> dict:
     t = time.perf_counter()
-    mdp = FiniteMDP.from_maze(MazeModel(prim_maze(size, seed=layout)), 0.6, 10 * size * size)
+    layout_grid = prim_maze(size, seed=layout)
+    mdp = FiniteMDP.from_maze(MazeModel(layout_grid), 0.6, 10 * size * size)
     gamma, init, planning, eps_init, sweeps = LEARNERS[learner]
     opt = solve_optimum(mdp, gamma)
     solve_s = time.perf_counter() - t
-    init = float(mdp.reward.max()) if init == "max" else init
-    table = torch.full((mdp.num_states, 4), init)
+    if init == "manhattan":
+        grid = torch.as_tensor(np.asarray(layout_grid))
+        (er, ec), (r, c) = torch.nonzero(grid == EXIT)[0], torch.meshgrid(*[torch.arange(size)] * 2, indexing="ij")
+        d = ((r - er).abs() + (c - ec).abs()).reshape(-1, 1).float()
+        table = (float(mdp.reward.max()) - (d - 1).clamp(min=0)).expand(mdp.num_states, 4).contiguous()
+    else:
+        table = torch.full((mdp.num_states, 4), float(mdp.reward.max()) if init == "max" else init)
     engine = TabularEngine(
         mdp,
         table,
@@ -67,7 +101,9 @@ def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: in
     )
     compile_s = engine.compile_now()
     row: dict = {}
-    for train, frames, s in ladder(engine, mdp, opt, gamma, [r for r in LADDER if r >= first_rung], max_seconds):
+    for train, frames, s, bound in gated_ladder(
+        engine, mdp, opt, gamma, [r for r in LADDER if r >= first_rung], max_seconds
+    ):
         row = {
             "size": size,
             "learner": learner,
@@ -75,9 +111,11 @@ def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: in
             "episodes": engine.finished,
             "train_seconds": train,
             "frames": frames,
-            "success": s["greedy_success_rate"],
-            "steps_ratio": s["steps_ratio"],
-            "expected_steps": s["greedy_expected_steps"],
+            # not judged in full: the aims are certainly not met (the ratio is at least ``steps_ratio_at_least``)
+            "success": None if s is None else s["greedy_success_rate"],
+            "steps_ratio": None if s is None else s["steps_ratio"],
+            "expected_steps": None if s is None else s["greedy_expected_steps"],
+            "steps_ratio_at_least": bound,
             "fewest": opt.optimal_expected_steps,
             "vstar_greedy_steps": opt.vstar_greedy_expected_steps,
             "compile_seconds": compile_s,
@@ -85,10 +123,23 @@ def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: in
             # the process's peak so far: run one size per invocation for a size's own peak
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         }
-        row["met"] = bool(row["success"] >= AIMS[0] and row["steps_ratio"] <= AIMS[1])
+        row["met"] = s is not None and bool(row["success"] >= AIMS[0] and row["steps_ratio"] <= AIMS[1])
         if row["met"]:
             break
     return row
+
+
+def ratio_of(r: dict) -> str:
+    return f"{r['steps_ratio']:.3f}" if r["steps_ratio"] is not None else f">= {r['steps_ratio_at_least']:.3f}"
+
+
+def worst_success(rs: list[dict]) -> str:
+    judged = [r["success"] for r in rs if r["success"] is not None]
+    return (f"{min(judged):.1%}" if judged else "-") + (" (some not judged)" if len(judged) < len(rs) else "")
+
+
+def worst_ratio(rs: list[dict]) -> str:
+    return ratio_of(max(rs, key=lambda r: r["steps_ratio"] or r["steps_ratio_at_least"]))
 
 
 def table(rows: list[dict]) -> str:
@@ -105,7 +156,7 @@ def table(rows: list[dict]) -> str:
             secs = sorted(r["train_seconds"] for r in rs)
             lines.append(
                 f"| {size} | {learner} | {sum(r['met'] for r in rs)}/{len(rs)} | "
-                f"{min(r['success'] for r in rs):.1%} | {max(r['steps_ratio'] for r in rs):.3f} | "
+                f"{worst_success(rs)} | {worst_ratio(rs)} | "
                 f"{secs[len(secs) // 2]:.1f} | {secs[-1]:.1f} | {max(r['episodes'] for r in rs):,} |"
             )
     return "\n".join(lines)
@@ -121,7 +172,7 @@ def plot(rows: list[dict], path: Path) -> None:
     for i, learner in enumerate(x for x in LEARNERS if any(r["learner"] == x for r in rows)):
         rs = [r for r in rows if r["learner"] == learner]
         xs = [r["size"] * (1 + 0.03 * (i - 0.5)) for r in rs]
-        a.plot(xs, [r["steps_ratio"] for r in rs], "o", alpha=0.7, label=learner)
+        a.plot(xs, [r["steps_ratio"] or r["steps_ratio_at_least"] for r in rs], "o", alpha=0.7, label=learner)
         b.plot(xs, [r["train_seconds"] for r in rs], "o", alpha=0.7, label=learner)
     a.axhline(AIMS[1], color="k", lw=0.8, ls="--")
     a.set(xscale="log", xlabel="maze size", ylabel="expected steps / fewest (greedy, exact)", ylim=(0.95, 1.2))
@@ -162,7 +213,7 @@ def main() -> None:
                     f.write(json.dumps(r) + "\n")
                 print(
                     f"size {size} | {learner} | layout {layout} | met {r['met']} | {r['episodes']:,} episodes | "
-                    f"{r['train_seconds']:.1f} s | success {r['success']:.1%} | ratio {r['steps_ratio']:.3f}",
+                    f"{r['train_seconds']:.1f} s | success {worst_success([r])} | ratio {ratio_of(r)}",
                     flush=True,
                 )
 
