@@ -18,9 +18,10 @@ def test_the_five_notebooks_are_there():
 
 
 # the coursework notebook trains A2C on six seeds and the maze on three (~80 s of CPU), the DQN one ~10 s, the maze one
-# compiles the engine and runs the recipe (~34 s): executed by the slow run; their committed outputs, figures and
-# prose are checked in the default run, and that they are the outputs of the code as it is (the digest test below)
-SLOW = {"coursework.ipynb", "from_q_table_to_dqn.ipynb", "qmaze.ipynb"}
+# compiles the engine and runs the recipe (~34 s), a2c_by_hand trains A2C by hand (23-41 s): executed by the slow
+# run; their committed outputs, figures and prose are checked in the default run, and that they are the outputs of
+# the code as it is (the digest test below)
+SLOW = {"coursework.ipynb", "from_q_table_to_dqn.ipynb", "qmaze.ipynb", "a2c_by_hand.ipynb"}
 PARAMS = [
     pytest.param(p, id=p.name, marks=pytest.mark.slow) if p.name in SLOW else pytest.param(p, id=p.name)
     for p in NOTEBOOKS
