@@ -173,3 +173,11 @@ def test_bad_config_is_refused_naming_the_value(fields, message):
     with pytest.raises(ConfigError, match=None) as err:
         dqn.validate(dqn.Config(**fields))
     assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_rate_schedule_is_linear_to_zero_at_the_budget_and_a_bad_one_is_refused():
+    linear = dqn.Config(lr=1e-3, lr_schedule="linear", frames=1_000)
+    assert [dqn.lr_at(linear, f) for f in (0, 500, 1_000, 1_200)] == pytest.approx([1e-3, 5e-4, 0.0, 0.0])
+    assert dqn.lr_at(dqn.Config(lr=1e-3, lr_schedule="constant", frames=1_000), 900) == 1e-3
+    with pytest.raises(ConfigError, match="lr_schedule must be one of .*got 'cubic'"):
+        dqn.validate(dqn.Config(lr_schedule="cubic"))
