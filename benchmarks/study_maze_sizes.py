@@ -21,13 +21,11 @@ import resource
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from pipeline.algos.tabular_td.presets import PRESETS
 from pipeline.envs.maze import MazeModel
-from pipeline.envs.maze.layout import prim_maze
-from pipeline.envs.maze.table import EXIT
+from pipeline.envs.maze.layout import manhattan_to_exit, prim_maze
 from pipeline.tabular.engine import TabularEngine
 from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.scoring import episode_statistics, score_policy, solve_optimum
@@ -80,10 +78,8 @@ def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: in
     gamma, init, planning, eps_init, sweeps = LEARNERS[learner]
     opt = solve_optimum(mdp, gamma)
     solve_s = time.perf_counter() - t
-    if init == "manhattan":
-        grid = torch.as_tensor(np.asarray(layout_grid))
-        (er, ec), (r, c) = torch.nonzero(grid == EXIT)[0], torch.meshgrid(*[torch.arange(size)] * 2, indexing="ij")
-        d = ((r - er).abs() + (c - ec).abs()).reshape(-1, 1).float()
+    if init == "manhattan":  # the recipe's --optimism manhattan (pipeline.algos.tabular_td.initial_table)
+        d = manhattan_to_exit(layout_grid).reshape(-1, 1).float()
         table = (float(mdp.reward.max()) - (d - 1).clamp(min=0)).expand(mdp.num_states, 4).contiguous()
     else:
         table = torch.full((mdp.num_states, 4), float(mdp.reward.max()) if init == "max" else init)

@@ -31,7 +31,7 @@ from pipeline.run.logger import drop_events, log_metadata, open_logger
 from pipeline.run.progress import progress
 from pipeline.run.rundir import release_lock, write_json
 from pipeline.tabular.engine import TabularEngine
-from pipeline.tabular.scoring import score_policy, solve_optimum
+from pipeline.tabular.scoring import judge_steps, score_policy, solve_optimum
 
 Config = tabular_td.Config
 
@@ -149,10 +149,10 @@ def main(cfg: Config) -> dict:
         task = tabular_td.make_task(cfg, size)
         opt = solve_optimum(task.mdp, cfg.gamma)
 
-        # Create the Q table as a TensorDictModule
-        init = tabular_td.initial_value(cfg, task)
+        # Create the Q table as a TensorDictModule, optimistic to the largest reward (less the Manhattan distance)
+        init, start = tabular_td.initial_value(cfg, task), tabular_td.initial_table(cfg, task)
         qmodule = q_value_module(
-            task.mdp.num_states, task.mdp.num_actions, num_tables=2 if cfg.rule == "double_q" else 1, init=init
+            task.mdp.num_states, task.mdp.num_actions, num_tables=2 if cfg.rule == "double_q" else 1, init=start
         )
 
         # Train on the collector chain or the fused engine (train_seconds leaves out the one-off compile)
@@ -172,7 +172,7 @@ def main(cfg: Config) -> dict:
         # Evaluate exactly: the greedy policy's success, expected steps and value gap to V*; with a coursework
         # preset, what its exploration costs per episode
         greedy = qmodule.module.values.argmax(-1)
-        score = score_policy(task.mdp, opt, greedy, cfg.gamma)
+        score = score_policy(task.mdp, opt, greedy, cfg.gamma, work=judge_steps(task.mdp, opt))  # bounds past it
         for name in ("greedy_success_rate", "steps_ratio", "greedy_expected_steps", "normalised_gap"):
             if score[name] is not None:  # None: inf steps, or a value beyond the solver's precision
                 logger.log_scalar(f"eval/{tag}/{name}", score[name], step=len(log.returns))

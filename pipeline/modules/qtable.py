@@ -19,12 +19,14 @@ class QTable(nn.Module):
     The action values are the mean of the tables (Double Q-learning acts on ``(QA + QB) / 2``).
     """
 
-    def __init__(self, num_states: int, num_actions: int, num_tables: int = 1, init: float = 0.0):
+    def __init__(self, num_states: int, num_actions: int, num_tables: int = 1, init: float | torch.Tensor = 0.0):
         super().__init__()
         if num_tables not in (1, 2):
             raise ValueError(f"num_tables must be 1 or 2, got {num_tables}")
         self.num_states, self.num_actions = num_states, num_actions
-        self.tables = nn.Parameter(torch.full((num_tables, num_states, num_actions), float(init)))
+        shape = (num_tables, num_states, num_actions)
+        start = torch.as_tensor(init, dtype=torch.get_default_dtype())  # a number, or [num_states, num_actions]
+        self.tables = nn.Parameter(start.expand(shape).clone())
 
     def forward(self, state: torch.Tensor) -> torch.Tensor:
         if state.dtype.is_floating_point:
@@ -40,10 +42,15 @@ class QTable(nn.Module):
 
 
 def q_value_module(
-    num_states: int, num_actions: int, num_tables: int = 1, state_key: str = "observation", init: float = 0.0
+    num_states: int,
+    num_actions: int,
+    num_tables: int = 1,
+    state_key: str = "observation",
+    init: float | torch.Tensor = 0.0,
 ) -> TensorDictModule:
-    """``state -> action_value`` (TorchRL's key names); ``init``: every entry's initial value
-    (above the optimum's values: optimistic initial values, which make a greedy learner explore)."""
+    """``state -> action_value`` (TorchRL's key names); ``init``: every entry's initial value, or a
+    ``[num_states, num_actions]`` table of them (above the optimum's values: optimistic initial values, which make
+    a greedy learner explore)."""
     return TensorDictModule(
         QTable(num_states, num_actions, num_tables, init), in_keys=[state_key], out_keys=["action_value"]
     )

@@ -57,6 +57,16 @@ def episode_statistics(
     at the goal within the cap and ``E[min(T, cap)]``, both exact, by iterating the absorbing chain
     (no ill-conditioned solve: a far corner that the policy leaves only by luck counts with its
     probability, as in the env)."""
+    success, length, _, _ = chain_iteration(mdp, policy, steps, tol)
+    return success, length
+
+
+def chain_iteration(
+    mdp: FiniteMDP, policy: torch.Tensor, steps: int | None = None, tol: float = 1e-12, work: int | None = None
+) -> tuple[float, float, float, int]:
+    """:func:`episode_statistics` stopped after ``work`` steps of the chain if that comes first: ``(success so far,
+    E[min(T, n)], the probability still alive, n)``. Then success within the cap is in ``[success, success +
+    alive]`` and ``E[min(T, cap)]`` in ``[length, length + alive * (cap - n)]``, exact bounds."""
     steps = mdp.max_steps if steps is None else steps
     S, A, K = mdp.next.shape
     idx = torch.arange(S)
@@ -68,14 +78,15 @@ def episode_statistics(
     p = np.zeros(S)
     np.add.at(p, mdp.starts.numpy(), mdp.start_prob.numpy())
     success = length = 0.0
-    for _ in range(steps):
+    n = 0
+    for n in range(min(steps, steps if work is None else work) + 1):
         alive = p.sum()
-        if alive < tol:
+        if alive < tol or n == steps or n == work:
             break
-        length += alive
+        length += float(alive)
         success += float(win @ p)
         p = cont @ p
-    return min(1.0, success), length
+    return min(1.0, success), length, float(alive) if alive >= tol and n < steps else 0.0, n
 
 
 @dataclass
@@ -176,11 +187,35 @@ def _start_mean(x: torch.Tensor, mdp: FiniteMDP) -> float:
     return float((x[mdp.starts] * mdp.start_prob).sum())
 
 
-def score_policy(mdp: FiniteMDP, opt: Optimum, policy: torch.Tensor, gamma: float) -> dict:
+# how far the recipe's judge iterates a policy's chain before it reports bounds instead (judge_steps)
+JUDGE_STEPS_MIN, JUDGE_STEPS_PER_FEWEST = 100_000, 30
+
+
+def judge_steps(mdp: FiniteMDP, opt: Optimum) -> int | None:
+    """The recipe's work limit for :func:`score_policy`: ``max(100,000, 30 x the fewest expected steps)`` steps of the
+    chain, None (to the cap) where the cap is below it (every maze up to size 100). A policy whose episodes still
+    loop iterates to the cap (10 x size^2: 2.5 million steps at 500, about an hour of the judge), so past the limit
+    the judge reports exact bounds."""
+    limit = max(JUDGE_STEPS_MIN, math.ceil(JUDGE_STEPS_PER_FEWEST * opt.optimal_expected_steps))
+    return None if limit >= mdp.max_steps else limit
+
+
+def score_policy(mdp: FiniteMDP, opt: Optimum, policy: torch.Tensor, gamma: float, work: int | None = None) -> dict:
     """Exact figures of a deterministic policy: value from the start and its normalised gap, success and
     expected episode length within the env's cap (and the length without a cap, inf where some
-    reachable state takes over 1e9 steps), the length's ratio to the fewest possible."""
-    success, length = episode_statistics(mdp, policy)
+    reachable state takes over 1e9 steps), the length's ratio to the fewest possible.
+
+    With ``work``, the chain is iterated at most that many steps: where episodes are still alive then, success and
+    the expected steps are lower bounds, and ``bounds`` gives the interval each is in (None: exact)."""
+    success, length, alive, n = chain_iteration(mdp, policy, work=work)
+    bounds = None
+    if alive > 0:
+        hi = length + alive * (mdp.max_steps - n)
+        bounds = {"judged_steps": n, "alive": alive, "success": [success, min(1.0, success + alive)]}
+        bounds |= {
+            "expected_steps": [length, hi],
+            "steps_ratio": [length / opt.optimal_expected_steps, hi / opt.optimal_expected_steps],
+        }
     uncapped = _start_mean(expected_steps(mdp.dp_model, policy), mdp)
     # undiscounted, a policy whose episodes may never end (or take over 1e9 steps: round-off) has no value to show
     value = math.nan if gamma == 1.0 and not math.isfinite(uncapped) else policy_value(mdp, policy, gamma)
@@ -192,6 +227,7 @@ def score_policy(mdp: FiniteMDP, opt: Optimum, policy: torch.Tensor, gamma: floa
         "greedy_value": finite_or_none(value),
         "value_gap": finite_or_none(opt.optimal_value - value),
         "normalised_gap": finite_or_none(normalised_gap(opt.optimal_value, value, opt.random_value)),
+        "bounds": bounds,
     }
 
 

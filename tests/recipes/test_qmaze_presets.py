@@ -5,7 +5,9 @@ import pytest
 import torch
 
 from pipeline.algos import tabular_td
+from pipeline.envs.maze.layout import WALL, manhattan_to_exit
 from pipeline.run.errors import ConfigError
+from pipeline.tabular.scoring import solve_optimum
 from tests.conftest import read_json, run_recipe
 
 
@@ -63,6 +65,28 @@ def test_each_preset_resolves_to_its_setting():
             tabular_td.validate(tabular_td.config_for("fig2.2", **bad))
     with pytest.raises(ConfigError, match="^preset must be one of"):
         tabular_td.config_for("fast")
+
+
+def test_the_solve_preset_starts_at_the_manhattan_bound_which_is_above_every_optimal_value():
+    cfg = tabular_td.config_for(sizes=(15,))
+    assert cfg.optimism == "manhattan" and tabular_td.config_for("solve", env_id="FrozenLake-v1").optimism == "flat"
+    task = tabular_td.make_task(cfg, 15)
+    table, top = tabular_td.initial_table(cfg, task), tabular_td.initial_value(cfg, task)
+    d = manhattan_to_exit(task.layout).double()
+    assert torch.equal(table, (top - (d - 1).clamp(min=0)).float()[:, None].expand(225, 4))
+    # admissible: no optimal value is above it, and with moves that never slip it is V* itself next to the exit (a
+    # bound one step lower would cut V* there, one step higher would leave a gap)
+    free = task.layout.flatten() != WALL
+    for move_prob in (0.6, 1.0):
+        mdp = tabular_td.make_task(tabular_td.config_for(sizes=(15,), move_prob=move_prob), 15).mdp
+        gap = table[free, 0].double() - solve_optimum(mdp, 1.0).V_star[free]
+        assert float(gap.min()) >= -1e-9 and (move_prob < 1 or float(gap.min()) == pytest.approx(0.0, abs=1e-9))
+    flat = tabular_td.initial_table(tabular_td.config_for(sizes=(15,), optimism="flat"), task)
+    assert bool((flat == top).all()) and tabular_td.learner_of(cfg, top)["learner"].endswith(
+        "initial values 225 - (Manhattan distance to the exit - 1)"
+    )
+    with pytest.raises(ConfigError, match="^optimism must be flat or manhattan .* with env_id 'FrozenLake-v1'"):
+        tabular_td.validate(tabular_td.config_for("solve", env_id="FrozenLake-v1", optimism="manhattan"))
 
 
 def test_bad_preset_is_refused_with_one_line(tmp_path):

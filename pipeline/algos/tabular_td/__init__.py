@@ -35,14 +35,16 @@ from pipeline.algos.tabular_td.config import (  # noqa: F401
     resumed,
     validate,
 )
-from pipeline.algos.tabular_td.presets import PRESETS, REPORT_FIGURE_NAMES, REPORT_FIGURES  # noqa: F401
-from pipeline.algos.tabular_td.report import (  # noqa: F401
+from pipeline.algos.tabular_td.exploration import (  # noqa: F401
     UNDISCOUNTED,
-    capped_text,
     epsilon_greedy,
     exploration_of,
     one_action_mdp,
     policy_figures,
+)
+from pipeline.algos.tabular_td.presets import PRESETS, REPORT_FIGURE_NAMES, REPORT_FIGURES  # noqa: F401
+from pipeline.algos.tabular_td.report import (  # noqa: F401
+    capped_text,
     render_path,
     report,
     report_beside,
@@ -56,6 +58,7 @@ from pipeline.algos.tabular_td.task import (  # noqa: F401
     EpisodeLog,
     Task,
     entry_of,
+    initial_table,
     initial_value,
     make_task,
     prepare,

@@ -73,6 +73,11 @@ class Config(RunConfig):
     """q_learning, sarsa or double_q."""
     optimistic: bool = True
     """Start every Q entry at the largest reward of the MDP, so untried actions look best (preset: solve)."""
+    optimism: Literal["flat", "manhattan"] = "flat"
+    """With --optimistic on the maze: flat, every entry at the largest reward; manhattan, that less (d - 1) in a
+    cell d steps from the exit by the grid (an admissible bound, as A*'s heuristic: the learner knows the grid and
+    the exit's cell, not the walls), so it tries the way toward the exit first (preset: solve manhattan; toy-text
+    envs flat)."""
     init: float | None = None
     """A fixed initial value of every Q entry instead (None: optimistic's, else 0)."""
     bonus: float = 0.0
@@ -136,7 +141,7 @@ def config_for(preset: str = "solve", env_id: str | None = None, **overrides: An
         "sizes": sizes,
         "episodes": value("episodes"),
         "episodes_per_size": per_size,
-        **{name: value(name) for name in ("gamma", "alpha", "planning", "eps_init", "optimistic")},
+        **{name: value(name) for name in ("gamma", "alpha", "planning", "eps_init", "optimistic", "optimism")},
     }
     return Config(**{**fields, **overrides})
 
@@ -209,6 +214,12 @@ def validate(cfg: Config) -> None:
     _finite("move_prob", cfg.move_prob, 0, 1)
     if cfg.init is not None:
         _finite("init", cfg.init, -1e12, 1e12)
+    if cfg.optimism not in ("flat", "manhattan") or (cfg.optimism == "manhattan" and cfg.env_id is not None):
+        raise ConfigError(
+            f"optimism must be flat or manhattan (the maze only: it needs the exit's cell), got {cfg.optimism!r}"
+            + (f" with env_id {cfg.env_id!r}" if cfg.env_id else ""),
+            "optimism",
+        )
     if cfg.maze_seed is not None and not 0 <= cfg.maze_seed < 2**63:
         raise ConfigError(f"maze_seed must be in [0, 2**63), got {cfg.maze_seed}", "maze_seed")
     if cfg.env_id is None:
@@ -228,17 +239,26 @@ def engine_of(cfg: Config) -> str:
     return "fused" if cfg.rule == "q_learning" else "collector"
 
 
+def manhattan(cfg: Config) -> bool:
+    """Whether the table starts at the Manhattan bound (optimistic, no fixed ``init``, the maze)."""
+    return cfg.optimistic and cfg.init is None and cfg.optimism == "manhattan" and cfg.env_id is None
+
+
 def learner_of(cfg: Config, init: float) -> dict:
     """The learner's name and options, as the summary records them."""
     name = {"q_learning": "Q-learning", "sarsa": "SARSA", "double_q": "Double Q-learning"}[cfg.rule]
     if cfg.planning:
         name = f"Dyna-Q (n={cfg.planning})"
-    extras = [f"initial value {init:g}"] + ([f"count bonus {cfg.bonus:g}"] if cfg.bonus else [])
+    start = f"initial value {init:g}"
+    if manhattan(cfg):
+        start = f"initial values {init:g} - (Manhattan distance to the exit - 1)"
+    extras = [start] + ([f"count bonus {cfg.bonus:g}"] if cfg.bonus else [])
     return {
         "learner": f"{name}, " + ", ".join(extras),
         "learner_options": {
             "rule": cfg.rule,
             "init": init,
+            "optimism": cfg.optimism if cfg.optimistic and cfg.init is None else None,
             "bonus": cfg.bonus,
             "planning": cfg.planning,
             "alpha": cfg.alpha,

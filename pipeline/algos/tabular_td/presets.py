@@ -16,6 +16,10 @@ PRESETS: dict[str, dict[str, Any]] = {
         "toy_text_gamma": 0.99,  # FrozenLake's steps are free, so gamma 1 has no optimum there
         "alpha": 0.1,
         "optimistic": True,
+        # the largest reward less the Manhattan distance: as fast at 40 and 100, faster at 200 on 4 of 5 layouts,
+        # and at 300 the flat start was still improper after 6,000 episodes (docs/reproduction/maze.md)
+        "optimism": "manhattan",
+        "toy_text_optimism": "flat",
         "planning": 8,
         # optimism explores; epsilon 1.0 made every env's first episode a random walk (size 40: 2.1M steps for
         # 500 episodes against 0.26M at 0.5, the same exact policy; 0.3 and 0.1 fail at size 100 in 500 episodes:
@@ -30,6 +34,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "gamma": 0.9,
         "alpha": 0.1,
         "optimistic": False,
+        "optimism": "flat",
         "planning": 0,
         "eps_init": 1.0,
     },
@@ -42,6 +47,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "gamma": 0.8,
         "alpha": 0.01,
         "optimistic": False,
+        "optimism": "flat",
         "planning": 0,
         "eps_init": 1.0,
     },

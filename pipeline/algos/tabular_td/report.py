@@ -1,9 +1,8 @@
-"""What a tabular run reports: the exact cost of exploration, the pictures and text of the maze, the
-printed tables beside the coursework report's."""
+"""What a tabular run reports: the pictures and text of the maze, the printed tables beside the coursework
+report's (the exact cost of exploration: ``exploration.py``)."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import torch
@@ -15,78 +14,9 @@ from pipeline.analysis.video import maze_frames, write_gif
 from pipeline.envs.maze.layout import save_layout
 from pipeline.envs.maze.render import draw_maze
 from pipeline.envs.maze.table import render_text
-from pipeline.modules.exploration import epsilon_at
 from pipeline.run.config import config_dict
 from pipeline.run.rundir import save_figure, save_torch, write_text
-from pipeline.tabular.dp import expected_steps
-from pipeline.tabular.mdp import FiniteMDP
-from pipeline.tabular.scoring import Optimum, episode_statistics, greedy_path, policy_value
-
-UNDISCOUNTED = 1.0 - 1e-9  # the gamma (policy evaluation needs one below 1) of an episode's expected total reward
-
-
-def epsilon_greedy(policy: torch.Tensor, eps: float, num_actions: int) -> torch.Tensor:
-    """``[S, A]`` action probabilities: a uniform action with probability ``eps``, else ``policy``'s."""
-    pi = torch.full((len(policy), num_actions), eps / num_actions, dtype=torch.float64)
-    pi[torch.arange(len(policy)), policy] += 1.0 - eps
-    return pi
-
-
-def one_action_mdp(mdp: FiniteMDP, pi: torch.Tensor) -> FiniteMDP:
-    """The chain of the stochastic policy ``pi [S, A]`` as an MDP with one action (whose outcomes are the
-    ``A * K`` pairs of action and outcome), so that the exact capped-episode figures apply to it."""
-    S, A, K = mdp.next.shape
-
-    def flat(t):
-        return t.reshape(S, 1, A * K)
-
-    return FiniteMDP(
-        flat(mdp.next),
-        flat(pi[:, :, None] * mdp.prob),
-        flat(mdp.reward),
-        flat(mdp.done),
-        flat(mdp.success),
-        mdp.starts,
-        mdp.start_prob,
-        mdp.max_steps,
-        name=f"{mdp.name} (one policy)",
-    )
-
-
-def policy_figures(mdp: FiniteMDP, pi: torch.Tensor) -> dict:
-    """Exact figures of the stochastic policy ``pi``'s episodes from the start: with no cap (the coursework
-    report's episodes) the expected steps and total reward (None where some reachable state takes over 1e9
-    steps); within the env's cap (our training's) the success and the expected length."""
-    steps = expected_steps(mdp.dp_model, pi)
-    mean_steps = float((steps[mdp.starts] * mdp.start_prob).sum())
-    finite = math.isfinite(mean_steps)
-    total = policy_value(mdp, pi, UNDISCOUNTED) if finite else None
-    success, length = episode_statistics(one_action_mdp(mdp, pi), torch.zeros(mdp.num_states, dtype=torch.long))
-    return {"steps": mean_steps if finite else None, "reward": total, "capped_success": success, "capped_steps": length}
-
-
-def exploration_of(cfg: Config, task: Task, opt: Optimum, greedy: torch.Tensor, episodes: int) -> dict:
-    """For the coursework presets, what the exploration costs per episode, exactly: epsilon at the end of the
-    budget and on average over it, and the episodes of the epsilon-greedy policies around the fewest-steps
-    policy and around our learned table, and of the uniform random walk (:func:`policy_figures`)."""
-    if cfg.preset not in REPORT_FIGURES or task.layout is None:
-        return {}
-    mdp, A = task.mdp, task.mdp.num_actions
-    assert cfg.eps_init is not None  # resolved
-    schedule = ("exponential", cfg.eps_init, cfg.eps_end, cfg.eps_decay)
-    final = epsilon_at(episodes, *schedule)
-    mean = sum(epsilon_at(k, *schedule) for k in range(episodes)) / episodes
-    return {
-        "exploration": {
-            "final_epsilon": final,
-            "mean_epsilon": mean,
-            "fewest_at_final_epsilon": policy_figures(mdp, epsilon_greedy(opt.fewest_policy, final, A)),
-            "fewest_at_mean_epsilon": policy_figures(mdp, epsilon_greedy(opt.fewest_policy, mean, A)),
-            "learned_at_final_epsilon": policy_figures(mdp, epsilon_greedy(greedy, final, A)),
-            "random": policy_figures(mdp, torch.full((mdp.num_states, A), 1.0 / A, dtype=torch.float64)),
-        }
-    }
-
+from pipeline.tabular.scoring import Optimum, greedy_path
 
 MAX_FRAMES = 600  # of a maze's video
 
@@ -203,9 +133,22 @@ def judge_of(gamma: float, runs: list[dict]) -> list[dict]:
             "value_gap": r["value_gap"],
             "normalised_gap": r["normalised_gap"],
             "objective": objective_of(gamma, r),
+            "bounds": r.get("bounds"),
         }
         for r in runs
     ]
+
+
+def bounds_text(r: dict) -> str:
+    """Where the judge stopped before every episode of the greedy policy had ended: the exact intervals."""
+    b = r["bounds"]
+    (s0, s1), (e0, e1) = b["success"], b["expected_steps"]
+    return (
+        f"size {r['size']}: after {b['judged_steps']:,} steps of the greedy policy's chain {b['alive']:.1%} of its "
+        f"episodes were still going (the judge's limit, max(100,000, 30 x fewest)): success within the cap of "
+        f"{r['episode_cap']:,} steps is in [{s0:.1%}, {s1:.1%}], expected steps in [{e0:,.1f}, {e1:,.1f}]; the >= "
+        "figures are the lower ends"
+    )
 
 
 def ratio_text(x, unit: str = "x") -> str:
@@ -223,9 +166,11 @@ def report(summary: dict) -> str:
         f"{'norm gap':>8} | {'episodes':>8} {'avg steps':>10} {'train s':>8} {'compile s':>9}",
     ]
     for r in summary["runs"]:
+        at_least = ">=" if r.get("bounds") else ""  # the judge stopped before every episode ended: lower bounds
         lines.append(
-            f"{r['size'] or r['env_id']:>14} {r['greedy_success_rate']:>8.1%} {ratio_text(r['steps_ratio']):>11} "
-            f"{steps_text(r['greedy_expected_steps']):>9} {r['optimal_expected_steps']:>8.1f} | "
+            f"{r['size'] or r['env_id']:>14} {at_least + format(r['greedy_success_rate'], '.1%'):>8} "
+            f"{at_least + ratio_text(r['steps_ratio']):>11} "
+            f"{at_least + steps_text(r['greedy_expected_steps']):>9} {r['optimal_expected_steps']:>8.1f} | "
             f"{steps_text(r['value_gap']):>9} {ratio_text(r['normalised_gap'], ''):>8} | {r['episodes']:>8} "
             f"{r['avg_steps_per_episode']:>10.1f} {r['train_seconds']:>8.1f} {r['compile_seconds']:>9.1f}"
         )
@@ -234,6 +179,7 @@ def report(summary: dict) -> str:
         "fewest, the fewest expected steps any policy needs; value gap: V* - V of the greedy policy from the "
         f"start at the objective's gamma {c['gamma']} (norm gap: over V* - V of the uniform random walk)"
     )
+    lines += [bounds_text(r) for r in summary["runs"] if r.get("bounds")]
     notes = {j["objective"] for j in summary.get("judge", []) if "not the shortest path" in j["objective"]}
     if notes:
         lines.append(

@@ -7,10 +7,10 @@ from dataclasses import dataclass
 import torch
 from torchrl.envs import RewardSum, StepCounter, TransformedEnv
 
-from pipeline.algos.tabular_td.config import Config, learner_of, resumed, validate
+from pipeline.algos.tabular_td.config import Config, learner_of, manhattan, resumed, validate
 from pipeline.envs import make_env
 from pipeline.envs.maze import MazeModel, QMazeEnv
-from pipeline.envs.maze.layout import prim_maze
+from pipeline.envs.maze.layout import manhattan_to_exit, prim_maze
 from pipeline.modules.exploration import epsilon_at
 from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.scoring import Optimum
@@ -74,10 +74,22 @@ class EpisodeLog:
 
 
 def initial_value(cfg: Config, task: Task) -> float:
-    """Every Q entry's start: ``--init``, else the largest reward of the MDP with ``optimistic``, else 0."""
+    """Every Q entry's start (the largest, with the Manhattan bound): ``--init``, else the largest reward of the MDP
+    with ``optimistic``, else 0."""
     if cfg.init is not None:
         return cfg.init
     return float(task.mdp.reward.max()) if cfg.optimistic else 0.0
+
+
+def initial_table(cfg: Config, task: Task) -> torch.Tensor:
+    """The Q table's start ``[states, actions]``: :func:`initial_value` everywhere, or with ``--optimism manhattan``
+    that less ``max(d - 1, 0)`` in a cell ``d`` grid steps from the exit (no path from it is shorter, so
+    ``Q*(s, a) <= max reward - (d - 1)``: still optimistic)."""
+    S, A = task.mdp.num_states, task.mdp.num_actions
+    top = torch.full((S, 1), initial_value(cfg, task))
+    if manhattan(cfg) and task.layout is not None:
+        top = top - (manhattan_to_exit(task.layout).reshape(S, 1).float() - 1).clamp(min=0)
+    return top.expand(S, A).contiguous()
 
 
 def entry_of(

@@ -97,6 +97,18 @@ def _exit_cell(grid: torch.Tensor) -> tuple[int, int]:
     return row, col
 
 
+def manhattan_to_exit(grid: torch.Tensor) -> torch.Tensor:
+    """Every cell's Manhattan distance to the exit, ``[size * size]`` in the states' (row-major) order: no path from
+    a cell is shorter, whatever the walls (A*'s admissible heuristic on the grid).
+
+    >>> manhattan_to_exit(prim_maze(5, seed=0)).view(5, 5)[1].tolist()  # the exit is at row 3, column 3
+    [5, 4, 3, 2, 3]
+    """
+    (er, ec), size = (grid == EXIT).nonzero()[0].tolist(), grid.shape[0]
+    r, c = torch.meshgrid(torch.arange(size), torch.arange(grid.shape[1]), indexing="ij")
+    return ((r - er).abs() + (c - ec).abs()).reshape(-1)
+
+
 def entrance_candidates(grid: torch.Tensor) -> torch.Tensor:
     """Flat indices of the free cells of the second row (where an episode may start)."""
     size = grid.shape[1]
