@@ -31,7 +31,8 @@ from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.scoring import episode_statistics, score_policy, solve_optimum
 
 SOLVE = PRESETS["solve"]
-LEARNERS = {  # name: (gamma, initial value: "max" = the largest reward, planning, initial epsilon, sweeps)
+# name: (gamma, initial value: "max" = the largest reward, planning, initial epsilon, sweeps[, replay[, agents]])
+LEARNERS = {
     "Dyna-Q n=8, optimistic, gamma 1 (solve preset)": (1.0, "max", SOLVE["planning"], SOLVE["eps_init"], 0),
     "Dyna-Q n=8, optimistic, gamma 1, epsilon 1.0 (solve preset before)": (1.0, "max", 8, 1.0, 0),
     "Dyna-Q n=8, optimistic, gamma 0.99 (the old preset)": (0.99, "max", 8, 1.0, 0),
@@ -40,6 +41,25 @@ LEARNERS = {  # name: (gamma, initial value: "max" = the largest reward, plannin
     # optimistic to an admissible bound, as A*'s heuristic: no path from s is shorter than its Manhattan distance d
     # to the exit, so Q*(s, a) <= size^2 - (d - 1); the learner knows the exit's cell and the grid, not the walls
     "Dyna-Q n=8, optimistic to the Manhattan bound, gamma 1": (1.0, "manhattan", 8, SOLVE["eps_init"], 0),
+    # the first planning update of each agent's step replays its path of the call backward (TabularEngine(replay))
+    "Dyna-Q n=8, backward replay, optimistic to the Manhattan bound, gamma 1": (
+        1.0,
+        "manhattan",
+        8,
+        SOLVE["eps_init"],
+        0,
+        True,
+    ),  # fmt: skip
+    # the same with 400 agents: as many frames to the aims at 200 as 100 agents, at ~1.5x the frames a second
+    "Dyna-Q n=8, backward replay, Manhattan bound, 400 agents, gamma 1": (
+        1.0,
+        "manhattan",
+        8,
+        SOLVE["eps_init"],
+        0,
+        True,
+        400,
+    ),  # fmt: skip
     "Dyna-Q n=2, optimistic, gamma 1": (1.0, "max", 2, SOLVE["eps_init"], 0),
     "Dyna-Q n=4, optimistic, gamma 1": (1.0, "max", 4, SOLVE["eps_init"], 0),
 }
@@ -75,7 +95,8 @@ def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: in
     t = time.perf_counter()
     layout_grid = prim_maze(size, seed=layout)
     mdp = FiniteMDP.from_maze(MazeModel(layout_grid), 0.6, 10 * size * size)
-    gamma, init, planning, eps_init, sweeps = LEARNERS[learner]
+    gamma, init, planning, eps_init, sweeps, *extra = LEARNERS[learner]
+    replay, agents = (list(extra) + [False, 100][len(extra) :])[:2]
     opt = solve_optimum(mdp, gamma)
     solve_s = time.perf_counter() - t
     if init == "manhattan":  # the recipe's --optimism manhattan (pipeline.algos.tabular_td.initial_table)
@@ -86,11 +107,12 @@ def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: in
     engine = TabularEngine(
         mdp,
         table,
-        num_envs=100,
+        num_envs=agents,
         alpha=0.1,
         gamma=gamma,
         planning=planning,
         sweeps=sweeps,
+        replay=bool(replay),
         eps_init=eps_init,
         seed=layout,
         steps_per_call=256,
@@ -105,6 +127,7 @@ def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: in
             "learner": learner,
             "layout": layout,
             "episodes": engine.finished,
+            "agents": agents,
             "train_seconds": train,
             "frames": frames,
             # not judged in full: the aims are certainly not met (the ratio is at least ``steps_ratio_at_least``)

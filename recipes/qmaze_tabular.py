@@ -110,6 +110,7 @@ def train_fused(cfg: Config, task: tabular_td.Task, table: torch.Tensor, log: ta
         decay=cfg.eps_decay,
         bonus=cfg.bonus,
         planning=cfg.planning,
+        replay=tabular_td.replays(cfg),
         model_slots=cfg.model_slots,
         seed=cfg.seed,
         steps_per_call=cfg.fused_steps,

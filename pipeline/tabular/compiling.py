@@ -100,6 +100,7 @@ class CompiledLoops:
                 *(t.clone() for t in self.model.tensors()),
                 up,
                 torch.tensor(False, device=dev),
+                torch.full((self.steps_per_call, self.num_envs), -1, dtype=torch.long, device=dev),
             )
 
     def _compile_pays(self, seconds: float, episodes: int | None) -> bool:

@@ -58,6 +58,8 @@ class TabularEngine(CompiledLoops):
         eps_init, eps_end, decay: epsilon ``max(eps_end, eps_init * decay**k)``.
         bonus: ``beta`` of the count-based exploration bonus (0: none).
         planning: Dyna-Q planning updates per real step and agent (0: plain Q-learning).
+        replay: the first of each agent's planning updates a step replay its own path of the call backward
+            (:func:`~pipeline.tabular.updates.plan_rounds`; needs ``planning``).
         sweeps: after each call, synchronous sweeps of expected updates over every tried pair (0: none).
         model_slots: outcomes the Dyna model keeps per pair.
         seed: seed of the engine's generator.
@@ -87,6 +89,7 @@ class TabularEngine(CompiledLoops):
         decay: float = 0.999,
         bonus: float = 0.0,
         planning: int = 0,
+        replay: bool = False,
         sweeps: int = 0,
         model_slots: int = 8,
         seed: int = 0,
@@ -109,7 +112,7 @@ class TabularEngine(CompiledLoops):
         self.mdp, self.table, self.num_envs, self.steps_per_call = mdp, table, num_envs, steps_per_call
         self.num_actions, self.K = A, K
         self.alpha, self.gamma, self.bonus = float(alpha), float(gamma), float(bonus)
-        self.planning, self.sweeps = int(planning), int(sweeps)
+        self.planning, self.sweeps, self.replay = int(planning), int(sweeps), bool(replay) and planning > 0
         self.eps_init, self.eps_end, self.log_decay = float(eps_init), float(eps_end), math.log(decay)
         dev, dt = table.device, table.dtype
         self._next = mdp.next.reshape(-1).to(dev)
@@ -233,11 +236,11 @@ class TabularEngine(CompiledLoops):
         visits = new_visits[0] if new_visits else visits
         return Q_new.view_as(Q), pos, start, length, ret, finished, visits, err_sum, live_steps, log, transitions
 
-    def _plan_loop(self, Q, visits, next_state, count, reward_sum, terminated, visited, num_visited, u, live):
+    def _plan_loop(self, Q, visits, next_state, count, reward_sum, terminated, visited, num_visited, u, live, recent):
         bonus = self.bonus
         return plan_rounds(
             Q, visits, next_state, count, reward_sum, terminated, visited, num_visited, u, live,
-            self.num_actions, self.model.slots, self.gamma, bonus,
+            self.num_actions, self.model.slots, self.gamma, bonus, recent if self.replay else None,
         )  # fmt: skip
 
     def _rates(self, alpha: float, eps_init: float, eps_end: float) -> torch.Tensor:
@@ -287,7 +290,8 @@ class TabularEngine(CompiledLoops):
                 self.table.copy_(sweep_updates(self.table, visits, model.tensors(), *args))
             if self.planning:
                 up = torch.rand(T, self.planning * B, generator=self.rng, device=dev)
-                self.table.copy_(self._plan(self.table, visits, *model.tensors(), up, live))
+                recent = transitions[:, 0].flip(0)  # [T, B]: the call's pairs, last step first (-1: not live)
+                self.table.copy_(self._plan(self.table, visits, *model.tensors(), up, live, recent))
         done = ~log[:, 0].isnan()  # [T, B], time-major
         frames = int(live_steps) * B
         return TensorDict(

@@ -34,12 +34,21 @@ def plan_rounds(
     slots,
     gamma,
     bonus,
+    recent=None,
 ):
     """``T`` rounds of ``n * B`` expected planning updates (step size 1) on the learned model
-    (:class:`~pipeline.losses.dyna.DynaPlanningLoss` with SGD at ``lr = 1``), ``u [T, n * B]`` the pair draws."""
+    (:class:`~pipeline.losses.dyna.DynaPlanningLoss` with SGD at ``lr = 1``), ``u [T, n * B]`` the pair draws.
 
-    def round_(Q, ut):
+    With ``recent [T, B]`` (the call's own pairs, last step first; -1 where none), the first ``B`` updates of round
+    ``t`` are the agents' pairs of step ``T - 1 - t`` instead of draws: one backward replay of each agent's path
+    through the learned model, so that what its last steps found (a dead end's cost, the exit) reaches the pairs
+    that led there within the call, not after many visits (Lin 1992's backward replay, with expected updates)."""
+
+    def round_(Q, xs):
+        ut, rt = xs if recent is not None else (xs, None)
         pair = sample_pairs(visited, num_visited, ut)
+        if rt is not None:  # a pair replayed where the step had one, else the draw (a valid pair: same target)
+            pair = torch.cat([torch.where(rt >= 0, rt, pair[: rt.shape[0]]), pair[rt.shape[0] :]])
         target = expected_targets(Q, pair, num_actions, gamma, next_state, count, reward_sum, terminated, slots)
         if bonus > 0:
             target = target + exploration_bonus(visits, pair, bonus).to(Q.dtype)
@@ -47,7 +56,7 @@ def plan_rounds(
         target = torch.where(live & (num_visited > 0), target, Q[pair])
         return Q.index_put((pair,), target), torch.zeros((), device=Q.device)
 
-    Q_new, _ = scan(round_, Q.clone().reshape(-1), u)
+    Q_new, _ = scan(round_, Q.clone().reshape(-1), u if recent is None else (u, recent))
     return Q_new.view_as(Q)
 
 

@@ -221,8 +221,8 @@ def test_epsilon_one_draws_uniform_actions():
         assert abs((out[1] == cell).float().mean().item() - 0.25) < tol
 
 
-@pytest.mark.parametrize("planning,bonus", [(0, 0.0), (2, 0.5)])
-def test_compiled_equals_eager_and_same_seed_same_numbers(planning, bonus):
+@pytest.mark.parametrize("planning,bonus,replay", [(0, 0.0, False), (2, 0.5, False), (2, 0.0, True)])
+def test_compiled_equals_eager_and_same_seed_same_numbers(planning, bonus, replay):
     mdp = FiniteMDP.from_maze(MazeModel(prim_maze(9, seed=3)), 0.6, 400)
     runs = []
     for compile in ("off", "on", "on"):
@@ -238,6 +238,7 @@ def test_compiled_equals_eager_and_same_seed_same_numbers(planning, bonus):
             compile=compile,
             planning=planning,
             bonus=bonus,
+            replay=replay,
         )
         engine.compile_now()
         batches = [engine.run_call() for _ in range(10)]
@@ -342,8 +343,8 @@ def test_each_call_plans_planning_updates_per_step_and_agent(planning, monkeypat
     shapes = []
     plan = engine._plan
 
-    def counted(*args):  # (table, visits, *the model's tensors, up, live)
-        shapes.append(tuple(args[-2].shape))
+    def counted(*args):  # (table, visits, *the model's tensors, up, live, recent)
+        shapes.append(tuple(args[-3].shape))
         return plan(*args)
 
     monkeypatch.setattr(engine, "_plan", counted)
@@ -373,3 +374,36 @@ def test_sweeps_are_value_iteration_on_the_learned_model():
     assert torch.allclose(table[keep].double(), Q_star[0][keep], atol=1e-4)
     assert not torch.allclose(table[11, 0].double(), Q_star[0][11, 0], atol=1e-4)  # the mixed entrance reward
     assert (table[~tried] == 7.0).all()
+
+
+def corridor(length: int) -> FiniteMDP:
+    """States 0..length, start 0: "right" moves on (-1, +10 into the end), "stay" stays (-1); no slip."""
+    S = length + 1
+    idx = torch.arange(S)
+    nxt = torch.stack([(idx + 1).clamp(max=length), idx], -1)[..., None]  # [S, 2, 1]
+    reward = torch.full((S, 2, 1), -1.0, dtype=torch.float64)
+    reward[length - 1, 0, 0] = 10.0
+    done = torch.zeros(S, 2, 1, dtype=torch.bool)
+    done[length - 1, 0, 0] = True
+    one = torch.ones(S, 2, 1, dtype=torch.float64)
+    return FiniteMDP(nxt, one, reward, done, done.clone(), torch.tensor([0]), torch.ones(1, dtype=torch.float64), 99)
+
+
+@pytest.mark.parametrize("compile", ["off", "on"])
+def test_backward_replay_carries_the_end_of_a_path_to_its_start_within_the_call(compile):
+    # one agent walks the corridor to its end in one call (greedy "right", no learning in the loop: alpha 0); with
+    # one planning update a step, the replay alone backs the path up last step first: Q(s, right) = 10 - (L-1-s)
+    L = 12
+    tables = {}
+    for replay in (True, False):
+        table = torch.tensor([[50.0, -100.0]]).repeat(L + 1, 1)  # optimistic: 50 above every value
+        engine = engine_on(corridor(L), table, 1, alpha=0.0, gamma=1.0, planning=1, replay=replay)
+        engine.steps_per_call, engine.compiled = L, False
+        if compile == "on":
+            engine._compile()
+            engine.compile_now()
+        assert engine.run_call()["step_count"].tolist() == [L]
+        tables[replay] = table[:L, 0].clone()
+    assert tables[True].tolist() == [10.0 - (L - 1 - s) for s in range(L)]
+    # random draws among the tried pairs back up a pair from the values after it, mostly still at 50
+    assert tables[False][0] > 10.0 - (L - 1) + 1

@@ -4,10 +4,11 @@ the pictures and the report.
 
 Three presets. ``solve`` (the default) learns the policy of the fewest expected steps to the exit:
 gamma 1 (the stochastic shortest path, :mod:`pipeline.tabular.ssp`; toy-text 0.99), optimistic initial
-values (the largest reward of the MDP) and Dyna-Q with 8 planning updates per real step on a learned
-outcome-count model. ``coursework`` is the coursework report's
-Fig 2.1 setting (alpha 0.1, gamma 0.9, epsilon decayed 0.999 per episode, 2,000 episodes, sizes 15-40),
-under which the optimum itself does not head for the exit (the report says why, with numbers);
+values (the largest reward of the MDP, less the Manhattan distance to the exit on the maze) and Dyna-Q with 8
+planning updates per real step on a learned outcome-count model, the first replaying the env's path backward.
+``coursework`` is the coursework report's Fig 2.1 setting (alpha 0.1, gamma 0.9, epsilon decayed 0.999 per
+episode, 2,000 episodes, sizes 15-40), under which the optimum itself does not head for the exit (the report
+says why, with numbers);
 ``fig2.2`` is its Fig 2.2 (alpha 0.01, gamma 0.8, 2,000 episodes at sizes 15 and 20, 500 at 30 and 40).
 Both coursework presets print the report's own figures (:data:`REPORT_FIGURES`) beside ours and what the
 exploration costs, exactly.
@@ -32,6 +33,7 @@ from pipeline.algos.tabular_td.config import (  # noqa: F401
     config_for,
     engine_of,
     learner_of,
+    replays,
     resumed,
     validate,
 )

@@ -84,6 +84,9 @@ class Config(RunConfig):
     """beta of the count-based exploration bonus beta / sqrt(n(s, a)) (0: none)."""
     planning: int = 8
     """Dyna-Q planning updates per real step and env on the learned model (preset: solve 8; coursework, fig2.2 0)."""
+    replay: bool = False
+    """Fused engine with planning: the first planning update of each env's step replays its own path of the block
+    backward on the learned model (preset: solve; toy-text and the TorchRL chain draw every update at random)."""
     model_slots: int = 8
     """Dyna-Q: distinct next states the model keeps per (state, action)."""
     move_prob: float = 0.6
@@ -141,7 +144,9 @@ def config_for(preset: str = "solve", env_id: str | None = None, **overrides: An
         "sizes": sizes,
         "episodes": value("episodes"),
         "episodes_per_size": per_size,
-        **{name: value(name) for name in ("gamma", "alpha", "planning", "eps_init", "optimistic", "optimism")},
+        **{
+            name: value(name) for name in ("gamma", "alpha", "planning", "replay", "eps_init", "optimistic", "optimism")
+        },
     }
     return Config(**{**fields, **overrides})
 
@@ -239,6 +244,11 @@ def engine_of(cfg: Config) -> str:
     return "fused" if cfg.rule == "q_learning" else "collector"
 
 
+def replays(cfg: Config) -> bool:
+    """Whether the planning replays each env's path backward (the fused engine's, with planning)."""
+    return cfg.replay and cfg.planning > 0 and engine_of(cfg) == "fused"
+
+
 def manhattan(cfg: Config) -> bool:
     """Whether the table starts at the Manhattan bound (optimistic, no fixed ``init``, the maze)."""
     return cfg.optimistic and cfg.init is None and cfg.optimism == "manhattan" and cfg.env_id is None
@@ -248,7 +258,7 @@ def learner_of(cfg: Config, init: float) -> dict:
     """The learner's name and options, as the summary records them."""
     name = {"q_learning": "Q-learning", "sarsa": "SARSA", "double_q": "Double Q-learning"}[cfg.rule]
     if cfg.planning:
-        name = f"Dyna-Q (n={cfg.planning})"
+        name = f"Dyna-Q (n={cfg.planning}{', backward replay' if replays(cfg) else ''})"
     start = f"initial value {init:g}"
     if manhattan(cfg):
         start = f"initial values {init:g} - (Manhattan distance to the exit - 1)"
@@ -261,6 +271,7 @@ def learner_of(cfg: Config, init: float) -> dict:
             "optimism": cfg.optimism if cfg.optimistic and cfg.init is None else None,
             "bonus": cfg.bonus,
             "planning": cfg.planning,
+            "replay": replays(cfg),
             "alpha": cfg.alpha,
             "gamma": cfg.gamma,
             "eps_decay": cfg.eps_decay,

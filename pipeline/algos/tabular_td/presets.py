@@ -21,6 +21,10 @@ PRESETS: dict[str, dict[str, Any]] = {
         "optimism": "manhattan",
         "toy_text_optimism": "flat",
         "planning": 8,
+        # each env's path of the block replayed backward by its first planning update a step: 4-50% fewer frames
+        # to the aims at 100 and 200 at the same cost a frame (docs/reproduction/maze.md)
+        "replay": True,
+        "toy_text_replay": False,
         # optimism explores; epsilon 1.0 made every env's first episode a random walk (size 40: 2.1M steps for
         # 500 episodes against 0.26M at 0.5, the same exact policy; 0.3 and 0.1 fail at size 100 in 500 episodes:
         # docs/reproduction/maze.md, "Epsilon")
@@ -36,6 +40,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "optimistic": False,
         "optimism": "flat",
         "planning": 0,
+        "replay": False,
         "eps_init": 1.0,
     },
     # the report's Fig 2.2 ran 2,000 episodes at sizes 15 and 20, 500 at 30 and 40: a size's budget, else "episodes"
@@ -49,6 +54,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "optimistic": False,
         "optimism": "flat",
         "planning": 0,
+        "replay": False,
         "eps_init": 1.0,
     },
 }
