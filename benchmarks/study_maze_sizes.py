@@ -1,7 +1,8 @@
 """The solve preset's learner x maze size, on layouts no test uses, judged exactly at the objective's gamma.
 
-For every (size, learner, layout) one run of the fused engine (B = 100 agents, alpha 0.1, epsilon the learner's x
-0.999 per episode, move_prob 0.6, cap 10 * size**2) on ``prim_maze(size, layout)``; its greedy policy is scored
+For every (size, learner, layout) one run of the fused engine (B = 100 agents unless the learner or ``--agents``
+says, alpha 0.1, epsilon the learner's x 0.999 per episode, move_prob 0.6, cap 10 * size**2) on
+``prim_maze(size, layout)``; its greedy policy is scored
 exactly (``pipeline.tabular.scoring``) at every rung of an episode ladder (learning goes on from rung to rung), and
 the first rung that meets both aims is reported: success within the cap >= 99% and expected steps <= 1.05x the
 fewest possible. A run stops at the first rung meeting them, at the last rung, or once its training time passes
@@ -91,12 +92,13 @@ def gated_ladder(engine, mdp, opt, gamma: float, rungs, max_seconds: float):
             return
 
 
-def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: int = 0) -> dict:
+def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: int = 0, agents: int = 0) -> dict:
     t = time.perf_counter()
     layout_grid = prim_maze(size, seed=layout)
     mdp = FiniteMDP.from_maze(MazeModel(layout_grid), 0.6, 10 * size * size)
     gamma, init, planning, eps_init, sweeps, *extra = LEARNERS[learner]
-    replay, agents = (list(extra) + [False, 100][len(extra) :])[:2]
+    replay, own_agents = (list(extra) + [False, 100][len(extra) :])[:2]
+    agents = agents or own_agents  # --agents overrides the learner's
     opt = solve_optimum(mdp, gamma)
     solve_s = time.perf_counter() - t
     if init == "manhattan":  # the recipe's --optimism manhattan (pipeline.algos.tabular_td.initial_table)
@@ -215,6 +217,7 @@ def main() -> None:
         default=0,
         help="score from this many episodes on (scoring: ~25 s at 500)",
     )
+    parser.add_argument("--agents", type=int, default=0, help="agents B instead of the learner's (0: its own)")
     parser.add_argument("--plot", type=Path, default=None, help="draw this JSON-lines file and exit")
     args = parser.parse_args()
     if args.plot is not None:
@@ -227,7 +230,7 @@ def main() -> None:
     for size in args.sizes:
         for learner in args.learners:
             for layout in args.layouts:
-                r = run(size, learner, layout, args.max_seconds, args.first_rung)
+                r = run(size, learner, layout, args.max_seconds, args.first_rung, args.agents)
                 with args.out.open("a") as f:
                     f.write(json.dumps(r) + "\n")
                 print(
