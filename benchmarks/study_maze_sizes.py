@@ -29,7 +29,7 @@ from pipeline.envs.maze import MazeModel
 from pipeline.envs.maze.layout import manhattan_to_exit, prim_maze
 from pipeline.tabular.engine import TabularEngine
 from pipeline.tabular.mdp import FiniteMDP
-from pipeline.tabular.scoring import episode_statistics, score_policy, solve_optimum
+from pipeline.tabular.scoring import episode_statistics, judge_steps, score_policy, solve_optimum
 
 SOLVE = PRESETS["solve"]
 # name: (gamma, initial value: "max" = the largest reward, planning, initial epsilon, sweeps[, replay[, agents]])
@@ -87,7 +87,10 @@ def gated_ladder(engine, mdp, opt, gamma: float, rungs, max_seconds: float):
         _, short = episode_statistics(mdp, policy, steps=2 * math.ceil(aim_steps))
         bound = short / opt.optimal_expected_steps
         print(f"  {engine.finished:,} episodes, {train:.1f} s: steps ratio >= {bound:.3f}", flush=True)
-        yield train, frames, score_policy(mdp, opt, policy, gamma) if short <= aim_steps else None, bound
+        # the recipe's judge: past judge_steps (100,000 at 300-500) of the chain, exact bounds (a tail that loops
+        # would otherwise be iterated to the cap: 40 minutes at 400)
+        work = judge_steps(mdp, opt)
+        yield train, frames, score_policy(mdp, opt, policy, gamma, work=work) if short <= aim_steps else None, bound
         if train >= max_seconds:
             return
 
@@ -144,7 +147,10 @@ def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: in
             # the process's peak so far: run one size per invocation for a size's own peak
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         }
-        row["met"] = s is not None and bool(row["success"] >= AIMS[0] and row["steps_ratio"] <= AIMS[1])
+        # with bounds, met only if the aims hold at their worst ends: the least success, the most expected steps
+        row["bounds"] = None if s is None else s["bounds"]
+        most = row["bounds"]["steps_ratio"][1] if row["bounds"] else row["steps_ratio"]
+        row["met"] = s is not None and bool(row["success"] >= AIMS[0] and most <= AIMS[1])
         if row["met"]:
             break
     return row
