@@ -1,9 +1,8 @@
-"""The fast tabular engine: B agents on any known finite MDP (:class:`~pipeline.tabular.mdp.FiniteMDP`)
-sharing one Q table, with the epsilon-greedy policy, the env step, the TD update and Dyna-Q's
-planning updates fused into one loop: ``steps_per_call`` steps of B agents as one
-``torch._higher_order_ops.scan``, compiled by ``torch.compile`` (C++ wrapper) where that pays
-(:meth:`TabularEngine.run_call`), every step updating the table like the textbook algorithm (why, and
-its cost against TorchRL's ``Collector``: docs/benchmarks.md).
+"""The fast tabular engine: B agents on any known finite MDP (:class:`~pipeline.tabular.mdp.FiniteMDP`) sharing one
+Q table, the epsilon-greedy policy, the env step, the TD update and Dyna-Q's planning updates fused into one loop:
+``steps_per_call`` steps of B agents as one ``torch._higher_order_ops.scan``, compiled by ``torch.compile`` (C++
+wrapper) where that pays (:meth:`TabularEngine.run_call`), every step updating the table like the textbook algorithm
+(why, and its cost against TorchRL's ``Collector``: docs/benchmarks.md).
 
 It is the Collector chain's learner, step for step (``tests/tabular/test_engine.py``):
 
@@ -16,13 +15,12 @@ It is the Collector chain's learner, step for step (``tests/tabular/test_engine.
   (Q-learning) on the B transitions of the step (:func:`~pipeline.tabular.updates.td_update`);
 - Dyna-Q (``planning = n > 0``): after every call of ``T`` steps its ``T * B`` transitions are counted
   into :class:`~pipeline.modules.dyna.DynaModel`, then ``T`` rounds of ``n * B`` planning updates
-  (:func:`~pipeline.tabular.updates.plan_rounds`), ``n`` per real step and agent, as the chain's batches;
-  and/or (``sweeps = m > 0``, first, eagerly) ``m`` synchronous sweeps of the same expected update over every tried pair
-  (:func:`~pipeline.tabular.updates.sweep_updates`: value iteration on the learned model, a few sweeps a call).
+  (:func:`~pipeline.tabular.updates.plan_rounds`; ``replay``: each agent's own path, last step first, as the
+  first), ``n`` per real step and agent, as the chain's batches; and/or (``sweeps = m > 0``, first, eagerly) ``m``
+  synchronous sweeps of the same expected update over every tried pair (value iteration on the learned model).
 
-Optimistic initial values are the table's initial value (``QTable(init=...)``). The random numbers are drawn
-outside the loop from the engine's own generator, so the compiled and the eager engine follow the same trajectory
-(tested), and an engine may switch mid-run.
+Optimistic initial values are the table's initial values. The random numbers are drawn outside the loop from the
+engine's own generator, so the compiled and the eager engine follow the same trajectory (tested).
 """
 
 from __future__ import annotations
@@ -58,8 +56,7 @@ class TabularEngine(CompiledLoops):
         eps_init, eps_end, decay: epsilon ``max(eps_end, eps_init * decay**k)``.
         bonus: ``beta`` of the count-based exploration bonus (0: none).
         planning: Dyna-Q planning updates per real step and agent (0: plain Q-learning).
-        replay: the first of each agent's planning updates a step replay its own path of the call backward
-            (:func:`~pipeline.tabular.updates.plan_rounds`; needs ``planning``).
+        replay: the first planning update of each agent's step replays its own path of the call backward.
         sweeps: after each call, synchronous sweeps of expected updates over every tried pair (0: none).
         model_slots: outcomes the Dyna model keeps per pair.
         seed: seed of the engine's generator.
