@@ -39,7 +39,8 @@ def test_qmaze_default_learner_solves_small_mazes(tmp_path):
     for r in s["runs"]:
         # whether the engine compiled is the auto rule's call on this machine's timings (tests/tabular/test_engine.py
         # checks the rule itself): the numbers are the same either way
-        assert r["engine"] in ("fused", "fused (eager)") and r["learner"].startswith("Dyna-Q (n=8)")
+        assert r["engine"] in ("fused", "fused (eager)") and r["learner"].startswith("Dyna-Q (n=8, backward replay)")
+        assert r["learner_options"]["replay"] and r["learner_options"]["optimism"] == "manhattan"
         for key in KEYS:
             assert key in r, key
         assert r["episodes"] == 200

@@ -123,8 +123,9 @@ def test_planning_ignores_the_optimistic_exit_after_a_terminated_transition():
     engine = engine_on(room_mdp(), torch.full((25, 4), 100.0), 4, planning=1, model_slots=4)
     engine.model.load_state_dict(model.state_dict())
     u = torch.tensor([[0.9, 0.9, 0.5, 0.5]])  # the third visited pair (17, RIGHT) twice, the second (12, DOWN) twice
+    none = torch.full((1, 4), -1)  # no pairs to replay (the engine's replay is off)
     Q = engine._plan(
-        engine.table, torch.zeros(100, dtype=torch.float64), *engine.model.tensors(), u, torch.tensor(True)
+        engine.table, torch.zeros(100, dtype=torch.float64), *engine.model.tensors(), u, torch.tensor(True), none
     )
     assert Q[17, 3].item() == pytest.approx(25.0)  # step size 1: set to the target r
     assert Q[12, 1].item() == pytest.approx(-1.0 + 0.9 * 100.0)
@@ -145,8 +146,9 @@ def test_planning_round_is_the_planning_loss_sgd_step():
     engine.model.load_state_dict(model.state_dict())
     u = torch.rand(1, 8, generator=torch.Generator().manual_seed(0))
     u[0, 0] = 0.1  # the first visited pair: (7, DOWN)
+    none = torch.full((1, 4), -1)  # no pairs to replay (the engine's replay is off)
     Q = engine._plan(
-        engine.table, torch.zeros(100, dtype=torch.float64), *engine.model.tensors(), u, torch.tensor(True)
+        engine.table, torch.zeros(100, dtype=torch.float64), *engine.model.tensors(), u, torch.tensor(True), none
     )
     pairs = model.sample_pairs(u[0])
     opt = torch.optim.SGD(q.parameters(), lr=1.0)
