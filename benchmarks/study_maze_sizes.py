@@ -26,7 +26,7 @@ import torch
 
 from pipeline.algos.tabular_td.presets import PRESETS
 from pipeline.envs.maze import MazeModel
-from pipeline.envs.maze.layout import manhattan_to_exit, prim_maze
+from pipeline.envs.maze.layout import manhattan_bound, prim_maze
 from pipeline.tabular.engine import TabularEngine
 from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.scoring import episode_statistics, judge_steps, score_policy, solve_optimum
@@ -50,7 +50,7 @@ LEARNERS = {
         SOLVE["eps_init"],
         0,
         True,
-    ),  # fmt: skip
+    ),
     # the same with 400 agents: as many frames to the aims at 200 as 100 agents, at ~1.5x the frames a second
     "Dyna-Q n=8, backward replay, Manhattan bound, 400 agents, gamma 1": (
         1.0,
@@ -60,7 +60,7 @@ LEARNERS = {
         0,
         True,
         400,
-    ),  # fmt: skip
+    ),
     "Dyna-Q n=2, optimistic, gamma 1": (1.0, "max", 2, SOLVE["eps_init"], 0),
     "Dyna-Q n=4, optimistic, gamma 1": (1.0, "max", 4, SOLVE["eps_init"], 0),
 }
@@ -100,13 +100,12 @@ def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: in
     layout_grid = prim_maze(size, seed=layout)
     mdp = FiniteMDP.from_maze(MazeModel(layout_grid), 0.6, 10 * size * size)
     gamma, init, planning, eps_init, sweeps, *extra = LEARNERS[learner]
-    replay, own_agents = (list(extra) + [False, 100][len(extra) :])[:2]
-    agents = agents or own_agents  # --agents overrides the learner's
+    replay = bool(extra[0]) if extra else False
+    agents = agents or (extra[1] if len(extra) > 1 else 100)  # --agents overrides the learner's
     opt = solve_optimum(mdp, gamma)
     solve_s = time.perf_counter() - t
     if init == "manhattan":  # the recipe's --optimism manhattan (pipeline.algos.tabular_td.initial_table)
-        d = manhattan_to_exit(layout_grid).reshape(-1, 1).float()
-        table = (float(mdp.reward.max()) - (d - 1).clamp(min=0)).expand(mdp.num_states, 4).contiguous()
+        table = manhattan_bound(layout_grid, float(mdp.reward.max()))[:, None].expand(mdp.num_states, 4).contiguous()
     else:
         table = torch.full((mdp.num_states, 4), float(mdp.reward.max()) if init == "max" else init)
     engine = TabularEngine(
@@ -117,7 +116,7 @@ def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: in
         gamma=gamma,
         planning=planning,
         sweeps=sweeps,
-        replay=bool(replay),
+        replay=replay,
         eps_init=eps_init,
         seed=layout,
         steps_per_call=256,

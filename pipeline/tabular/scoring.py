@@ -78,10 +78,10 @@ def chain_iteration(
     p = np.zeros(S)
     np.add.at(p, mdp.starts.numpy(), mdp.start_prob.numpy())
     success = length = 0.0
-    n = 0
-    for n in range(min(steps, steps if work is None else work) + 1):
+    n, limit = 0, steps if work is None else min(steps, work)
+    for n in range(limit + 1):
         alive = p.sum()
-        if alive < tol or n == steps or n == work:
+        if alive < tol or n == limit:
             break
         length += float(alive)
         success += float(win @ p)

@@ -16,7 +16,7 @@ from pipeline.envs.maze.render import draw_maze
 from pipeline.envs.maze.table import render_text
 from pipeline.run.config import config_dict
 from pipeline.run.rundir import save_figure, save_torch, write_text
-from pipeline.tabular.scoring import Optimum, greedy_path
+from pipeline.tabular.scoring import JUDGE_STEPS_MIN, JUDGE_STEPS_PER_FEWEST, Optimum, greedy_path
 
 MAX_FRAMES = 600  # of a maze's video
 
@@ -144,8 +144,9 @@ def bounds_text(r: dict) -> str:
     b = r["bounds"]
     (s0, s1), (e0, e1) = b["success"], b["expected_steps"]
     return (
-        f"size {r['size']}: after {b['judged_steps']:,} steps of the greedy policy's chain {b['alive']:.1%} of its "
-        f"episodes were still going (the judge's limit, max(100,000, 30 x fewest)): success within the cap of "
+        f"{r['size'] or r['env_id']}: after {b['judged_steps']:,} steps of the greedy policy's chain {b['alive']:.1%} "
+        f"of its episodes were still going (the judge's limit, max({JUDGE_STEPS_MIN:,}, {JUDGE_STEPS_PER_FEWEST} x "
+        "fewest)): success within the cap of "
         f"{r['episode_cap']:,} steps is in [{s0:.1%}, {s1:.1%}], expected steps in [{e0:,.1f}, {e1:,.1f}]; the >= "
         "figures are the lower ends"
     )

@@ -10,7 +10,7 @@ from torchrl.envs import RewardSum, StepCounter, TransformedEnv
 from pipeline.algos.tabular_td.config import Config, learner_of, manhattan, resumed, validate
 from pipeline.envs import make_env
 from pipeline.envs.maze import MazeModel, QMazeEnv
-from pipeline.envs.maze.layout import manhattan_to_exit, prim_maze
+from pipeline.envs.maze.layout import manhattan_bound, prim_maze
 from pipeline.modules.exploration import epsilon_at
 from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.scoring import Optimum
@@ -86,10 +86,10 @@ def initial_table(cfg: Config, task: Task) -> torch.Tensor:
     that less ``max(d - 1, 0)`` in a cell ``d`` grid steps from the exit (no path from it is shorter, so
     ``Q*(s, a) <= max reward - (d - 1)``: still optimistic)."""
     S, A = task.mdp.num_states, task.mdp.num_actions
-    top = torch.full((S, 1), initial_value(cfg, task))
+    top = torch.full((S,), initial_value(cfg, task))
     if manhattan(cfg) and task.layout is not None:
-        top = top - (manhattan_to_exit(task.layout).reshape(S, 1).float() - 1).clamp(min=0)
-    return top.expand(S, A).contiguous()
+        top = manhattan_bound(task.layout, initial_value(cfg, task))
+    return top[:, None].expand(S, A).contiguous()
 
 
 def entry_of(

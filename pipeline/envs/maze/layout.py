@@ -109,6 +109,12 @@ def manhattan_to_exit(grid: torch.Tensor) -> torch.Tensor:
     return ((r - er).abs() + (c - ec).abs()).reshape(-1)
 
 
+def manhattan_bound(grid: torch.Tensor, top: float) -> torch.Tensor:
+    """``top - max(d - 1, 0)`` per cell, ``d`` its :func:`manhattan_to_exit`: with ``top`` the exit's reward and
+    every step costing at least 1, no policy's value from the cell is above it (an optimistic, admissible start)."""
+    return top - (manhattan_to_exit(grid).to(torch.get_default_dtype()) - 1).clamp(min=0)
+
+
 def entrance_candidates(grid: torch.Tensor) -> torch.Tensor:
     """Flat indices of the free cells of the second row (where an episode may start)."""
     size = grid.shape[1]
