@@ -32,7 +32,8 @@ from pipeline.tabular.mdp import FiniteMDP
 from pipeline.tabular.scoring import episode_statistics, judge_steps, score_policy, solve_optimum
 
 SOLVE = PRESETS["solve"]
-# name: (gamma, initial value: "max" = the largest reward, planning, initial epsilon, sweeps[, replay[, agents]])
+# name: (gamma, initial value: "max" = the largest reward, planning, initial epsilon, sweeps[, replay[, agents[,
+# solve_every]]])
 LEARNERS = {
     "Dyna-Q n=8, optimistic, gamma 1 (solve preset)": (1.0, "max", SOLVE["planning"], SOLVE["eps_init"], 0),
     "Dyna-Q n=8, optimistic, gamma 1, epsilon 1.0 (solve preset before)": (1.0, "max", 8, 1.0, 0),
@@ -60,6 +61,28 @@ LEARNERS = {
         0,
         True,
         400,
+    ),
+    # the same, the table set to the learned model's exact optimum every 8 blocks (TabularEngine(solve_every)): the
+    # solve preset's learner since issue 36's third part with 100 agents, and with 400
+    "Dyna-Q n=8, backward replay, Manhattan bound, model solved every 8 blocks, gamma 1": (
+        1.0,
+        "manhattan",
+        8,
+        SOLVE["eps_init"],
+        0,
+        True,
+        100,
+        SOLVE["solve_every"],
+    ),
+    "Dyna-Q n=8, backward replay, Manhattan bound, model solved every 8 blocks, 400 agents, gamma 1": (
+        1.0,
+        "manhattan",
+        8,
+        SOLVE["eps_init"],
+        0,
+        True,
+        400,
+        SOLVE["solve_every"],
     ),
     "Dyna-Q n=2, optimistic, gamma 1": (1.0, "max", 2, SOLVE["eps_init"], 0),
     "Dyna-Q n=4, optimistic, gamma 1": (1.0, "max", 4, SOLVE["eps_init"], 0),
@@ -102,6 +125,7 @@ def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: in
     gamma, init, planning, eps_init, sweeps, *extra = LEARNERS[learner]
     replay = bool(extra[0]) if extra else False
     agents = agents or (extra[1] if len(extra) > 1 else 100)  # --agents overrides the learner's
+    solve_every = extra[2] if len(extra) > 2 else 0
     opt = solve_optimum(mdp, gamma)
     solve_s = time.perf_counter() - t
     if init == "manhattan":  # the recipe's --optimism manhattan (pipeline.algos.tabular_td.initial_table)
@@ -117,6 +141,7 @@ def run(size: int, learner: str, layout: int, max_seconds: float, first_rung: in
         planning=planning,
         sweeps=sweeps,
         replay=replay,
+        solve_every=solve_every,
         eps_init=eps_init,
         seed=layout,
         steps_per_call=256,

@@ -111,6 +111,7 @@ def train_fused(cfg: Config, task: tabular_td.Task, table: torch.Tensor, log: ta
         bonus=cfg.bonus,
         planning=cfg.planning,
         replay=tabular_td.replays(cfg),
+        solve_every=tabular_td.solves_every(cfg),
         model_slots=cfg.model_slots,
         seed=cfg.seed,
         steps_per_call=cfg.fused_steps,

@@ -1,23 +1,23 @@
-"""The fast tabular engine: B agents on any known finite MDP (:class:`~pipeline.tabular.mdp.FiniteMDP`) sharing one
-Q table, the epsilon-greedy policy, the env step, the TD update and Dyna-Q's planning updates fused into one loop:
-``steps_per_call`` steps of B agents as one ``torch._higher_order_ops.scan``, compiled by ``torch.compile`` (C++
-wrapper) where that pays (:meth:`TabularEngine.run_call`), every step updating the table like the textbook algorithm
-(why, and its cost against TorchRL's ``Collector``: docs/benchmarks.md).
+"""The fast tabular engine: B agents on a known finite MDP (:class:`~pipeline.tabular.mdp.FiniteMDP`) sharing one Q
+table; policy, env step, TD update and Dyna-Q's planning fused: ``steps_per_call`` steps as one ``scan``, compiled
+where that pays (:meth:`TabularEngine.run_call`), each step updating the table like the textbook algorithm (why,
+and its cost against TorchRL's ``Collector``: docs/benchmarks.md).
 
 It is the Collector chain's learner, step for step (``tests/tabular/test_engine.py``):
 
-- the env: the MDP's outcome ``k`` drawn from ``prob[s, a]``; ``start_reward`` for stepping back
-  onto the episode's start; truncation after ``max_steps`` (bootstrapping from the last state);
-  a new start at every reset;
-- the policy: epsilon-greedy on ``argmax_a Q(s, a)`` (first maximum, as ``QValueModule``),
-  epsilon :func:`~pipeline.modules.exploration.epsilon_at` after ``k`` finished episodes;
-- the update: one SGD step (``lr = alpha``) of :class:`~pipeline.losses.q_learning.TabularTDLoss`
-  (Q-learning) on the B transitions of the step (:func:`~pipeline.tabular.updates.td_update`);
-- Dyna-Q (``planning = n > 0``): after every call of ``T`` steps its ``T * B`` transitions are counted
-  into :class:`~pipeline.modules.dyna.DynaModel`, then ``T`` rounds of ``n * B`` planning updates
-  (:func:`~pipeline.tabular.updates.plan_rounds`; ``replay``: each agent's own path, last step first, as the
-  first), ``n`` per real step and agent, as the chain's batches; and/or (``sweeps = m > 0``, first, eagerly) ``m``
-  synchronous sweeps of the same expected update over every tried pair (value iteration on the learned model).
+- the env: the MDP's outcome ``k`` drawn from ``prob[s, a]``; ``start_reward`` for stepping back onto the
+  episode's start; truncation after ``max_steps`` (bootstrapping from the last state); a new start at every reset;
+- the policy: epsilon-greedy on ``argmax_a Q(s, a)`` (first maximum, as ``QValueModule``), epsilon
+  :func:`~pipeline.modules.exploration.epsilon_at` after ``k`` finished episodes;
+- the update: one SGD step (``lr = alpha``) of :class:`~pipeline.losses.q_learning.TabularTDLoss` (Q-learning) on
+  the B transitions of the step (:func:`~pipeline.tabular.updates.td_update`);
+- Dyna-Q (``planning = n > 0``): after every call of ``T`` steps its ``T * B`` transitions are counted into
+  :class:`~pipeline.modules.dyna.DynaModel`, then ``T`` rounds of ``n * B`` planning updates
+  (:func:`~pipeline.tabular.updates.plan_rounds`; ``replay``: each agent's own path, last step first, as the first),
+  ``n`` per real step and agent, as the chain's batches; and/or (``sweeps = m > 0``, first, eagerly) ``m`` synchronous
+  sweeps of the same expected update over every tried pair (value iteration on the learned model); and/or
+  (``solve_every = c > 0``, last) every ``c`` calls the table set to the learned model's exact optimum
+  (:func:`~pipeline.tabular.model_solve.solve_learned`, its pseudo-outcome at the table's initial values).
 
 Optimistic initial values are the table's initial values. The random numbers are drawn outside the loop from the
 engine's own generator, so the compiled and the eager engine follow the same trajectory (tested).
@@ -38,6 +38,7 @@ from pipeline.modules.exploration import epsilon_tensor
 from pipeline.run.errors import ConfigError
 from pipeline.tabular.compiling import CompiledLoops
 from pipeline.tabular.mdp import FiniteMDP
+from pipeline.tabular.model_solve import solve_learned
 from pipeline.tabular.updates import plan_rounds, sweep_updates, td_update
 
 # uniforms per agent and step: explore? (below epsilon; rescaled, the random action), outcome, next start
@@ -51,16 +52,15 @@ class TabularEngine(CompiledLoops):
     Args:
         mdp: the :class:`FiniteMDP`.
         table: ``[num_states, num_actions]`` tensor updated in place (e.g. ``QTable.tables.data[0]``).
-        num_envs: agents B.
-        alpha, gamma: the TD step size and discount.
+        num_envs, alpha, gamma: agents B, the TD step size and the discount.
         eps_init, eps_end, decay: epsilon ``max(eps_end, eps_init * decay**k)``.
         bonus: ``beta`` of the count-based exploration bonus (0: none).
         planning: Dyna-Q planning updates per real step and agent (0: plain Q-learning).
         replay: the first planning update of each agent's step replays its own path of the call backward.
         sweeps: after each call, synchronous sweeps of expected updates over every tried pair (0: none).
+        solve_every: every this many calls, the table set to the learned model's exact optimum (0: never).
         model_slots: outcomes the Dyna model keeps per pair.
-        seed: seed of the engine's generator.
-        steps_per_call: steps run by one call.
+        seed, steps_per_call: seed of the engine's generator, steps run by one call.
         compile: ``"on"``: compile the loops (``torch.compile``); ``"off"``: eager, the same numbers; ``"auto"``:
             eager until that has cost what compiling would, then compiled if the rest pays for it (:meth:`run_call`).
 
@@ -88,6 +88,7 @@ class TabularEngine(CompiledLoops):
         planning: int = 0,
         replay: bool = False,
         sweeps: int = 0,
+        solve_every: int = 0,
         model_slots: int = 8,
         seed: int = 0,
         steps_per_call: int = 16,
@@ -96,10 +97,11 @@ class TabularEngine(CompiledLoops):
         S, A, K = mdp.next.shape
         if table.shape != (S, A):
             raise ConfigError(f"table must have shape ({S}, {A}), got {tuple(table.shape)}")
-        if min(num_envs, steps_per_call, model_slots) < 1 or min(planning, sweeps) < 0 or not 0 <= bonus < math.inf:
+        counts = (num_envs, steps_per_call, model_slots, planning, sweeps, solve_every)
+        if min(counts[:3]) < 1 or min(counts[3:]) < 0 or not 0 <= bonus < math.inf:
             raise ConfigError(
-                f"need num_envs, steps_per_call, model_slots >= 1, planning, sweeps >= 0 and a finite bonus >= 0, got "
-                f"{num_envs}, {steps_per_call}, {model_slots}, {planning}, {sweeps}, {bonus}"
+                "need num_envs, steps_per_call, model_slots >= 1, planning, sweeps, solve_every >= 0 and a finite "
+                f"bonus >= 0, got {', '.join(map(str, counts))}, {bonus}"
             )
         if not (0 <= alpha <= 1 and 0 <= gamma <= 1 and 0 < decay <= 1 and 0 <= eps_end <= eps_init <= 1):
             raise ConfigError(
@@ -124,17 +126,13 @@ class TabularEngine(CompiledLoops):
         self._start_reward = mdp.start_reward
         self.max_steps = int(mdp.max_steps)
         self.rng = torch.Generator(device=dev).manual_seed(int(seed))
-        P = S * A
         first = self._draw_start(torch.rand(num_envs, generator=self.rng, device=dev))
-        self.state = {
-            "pos": first,
-            "start": first.clone(),
-            "length": torch.zeros(num_envs, dtype=torch.long, device=dev),
-            "ret": torch.zeros(num_envs, dtype=dt, device=dev),
-            "finished": torch.zeros((), dtype=torch.long, device=dev),
-            "visits": torch.zeros(P, dtype=torch.float64, device=dev),
-        }
-        self.model = DynaModel(S, A, model_slots).to(dev) if planning or sweeps else None
+        self.state = dict(pos=first, start=first.clone(), length=torch.zeros(num_envs, dtype=torch.long, device=dev))
+        self.state["ret"] = torch.zeros(num_envs, dtype=dt, device=dev)
+        self.state["finished"] = torch.zeros((), dtype=torch.long, device=dev)
+        self.state["visits"] = torch.zeros(S * A, dtype=torch.float64, device=dev)
+        self.model = DynaModel(S, A, model_slots).to(dev) if planning or sweeps or solve_every else None
+        self.solve_every, self.calls, self.init = int(solve_every), 0, table.clone()  # the pseudo-outcome's values
         if compile not in ("auto", "on", "off"):
             raise ValueError(f"compile must be auto, on or off, got {compile!r}")
         self.auto, self.compiled, self.compile_seconds, self.eager_seconds = compile == "auto", False, 0.0, 0.0
@@ -234,10 +232,9 @@ class TabularEngine(CompiledLoops):
         return Q_new.view_as(Q), pos, start, length, ret, finished, visits, err_sum, live_steps, log, transitions
 
     def _plan_loop(self, Q, visits, next_state, count, reward_sum, terminated, visited, num_visited, u, live, recent):
-        bonus = self.bonus
         return plan_rounds(
             Q, visits, next_state, count, reward_sum, terminated, visited, num_visited, u, live,
-            self.num_actions, self.model.slots, self.gamma, bonus, recent if self.replay else None,
+            self.num_actions, self.model.slots, self.gamma, self.bonus, recent if self.replay else None,
         )  # fmt: skip
 
     def _rates(self, alpha: float, eps_init: float, eps_end: float) -> torch.Tensor:
@@ -289,6 +286,9 @@ class TabularEngine(CompiledLoops):
                 up = torch.rand(T, self.planning * B, generator=self.rng, device=dev)
                 recent = transitions[:, 0].flip(0)  # [T, B]: the call's pairs, last step first (-1: not live)
                 self.table.copy_(self._plan(self.table, visits, *model.tensors(), up, live, recent))
+            self.calls += 1
+            if self.solve_every and live_before and self.calls % self.solve_every == 0:
+                self.table.copy_(solve_learned(model, self.init, self.table.argmax(-1), self.gamma)[0])
         done = ~log[:, 0].isnan()  # [T, B], time-major
         frames = int(live_steps) * B
         return TensorDict(

@@ -223,8 +223,10 @@ def test_epsilon_one_draws_uniform_actions():
         assert abs((out[1] == cell).float().mean().item() - 0.25) < tol
 
 
-@pytest.mark.parametrize("planning,bonus,replay", [(0, 0.0, False), (2, 0.5, False), (2, 0.0, True)])
-def test_compiled_equals_eager_and_same_seed_same_numbers(planning, bonus, replay):
+@pytest.mark.parametrize(
+    "planning,bonus,replay,solve_every", [(0, 0.0, False, 0), (2, 0.5, False, 0), (2, 0.0, True, 0), (2, 0.0, True, 3)]
+)
+def test_compiled_equals_eager_and_same_seed_same_numbers(planning, bonus, replay, solve_every):
     mdp = FiniteMDP.from_maze(MazeModel(prim_maze(9, seed=3)), 0.6, 400)
     runs = []
     for compile in ("off", "on", "on"):
@@ -241,6 +243,7 @@ def test_compiled_equals_eager_and_same_seed_same_numbers(planning, bonus, repla
             planning=planning,
             bonus=bonus,
             replay=replay,
+            solve_every=solve_every,
         )
         engine.compile_now()
         batches = [engine.run_call() for _ in range(10)]

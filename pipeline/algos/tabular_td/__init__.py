@@ -35,6 +35,7 @@ from pipeline.algos.tabular_td.config import (  # noqa: F401
     learner_of,
     replays,
     resumed,
+    solves_every,
     validate,
 )
 from pipeline.algos.tabular_td.exploration import (  # noqa: F401

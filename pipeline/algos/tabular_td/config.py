@@ -87,6 +87,10 @@ class Config(RunConfig):
     replay: bool = False
     """Fused engine with planning: the first planning update of each env's step replays its own path of the block
     backward on the learned model (preset: solve; toy-text and the TorchRL chain draw every update at random)."""
+    solve_every: int = 0
+    """Fused engine: every N blocks the table is set to the exact optimum of the model learned so far (policy
+    iteration on the outcome counts, an optimistic pseudo-outcome at the initial values; the true table never
+    used), so that a dead end's cost reaches its entrance at once (preset: solve 8; 0: never)."""
     model_slots: int = 8
     """Dyna-Q: distinct next states the model keeps per (state, action)."""
     move_prob: float = 0.6
@@ -145,7 +149,8 @@ def config_for(preset: str = "solve", env_id: str | None = None, **overrides: An
         "episodes": value("episodes"),
         "episodes_per_size": per_size,
         **{
-            name: value(name) for name in ("gamma", "alpha", "planning", "replay", "eps_init", "optimistic", "optimism")
+            name: value(name)
+            for name in ("gamma", "alpha", "planning", "replay", "solve_every", "eps_init", "optimistic", "optimism")
         },
     }
     return Config(**{**fields, **overrides})
@@ -175,14 +180,13 @@ def validate(cfg: Config) -> None:
         raise ConfigError("sizes needs at least one size", "sizes")
     for size in cfg.sizes:
         if not 5 <= size <= MAX_SIZE:
-            raise ConfigError(
-                f"sizes must be in [5, {MAX_SIZE}] (the coursework report's largest), got {size}", "sizes"
-            )
+            raise ConfigError(f"sizes must be in [5, {MAX_SIZE}] (the coursework report's max), got {size}", "sizes")
     for name in ("episodes", "num_envs", "steps", "fused_steps", "max_steps_factor", "model_slots"):
         if getattr(cfg, name) < 1:
             raise ConfigError(f"{name} must be >= 1, got {getattr(cfg, name)}", name)
-    if cfg.planning < 0:
-        raise ConfigError(f"planning must be >= 0, got {cfg.planning}", "planning")
+    for name in ("planning", "solve_every"):
+        if getattr(cfg, name) < 0:
+            raise ConfigError(f"{name} must be >= 0, got {getattr(cfg, name)}", name)
     if cfg.episodes_per_size is not None:
         if cfg.env_id is not None or len(cfg.episodes_per_size) != len(cfg.sizes):
             raise ConfigError(
@@ -193,11 +197,8 @@ def validate(cfg: Config) -> None:
             )
         if min(cfg.episodes_per_size) < 1:
             raise ConfigError(f"episodes_per_size must be >= 1, got {min(cfg.episodes_per_size)}", "episodes_per_size")
-    least = (
-        ("the least of episodes_per_size", min(cfg.episodes_per_size))
-        if cfg.episodes_per_size is not None
-        else ("episodes", cfg.episodes)
-    )
+    per_size = cfg.episodes_per_size
+    least = ("the least of episodes_per_size", min(per_size)) if per_size else ("episodes", cfg.episodes)
     if cfg.num_envs > least[1]:
         raise ConfigError(f"num_envs must be at most {least[0]} = {least[1]}, got {cfg.num_envs}", "num_envs")
     if cfg.compile not in ("auto", "on", "off"):
@@ -249,6 +250,11 @@ def replays(cfg: Config) -> bool:
     return cfg.replay and cfg.planning > 0 and engine_of(cfg) == "fused"
 
 
+def solves_every(cfg: Config) -> int:
+    """Blocks between exact solves of the learned model (the fused engine's; 0: none)."""
+    return cfg.solve_every if engine_of(cfg) == "fused" else 0
+
+
 def manhattan(cfg: Config) -> bool:
     """Whether the table starts at the Manhattan bound (optimistic, no fixed ``init``, the maze)."""
     return cfg.optimistic and cfg.init is None and cfg.optimism == "manhattan" and cfg.env_id is None
@@ -259,6 +265,8 @@ def learner_of(cfg: Config, init: float) -> dict:
     name = {"q_learning": "Q-learning", "sarsa": "SARSA", "double_q": "Double Q-learning"}[cfg.rule]
     if cfg.planning:
         name = f"Dyna-Q (n={cfg.planning}{', backward replay' if replays(cfg) else ''})"
+    if solves_every(cfg):
+        name += f", the learned model solved every {solves_every(cfg)} blocks"
     start = f"initial value {init:g}"
     if manhattan(cfg):
         start = f"initial values {init:g} - (Manhattan distance to the exit - 1)"
@@ -272,6 +280,7 @@ def learner_of(cfg: Config, init: float) -> dict:
             "bonus": cfg.bonus,
             "planning": cfg.planning,
             "replay": replays(cfg),
+            "solve_every": solves_every(cfg),
             "alpha": cfg.alpha,
             "gamma": cfg.gamma,
             "eps_decay": cfg.eps_decay,

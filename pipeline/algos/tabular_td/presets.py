@@ -25,6 +25,10 @@ PRESETS: dict[str, dict[str, Any]] = {
         # to the aims at 100 and 200 at the same cost a frame (docs/reproduction/maze.md)
         "replay": True,
         "toy_text_replay": False,
+        # every 8 blocks the table set to the learned model's exact optimum: at 200-500 a dead end's cost reaches
+        # its entrance at once instead of counting down over thousands of updates (docs/reproduction/maze.md)
+        "solve_every": 8,
+        "toy_text_solve_every": 0,
         # optimism explores; epsilon 1.0 made every env's first episode a random walk (size 40: 2.1M steps for
         # 500 episodes against 0.26M at 0.5, the same exact policy; 0.3 and 0.1 fail at size 100 in 500 episodes:
         # docs/reproduction/maze.md, "Epsilon")
@@ -41,6 +45,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "optimism": "flat",
         "planning": 0,
         "replay": False,
+        "solve_every": 0,
         "eps_init": 1.0,
     },
     # the report's Fig 2.2 ran 2,000 episodes at sizes 15 and 20, 500 at 30 and 40: a size's budget, else "episodes"
@@ -55,6 +60,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "optimism": "flat",
         "planning": 0,
         "replay": False,
+        "solve_every": 0,
         "eps_init": 1.0,
     },
 }
