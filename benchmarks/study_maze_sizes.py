@@ -92,6 +92,18 @@ LADDER = (50, 100, 200, 300, 500, 700, 1000, 1500, 2000, 3000, 4000, 6000, 8000,
 AIMS = (0.99, 1.05)  # success within the cap, expected steps over the fewest
 
 
+def decided(mdp, opt):
+    """The judge's early stop: the chain's exact bounds already say the aims are met (at their worst ends) or
+    cannot be (at their best), so iterating on to the work limit (minutes at 400-500) changes no verdict."""
+
+    def stop(success: float, length: float, alive: float, n: int) -> bool:
+        most = (length + alive * (mdp.max_steps - n)) / opt.optimal_expected_steps
+        met = success >= AIMS[0] and most <= AIMS[1]
+        return met or length / opt.optimal_expected_steps > AIMS[1] or success + alive < AIMS[0]
+
+    return stop
+
+
 def gated_ladder(engine, mdp, opt, gamma: float, rungs, max_seconds: float):
     """Train ``engine`` rung by rung (episodes), yielding ``(training seconds, frames, exact scores or None, a lower
     bound on the capped steps ratio)`` at each rung reached. The capped judge iterates the chain up to the cap
@@ -113,7 +125,9 @@ def gated_ladder(engine, mdp, opt, gamma: float, rungs, max_seconds: float):
         # the recipe's judge: past judge_steps (100,000 at 300-500) of the chain, exact bounds (a tail that loops
         # would otherwise be iterated to the cap: 40 minutes at 400)
         work = judge_steps(mdp, opt)
-        yield train, frames, score_policy(mdp, opt, policy, gamma, work=work) if short <= aim_steps else None, bound
+        judged = short <= aim_steps
+        scores = score_policy(mdp, opt, policy, gamma, work=work, stop=decided(mdp, opt)) if judged else None
+        yield train, frames, scores, bound
         if train >= max_seconds:
             return
 

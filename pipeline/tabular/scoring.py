@@ -9,6 +9,7 @@ absorbing chain iterated for ``max_steps`` steps).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -62,9 +63,15 @@ def episode_statistics(
 
 
 def chain_iteration(
-    mdp: FiniteMDP, policy: torch.Tensor, steps: int | None = None, tol: float = 1e-12, work: int | None = None
+    mdp: FiniteMDP,
+    policy: torch.Tensor,
+    steps: int | None = None,
+    tol: float = 1e-12,
+    work: int | None = None,
+    stop: Callable[[float, float, float, int], bool] | None = None,
 ) -> tuple[float, float, float, int]:
-    """:func:`episode_statistics` stopped after ``work`` steps of the chain if that comes first: ``(success so far,
+    """:func:`episode_statistics` stopped after ``work`` steps of the chain if that comes first (or, every 1,024
+    steps, once ``stop(success, length, alive, n)`` says the bounds decide what its caller asks): ``(success so far,
     E[min(T, n)], the probability still alive, n)``. Then success within the cap is in ``[success, success +
     alive]`` and ``E[min(T, cap)]`` in ``[length, length + alive * (cap - n)]``, exact bounds."""
     steps = mdp.max_steps if steps is None else steps
@@ -81,7 +88,11 @@ def chain_iteration(
     n, limit = 0, steps if work is None else min(steps, work)
     for n in range(limit + 1):
         alive = p.sum()
-        if alive < tol or n == limit:
+        if (
+            alive < tol
+            or n == limit
+            or (stop is not None and n > 0 and n % 1024 == 0 and stop(success, length, alive, n))
+        ):
             break
         length += float(alive)
         success += float(win @ p)
@@ -200,14 +211,17 @@ def judge_steps(mdp: FiniteMDP, opt: Optimum) -> int | None:
     return None if limit >= mdp.max_steps else limit
 
 
-def score_policy(mdp: FiniteMDP, opt: Optimum, policy: torch.Tensor, gamma: float, work: int | None = None) -> dict:
+def score_policy(
+    mdp: FiniteMDP, opt: Optimum, policy: torch.Tensor, gamma: float, work: int | None = None, stop=None
+) -> dict:
     """Exact figures of a deterministic policy: value from the start and its normalised gap, success and
     expected episode length within the env's cap (and the length without a cap, inf where some
     reachable state takes over 1e9 steps), the length's ratio to the fewest possible.
 
     With ``work``, the chain is iterated at most that many steps: where episodes are still alive then, success and
-    the expected steps are lower bounds, and ``bounds`` gives the interval each is in (None: exact)."""
-    success, length, alive, n = chain_iteration(mdp, policy, work=work)
+    the expected steps are lower bounds, and ``bounds`` gives the interval each is in (None: exact); ``stop`` ends
+    the chain earlier where its bounds already decide a question (:func:`chain_iteration`)."""
+    success, length, alive, n = chain_iteration(mdp, policy, work=work, stop=stop)
     bounds = None
     if alive > 0:
         hi = length + alive * (mdp.max_steps - n)

@@ -35,6 +35,24 @@ def test_the_bounds_hold_the_exact_figures_and_a_converged_chain_is_exact():
     assert chain_iteration(mdp, up, work=None)[2:] == (0.0, 3000)  # to the cap: nothing left to bound
 
 
+def test_a_stop_rule_ends_the_chain_at_a_multiple_of_1024_steps_with_bounds_that_hold_the_exact_figures():
+    mdp = FiniteMDP.from_maze(MazeModel(prim_maze(12, seed=2)), 0.6, 20_000)
+    opt = solve_optimum(mdp, 1.0)
+    up = torch.zeros(mdp.num_states, dtype=torch.long)  # episodes end only by slipping out of the walls
+    success, length = episode_statistics(mdp, up)
+    asked = []
+
+    def stop(s, steps, alive, n):
+        asked.append(n)
+        return n >= 3072
+
+    s = score_policy(mdp, opt, up, 1.0, stop=stop)
+    b = s["bounds"]
+    assert asked == [1024, 2048, 3072] and b["judged_steps"] == 3072
+    assert b["success"][0] <= success <= b["success"][1] and b["expected_steps"][0] <= length <= b["expected_steps"][1]
+    assert score_policy(mdp, opt, up, 1.0, stop=lambda *_: False)["bounds"] is None  # never decided: to the end
+
+
 def test_the_judges_limit_is_the_cap_up_to_size_100_and_30_fewest_or_100000_steps_beyond():
     small = FiniteMDP.from_maze(MazeModel(prim_maze(12, seed=2)), 0.6, 100_000)
     assert judge_steps(small, solve_optimum(small, 1.0)) is None
