@@ -82,6 +82,8 @@ def chain_iteration(
     rows = np.repeat(np.arange(S), K)
     cont = sp.csr_matrix(((prob * ~done).reshape(-1), (rows, nxt.reshape(-1))), shape=(S, S)).T.tocsr()
     win = (prob * succ).sum(-1)
+    goal = np.flatnonzero(win)  # the few states next to the goal: a dense ``win @ p`` (BLAS) took ~10 ms a step here
+    win = win[goal]
     p = np.zeros(S)
     np.add.at(p, mdp.starts.numpy(), mdp.start_prob.numpy())
     success = length = 0.0
@@ -95,7 +97,7 @@ def chain_iteration(
         ):
             break
         length += float(alive)
-        success += float(win @ p)
+        success += float((win * p[goal]).sum())
         p = cont @ p
     return min(1.0, success), length, float(alive) if alive >= tol and n < steps else 0.0, n
 
