@@ -52,3 +52,29 @@ def test_untried_pairs_keep_their_initial_values_and_an_unseen_way_out_is_finite
 def test_solve_learned_refuses_a_prior_that_is_not_positive():
     with pytest.raises(ValueError, match="prior"):
         solve_learned(counted(2, [(0, 0, 1, 1)]), torch.zeros(3, 2), torch.zeros(3, dtype=torch.long), prior=0.0)
+
+
+@pytest.mark.parametrize("solve_every", [0, 2])
+def test_the_engine_sets_its_table_to_the_solve_every_c_calls_and_only_then(solve_every):
+    # no TD step (alpha 0) and no planning: only the solves move the table off its initial values
+    from pipeline.envs.maze import MazeModel
+    from pipeline.envs.maze.layout import prim_maze
+    from pipeline.tabular.engine import TabularEngine
+    from pipeline.tabular.mdp import FiniteMDP
+
+    mdp = FiniteMDP.from_maze(MazeModel(prim_maze(9, seed=3)), 0.6, 400)
+    table = torch.full((81, 4), 10.0)
+    engine = TabularEngine(
+        mdp, table, num_envs=4, alpha=0.0, gamma=1.0, solve_every=solve_every, seed=0, steps_per_call=32, compile="off"
+    )
+    engine.run_call()
+    assert torch.equal(table, torch.full((81, 4), 10.0))  # one call: no solve yet
+    engine.run_call()
+    if not solve_every:
+        assert engine.model is None and torch.equal(table, torch.full((81, 4), 10.0))
+        return
+    tried = engine.model.count.view(81, 4, -1).sum(-1) > 0
+    # the solve from the flat table's greedy policy (the first action): tried pairs below, untried ones at 10
+    expected, _ = solve_learned(engine.model, torch.full((81, 4), 10.0), torch.zeros(81, dtype=torch.long))
+    assert tried.any() and (table[tried] < 10.0).all() and (table[~tried] == 10.0).all()
+    assert torch.allclose(table.double()[tried], expected[tried], rtol=1e-5)
